@@ -172,6 +172,13 @@ impl ShiftState {
         ShiftState { reward_weight: 1.0, image_ops: Vec::new(), cartpole: Vec::new() }
     }
 
+    /// Back to no shift at all, keeping allocations.
+    pub fn clear(&mut self) {
+        self.reward_weight = 1.0;
+        self.image_ops.clear();
+        self.cartpole.clear();
+    }
+
     /// Composes `kind` at `intensity` (clamped to [0, 1]) after the shifts already pushed.
     /// Discrete shifts (the image transforms) are on for any intensity above 0.
     pub fn push(&mut self, kind: &ShiftKind, intensity: f64) {

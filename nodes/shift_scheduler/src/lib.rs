@@ -1,1 +1,38 @@
-//! wip
+//! When shifts happen. A [`Schedule`] gives a shift's intensity as a pure function of the
+//! environment step; a [`ShiftPlan`] composes a run's scheduled shifts in order and takes
+//! injected ones ([`ShiftPlan::inject`], the path ROS `ShiftCommand`s take); a [`ShiftedEnv`]
+//! steps a world under a plan and reports a [`ShiftEvent`] for every shift that takes effect.
+//!
+//! ```
+//! use lifelong_env::{Env, WorldConfig, jellybean::JellyBeanConfig, shift::ShiftKind};
+//! use lifelong_shift::{Schedule, ScheduledShift, ShiftPlan, ShiftedEnv};
+//!
+//! // Rewards inverted on [100, 200), [300, 400), ...
+//! let inversion = ScheduledShift {
+//!     name: "reward_inversion".into(),
+//!     kind: ShiftKind::RewardInversion,
+//!     schedule: Schedule::Toggle { period: 100 },
+//! };
+//! let plan = ShiftPlan::new(lifelong_env::WorldKind::JellyBean, vec![inversion]).unwrap();
+//! let env = Env::new(&WorldConfig::JellyBean(JellyBeanConfig::default()), 1).unwrap();
+//! let mut events = Vec::new();
+//! let mut world = ShiftedEnv::new(env, plan, &mut events).unwrap();
+//! let mut obs = vec![0.0; world.env().obs_len()];
+//! for _ in 0..250 {
+//!     world.step(0, &mut obs, &mut events).unwrap();
+//! }
+//! let steps: Vec<u64> = events.iter().map(|e| e.step).collect();
+//! assert_eq!(steps, [100, 200]);
+//! assert_eq!(world.state().reward_weight(), 1.0); // step 250 lies in [200, 300): original rewards
+//! ```
+#![warn(missing_docs)]
+
+mod driver;
+mod plan;
+mod schedule;
+mod spec;
+
+pub use driver::{SOFT_HORIZON, ShiftedEnv, Transition, WorldMismatch};
+pub use plan::{InjectError, PlanError, ScheduledShift, ShiftEvent, ShiftPlan, Source};
+pub use schedule::{Schedule, ScheduleError};
+pub use spec::{SpecError, kind_from_spec, spec_from_kind};
