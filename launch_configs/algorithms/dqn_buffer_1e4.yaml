@@ -1,0 +1,3 @@
+# DQN buffer-size ablation.
+kind: dqn
+buffer_size: 1e4

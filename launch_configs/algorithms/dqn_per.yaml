@@ -1,0 +1,3 @@
+# DQN with prioritised replay: alpha 0.6, beta 0 (no importance correction).
+kind: dqn
+prioritized_replay: true

@@ -1,0 +1,3 @@
+# DQN-stochastic: actions sampled from softmax(Q).
+kind: dqn
+action_selection: softmax

@@ -1,0 +1,4 @@
+# PPO + NovelD (per-rollout counts).
+kind: ppo
+curiosity:
+  method: noveld

@@ -1,0 +1,4 @@
+# PPO + RIDE (impact-driven exploration, per-rollout counts).
+kind: ppo
+curiosity:
+  method: ride

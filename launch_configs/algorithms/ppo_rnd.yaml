@@ -1,0 +1,4 @@
+# PPO + Random Network Distillation as the state model.
+kind: ppo
+curiosity:
+  method: rnd

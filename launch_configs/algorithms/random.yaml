@@ -1,0 +1,2 @@
+# Uniformly random actions: the floor of every curve.
+kind: random

@@ -1,0 +1,9 @@
+description: Rewards of bananas and onions swap sign every 1e6 steps (SPEC section 2).
+world:
+  kind: jellybean
+shifts:
+  - kind: reward_inversion
+    schedule: {kind: toggle, period: 1e6}
+algorithm: ppo
+seeds: 1..5
+total_steps: 2e6

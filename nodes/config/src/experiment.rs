@@ -1,0 +1,634 @@
+//! The experiment config: world, shifts with schedules, algorithm, seeds, budget, output,
+//! transport. Read from YAML with every problem reported at once.
+
+use crate::algorithm::{self, ALGORITHM_KINDS, AlgorithmConfig, DqnConfig, Exploration, PpoConfig};
+use crate::presets;
+use crate::yaml::{Ctx, Map, Node, Problem, Range, parse_document, root};
+use lifelong_env::cartpole::CartPoleParams;
+use lifelong_env::jellybean::JellyBeanConfig;
+use lifelong_env::shift::{CartPoleTargets, ShiftKind};
+use lifelong_env::{WorldConfig, WorldKind};
+use lifelong_shift::{Schedule, ScheduledShift, ShiftPlan};
+use serde_json::{Value, json};
+use std::net::Ipv4Addr;
+use std::path::{Path, PathBuf};
+
+/// An algorithm with the label its curves carry (the preset name unless given).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Algorithm {
+    /// Name in plots and tables, e.g. `ppo_icm`.
+    pub label: String,
+    /// Hyperparameters.
+    pub config: AlgorithmConfig,
+}
+
+/// How the nodes of a run talk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransportMode {
+    /// Separate processes; heavy data over iceoryx2 shared memory, control over DDS (default).
+    Shm,
+    /// Separate processes, everything over DDS (nodes on several hosts).
+    Dds,
+    /// One process, nodes as threads wired with in-memory channels.
+    InProcess,
+}
+
+impl TransportMode {
+    const TABLE: [(&'static str, TransportMode); 3] =
+        [("shm", TransportMode::Shm), ("dds", TransportMode::Dds), ("in_process", TransportMode::InProcess)];
+
+    /// The mode's name in configs.
+    pub fn name(self) -> &'static str {
+        Self::TABLE.iter().find(|(_, m)| *m == self).expect("every mode is in the table").0
+    }
+}
+
+/// ROS 2 settings of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RosConfig {
+    /// DDS domain; `None` takes `ROS_DOMAIN_ID`, else 0.
+    pub domain_id: Option<u32>,
+    /// Namespace of the run's nodes; `None` makes `/<name>/<seed>`.
+    pub namespace: Option<String>,
+    /// Interfaces DDS may use. Default: loopback only, so nothing leaves the machine.
+    pub networks: Vec<Ipv4Addr>,
+}
+
+impl Default for RosConfig {
+    fn default() -> Self {
+        RosConfig { domain_id: None, namespace: None, networks: vec![Ipv4Addr::LOCALHOST] }
+    }
+}
+
+/// One experiment, fully resolved: every default filled in, every preset applied.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentConfig {
+    /// Name of the experiment (default: the file's stem).
+    pub name: String,
+    /// What the experiment shows, for people.
+    pub description: String,
+    /// The world and its parameters.
+    pub world: WorldConfig,
+    /// Shifts, applied in this order at every step.
+    pub shifts: Vec<ScheduledShift>,
+    /// The learner.
+    pub algorithm: Algorithm,
+    /// One run per seed. Paper: 1 to 5.
+    pub seeds: Vec<u64>,
+    /// Environment steps per run. Paper: 2e6.
+    pub total_steps: u64,
+    /// Steps per learning episode; the world never resets. Paper: 10,000.
+    pub soft_horizon: u64,
+    /// Steps per row of metrics.csv (the paper averages rewards every 1000 steps).
+    pub metrics_interval: u64,
+    /// Where run directories go.
+    pub output_dir: PathBuf,
+    /// How nodes talk.
+    pub transport: TransportMode,
+    /// ROS 2 settings.
+    pub ros: RosConfig,
+}
+
+impl ExperimentConfig {
+    /// The run's shift plan (valid by construction: the loader checked it).
+    pub fn plan(&self) -> ShiftPlan {
+        ShiftPlan::new(self.world.kind(), self.shifts.clone()).expect("shifts were checked at load time")
+    }
+
+    /// The resolved config as JSON, which is also YAML: loading it gives this config back.
+    pub fn to_json(&self) -> Value {
+        let world = match &self.world {
+            WorldConfig::JellyBean(c) => json!({
+                "kind": "jellybean",
+                "vision_range": c.vision_range,
+                "banana_probability": c.banana_probability,
+                "onion_probability": c.onion_probability,
+            }),
+            WorldConfig::CartPole(p) => json!({
+                "kind": "cartpole",
+                "gravity": p.gravity,
+                "cart_mass": p.cart_mass,
+                "pole_mass": p.pole_mass,
+                "pole_half_length": p.pole_half_length,
+                "force_mag": p.force_mag,
+                "tau": p.tau,
+                "x_limit": p.x_limit,
+            }),
+        };
+        let mut algorithm = serde_json::to_value(&self.algorithm.config).expect("configs serialise");
+        algorithm["label"] = json!(self.algorithm.label);
+        let mut ros = json!({ "networks": self.ros.networks.iter().map(|n| n.to_string()).collect::<Vec<_>>() });
+        if let Some(d) = self.ros.domain_id {
+            ros["domain_id"] = json!(d);
+        }
+        if let Some(ns) = &self.ros.namespace {
+            ros["namespace"] = json!(ns);
+        }
+        json!({
+            "name": self.name,
+            "description": self.description,
+            "world": world,
+            "shifts": self.shifts.iter().map(shift_to_json).collect::<Vec<_>>(),
+            "algorithm": algorithm,
+            "seeds": self.seeds,
+            "total_steps": self.total_steps,
+            "soft_horizon": self.soft_horizon,
+            "metrics_interval": self.metrics_interval,
+            "output_dir": self.output_dir.display().to_string(),
+            "transport": { "mode": self.transport.name() },
+            "ros": ros,
+        })
+    }
+}
+
+fn shift_to_json(s: &ScheduledShift) -> Value {
+    let mut v = json!({ "name": s.name, "kind": s.kind.name() });
+    match s.kind {
+        ShiftKind::Rotation { quarter_turns } => v["degrees"] = json!(quarter_turns as i64 * 90),
+        ShiftKind::CartPoleParams(t) => {
+            for (key, value) in [("cart_mass", t.cart_mass), ("pole_half_length", t.pole_half_length), ("force_mag", t.force_mag)] {
+                if let Some(value) = value {
+                    v[key] = json!(value);
+                }
+            }
+        }
+        _ => {}
+    }
+    v["schedule"] = match s.schedule {
+        Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period } => {
+            json!({ "kind": s.schedule.name(), "period": period })
+        }
+        Schedule::Once { at } => json!({ "kind": "once", "at": at }),
+        Schedule::Window { start, end } => json!({ "kind": "window", "start": start, "end": end }),
+    };
+    v
+}
+
+/// Why a config could not be loaded.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The config has problems; all of them are listed.
+    #[error("{} problem{} in the config:\n{}", .0.len(), if .0.len() == 1 { "" } else { "s" },
+        .0.iter().map(|p| format!("  {p}")).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<Problem>),
+}
+
+/// Changes applied on top of a file (the command line's).
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// Use this algorithm preset instead of the file's `algorithm`.
+    pub algorithm_preset: Option<String>,
+}
+
+/// Loads and checks the experiment in `path`.
+pub fn load_file(path: &Path, overrides: &Overrides) -> Result<ExperimentConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    load_str(&text, &path.display().to_string(), &stem, overrides)
+}
+
+/// Loads and checks an experiment from YAML text. `file` names it in problems; `default_name`
+/// is the name when the text gives none.
+pub fn load_str(text: &str, file: &str, default_name: &str, overrides: &Overrides) -> Result<ExperimentConfig, ConfigError> {
+    let mut ctx = Ctx::new(file);
+    let config = parse_document(text, &mut ctx).and_then(|doc| read_experiment(&root(&doc), &mut ctx, default_name, overrides));
+    let problems = ctx.into_problems();
+    match config {
+        Some(config) if problems.is_empty() => Ok(config),
+        _ => Err(ConfigError::Invalid(problems)),
+    }
+}
+
+fn missing(ctx: &mut Ctx, at: &Node<'_>, key: &str, expected: &str) {
+    ctx.problem(at, format!("missing key {key:?}: expected {expected}"));
+}
+
+fn read_experiment(node: &Node<'_>, ctx: &mut Ctx, default_name: &str, overrides: &Overrides) -> Option<ExperimentConfig> {
+    let mut m = node.map(ctx)?;
+    let name = m.take("name").and_then(|n| n.str(ctx)).unwrap_or_else(|| default_name.to_string());
+    let description = m.take("description").and_then(|n| n.str(ctx)).unwrap_or_default();
+
+    let world = match m.take("world") {
+        Some(n) => read_world(&n, ctx),
+        None => {
+            missing(ctx, node, "world", "a mapping with kind: jellybean or kind: cartpole");
+            None
+        }
+    };
+    let shifts = match (m.take("shifts"), &world) {
+        (Some(n), Some(w)) => read_shifts(&n, ctx, w.kind()),
+        (None, _) => Some(Vec::new()),
+        (Some(_), None) => None, // checked once the world is readable
+    };
+
+    let algorithm_node = m.take("algorithm");
+    let algorithm = match (&overrides.algorithm_preset, &algorithm_node) {
+        (Some(preset), _) => {
+            let at = algorithm_node.clone().unwrap_or_else(|| node.clone());
+            preset_layer(preset, &at, ctx).inspect(|a| algorithm::check(&a.config, &at, ctx))
+        }
+        (None, Some(n)) => read_algorithm(n, ctx),
+        (None, None) => {
+            missing(ctx, node, "algorithm", "a preset name such as ppo, or a mapping with kind: ppo, dqn or random");
+            None
+        }
+    };
+
+    let mut seeds = vec![1];
+    if let Some(n) = m.take("seeds") {
+        seeds = read_seeds(&n, ctx).unwrap_or(seeds);
+    }
+    let mut total_steps = 2_000_000;
+    m.u64_into(ctx, "total_steps", &mut total_steps, 1);
+    let mut soft_horizon = lifelong_shift::SOFT_HORIZON;
+    m.u64_into(ctx, "soft_horizon", &mut soft_horizon, 1);
+    let mut metrics_interval = 1000;
+    m.u64_into(ctx, "metrics_interval", &mut metrics_interval, 1);
+    let output_dir = m.take("output_dir").and_then(|n| n.str(ctx)).unwrap_or_else(|| "runs".into()).into();
+
+    let mut transport = TransportMode::Shm;
+    if let Some(n) = m.take("transport")
+        && let Some(mut t) = n.map(ctx)
+    {
+        t.choice_into(ctx, "mode", &mut transport, &TransportMode::TABLE);
+        t.finish(ctx);
+    }
+    let ros = m.take("ros").map(|n| read_ros(&n, ctx)).unwrap_or_default();
+    m.finish(ctx);
+
+    let (world, shifts, algorithm) = (world?, shifts?, algorithm?);
+    if let AlgorithmConfig::Dqn(DqnConfig { exploration: Exploration::Informed, .. }) = &algorithm.config
+        && !shifts.iter().any(|s| matches!(s.schedule, Schedule::Toggle { .. } | Schedule::Gradual { .. }))
+    {
+        let at = algorithm_node.unwrap_or_else(|| node.clone());
+        ctx.problem(&at, "exploration is informed, which restarts epsilon at each shift of a periodic schedule: expected a shift with a toggle or gradual schedule");
+    }
+    Some(ExperimentConfig {
+        name,
+        description,
+        world,
+        shifts,
+        algorithm,
+        seeds,
+        total_steps,
+        soft_horizon,
+        metrics_interval,
+        output_dir,
+        transport,
+        ros,
+    })
+}
+
+fn read_world(node: &Node<'_>, ctx: &mut Ctx) -> Option<WorldConfig> {
+    let mut m = node.map(ctx)?;
+    let kind = match m.take("kind") {
+        Some(k) => k.choice(ctx, &["jellybean", "cartpole"]),
+        None => {
+            missing(ctx, node, "kind", "jellybean or cartpole");
+            None
+        }
+    };
+    let world = match kind.as_deref() {
+        Some("jellybean") => {
+            let mut c = JellyBeanConfig::default();
+            let mut range = c.vision_range as u64;
+            m.u64_into(ctx, "vision_range", &mut range, 1);
+            c.vision_range = range.min(u32::MAX as u64) as u32;
+            m.f64_into(ctx, "banana_probability", &mut c.banana_probability, Range::Probability);
+            m.f64_into(ctx, "onion_probability", &mut c.onion_probability, Range::Probability);
+            match c.validate() {
+                Ok(()) => Some(WorldConfig::JellyBean(c)),
+                Err(e) => {
+                    ctx.problem(node, e.to_string());
+                    None
+                }
+            }
+        }
+        Some("cartpole") => {
+            let mut p = CartPoleParams::default();
+            m.f64_into(ctx, "gravity", &mut p.gravity, Range::Any);
+            m.f64_into(ctx, "cart_mass", &mut p.cart_mass, Range::Positive);
+            m.f64_into(ctx, "pole_mass", &mut p.pole_mass, Range::Positive);
+            m.f64_into(ctx, "pole_half_length", &mut p.pole_half_length, Range::Positive);
+            m.f64_into(ctx, "force_mag", &mut p.force_mag, Range::Any);
+            m.f64_into(ctx, "tau", &mut p.tau, Range::Positive);
+            m.f64_into(ctx, "x_limit", &mut p.x_limit, Range::Positive);
+            Some(WorldConfig::CartPole(p))
+        }
+        _ => {
+            // The kind is unreadable: its other keys cannot be judged.
+            m.allow(&["vision_range", "banana_probability", "onion_probability", "gravity", "cart_mass", "pole_mass", "pole_half_length", "force_mag", "tau", "x_limit"]);
+            None
+        }
+    };
+    m.finish(ctx);
+    world
+}
+
+fn read_shifts(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<Vec<ScheduledShift>> {
+    let items = node.seq(ctx)?;
+    let mut shifts: Vec<ScheduledShift> = Vec::new();
+    let mut ok = true;
+    for item in &items {
+        match read_shift(item, ctx, world) {
+            Some(s) if shifts.iter().any(|o| o.name == s.name) => {
+                ctx.problem(item, format!("a second shift is named {:?}: expected unique names (set name: on one)", s.name));
+                ok = false;
+            }
+            Some(s) => shifts.push(s),
+            None => ok = false,
+        }
+    }
+    ok.then_some(shifts)
+}
+
+fn read_shift(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<ScheduledShift> {
+    let mut m = node.map(ctx)?;
+    let name = m.take("name").and_then(|n| n.str(ctx));
+    let kind_name = match m.take("kind") {
+        Some(k) => k.choice(ctx, &ShiftKind::NAMES),
+        None => {
+            missing(ctx, node, "kind", &ShiftKind::NAMES.join(", "));
+            None
+        }
+    };
+    let kind = match kind_name.as_deref() {
+        Some("reward_inversion") => Some(ShiftKind::RewardInversion),
+        Some("colour_swap") => Some(ShiftKind::ColourSwap),
+        Some("gw_swap") => Some(ShiftKind::GreenWhiteSwap),
+        Some("rotation") => match m.take("degrees") {
+            Some(d) => d.i64(ctx).and_then(|deg| match ShiftKind::rotation(deg) {
+                Ok(k) => Some(k),
+                Err(e) => {
+                    ctx.problem(&d, e.to_string());
+                    None
+                }
+            }),
+            None => {
+                missing(ctx, node, "degrees", "a multiple of 90 (the paper's presets use 180)");
+                None
+            }
+        },
+        Some("cartpole_params") => {
+            let mut targets = CartPoleTargets::default();
+            let read = |key: &'static str, m: &mut Map<'_>, ctx: &mut Ctx| {
+                let mut v = f64::NAN;
+                m.f64_into(ctx, key, &mut v, Range::Any);
+                (!v.is_nan()).then_some(v)
+            };
+            targets.cart_mass = read("cart_mass", &mut m, ctx);
+            targets.pole_half_length = read("pole_half_length", &mut m, ctx);
+            targets.force_mag = read("force_mag", &mut m, ctx);
+            match ShiftKind::cartpole_params(targets) {
+                Ok(k) => Some(k),
+                Err(e) => {
+                    ctx.problem(node, e.to_string());
+                    None
+                }
+            }
+        }
+        _ => {
+            m.allow(&["degrees", "cart_mass", "pole_half_length", "force_mag"]);
+            None
+        }
+    };
+    let schedule = match m.take("schedule") {
+        Some(s) => read_schedule(&s, ctx),
+        None => {
+            missing(ctx, node, "schedule", "a mapping such as {kind: toggle, period: 500000}");
+            None
+        }
+    };
+    m.finish(ctx);
+    let kind = kind?;
+    let shift = ScheduledShift { name: name.unwrap_or_else(|| kind.name().to_string()), kind, schedule: schedule? };
+    if let Err(e) = shift.validate(world) {
+        ctx.problem(node, e.to_string());
+        return None;
+    }
+    Some(shift)
+}
+
+fn read_schedule(node: &Node<'_>, ctx: &mut Ctx) -> Option<Schedule> {
+    let mut m = node.map(ctx)?;
+    let kind = match m.take("kind") {
+        Some(k) => k.choice(ctx, &Schedule::NAMES),
+        None => {
+            missing(ctx, node, "kind", &Schedule::NAMES.join(", "));
+            None
+        }
+    };
+    let required = |key: &'static str, min: u64, m: &mut Map<'_>, ctx: &mut Ctx| {
+        if !m.has(key) {
+            missing(ctx, node, key, &format!("a whole number of steps >= {min}"));
+            m.take(key);
+            return None;
+        }
+        let mut v = u64::MAX;
+        m.u64_into(ctx, key, &mut v, min);
+        (v != u64::MAX).then_some(v)
+    };
+    let schedule = match kind.as_deref() {
+        Some("toggle") => required("period", 1, &mut m, ctx).map(|period| Schedule::Toggle { period }),
+        Some("gradual") => required("period", 1, &mut m, ctx).map(|period| Schedule::Gradual { period }),
+        Some("sawtooth") => required("period", 1, &mut m, ctx).map(|period| Schedule::Sawtooth { period }),
+        Some("once") => required("at", 0, &mut m, ctx).map(|at| Schedule::Once { at }),
+        Some("window") => {
+            let start = required("start", 0, &mut m, ctx);
+            let end = required("end", 0, &mut m, ctx);
+            match (start, end) {
+                (Some(start), Some(end)) => {
+                    let s = Schedule::Window { start, end };
+                    match s.validate() {
+                        Ok(()) => Some(s),
+                        Err(e) => {
+                            ctx.problem(node, e.to_string());
+                            None
+                        }
+                    }
+                }
+                _ => None,
+            }
+        }
+        _ => {
+            m.allow(&["period", "at", "start", "end"]);
+            None
+        }
+    };
+    m.finish(ctx);
+    schedule
+}
+
+fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
+    let seeds: Vec<u64> = if node.is_str() {
+        // "1..5": an inclusive range, as `lifelong sweep --seeds 1..5` takes.
+        let text = node.str(ctx)?;
+        let parsed = text.split_once("..").and_then(|(a, b)| Some((a.trim().parse::<u64>().ok()?, b.trim().parse::<u64>().ok()?)));
+        match parsed {
+            Some((a, b)) if a <= b && b - a < 10_000 => (a..=b).collect(),
+            _ => {
+                ctx.problem(node, format!("found {text:?}: expected a list of seeds or an inclusive range such as \"1..5\""));
+                return None;
+            }
+        }
+    } else {
+        let items = node.seq(ctx)?;
+        let values: Vec<Option<u64>> = items.iter().map(|n| n.u64(ctx)).collect();
+        values.into_iter().collect::<Option<Vec<_>>>()?
+    };
+    if seeds.is_empty() {
+        ctx.problem(node, "found an empty list: expected at least one seed");
+        return None;
+    }
+    let mut sorted = seeds.clone();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        ctx.problem(node, format!("seed {} appears twice: expected distinct seeds", w[0]));
+        return None;
+    }
+    Some(seeds)
+}
+
+fn read_ros(node: &Node<'_>, ctx: &mut Ctx) -> RosConfig {
+    let mut ros = RosConfig::default();
+    let Some(mut m) = node.map(ctx) else { return ros };
+    if let Some(d) = m.take("domain_id")
+        && let Some(v) = d.u64(ctx)
+    {
+        // DDS maps domain d to UDP ports 7400 + 250 d and up; 232 is the last that fits.
+        if v <= 232 {
+            ros.domain_id = Some(v as u32);
+        } else {
+            ctx.problem(&d, format!("found {v}: expected a domain id from 0 to 232 (0 to 101 avoids ephemeral ports)"));
+        }
+    }
+    if let Some(n) = m.take("namespace")
+        && let Some(ns) = n.str(ctx)
+    {
+        let valid = ns.starts_with('/')
+            && !ns.ends_with('/')
+            && ns[1..].split('/').all(|part| {
+                !part.is_empty()
+                    && !part.starts_with(|c: char| c.is_ascii_digit())
+                    && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            });
+        if valid {
+            ros.namespace = Some(ns);
+        } else {
+            ctx.problem(&n, format!("found {ns:?}: expected an absolute ROS namespace such as /lifelong/run1 (letters, digits, _, parts not starting with a digit)"));
+        }
+    }
+    if let Some(n) = m.take("networks")
+        && let Some(items) = n.seq(ctx)
+    {
+        let mut networks = Vec::new();
+        for item in &items {
+            if let Some(text) = item.str(ctx) {
+                match text.parse::<Ipv4Addr>() {
+                    Ok(ip) => networks.push(ip),
+                    Err(_) => ctx.problem(item, format!("found {text:?}: expected an IPv4 address of an interface, such as 127.0.0.1")),
+                }
+            }
+        }
+        if networks.is_empty() && items.is_empty() {
+            ctx.problem(&n, "found an empty list: expected at least one interface address (127.0.0.1 keeps DDS on this machine)");
+        } else if !networks.is_empty() {
+            ros.networks = networks;
+        }
+    }
+    m.finish(ctx);
+    ros
+}
+
+fn read_algorithm(node: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
+    if node.is_str() {
+        let name = node.str(ctx)?;
+        return preset_layer(&name, node, ctx).inspect(|a| algorithm::check(&a.config, node, ctx));
+    }
+    let mut m = node.map(ctx)?;
+    let mut algorithm = if let Some(p) = m.take("preset") {
+        let name = p.str(ctx)?;
+        preset_layer(&name, &p, ctx)
+    } else {
+        match m.take("kind") {
+            None => {
+                missing(ctx, node, "kind", "ppo, dqn or random (or preset: NAME)");
+                None
+            }
+            Some(k) => k.choice(ctx, &ALGORITHM_KINDS).map(|kind| Algorithm { label: kind.clone(), config: new_kind(&kind) }),
+        }
+    };
+    if let Some(a) = &mut algorithm {
+        if let Some(k) = m.take("kind")
+            && let Some(kind) = k.choice(ctx, &ALGORITHM_KINDS)
+            && kind != a.config.kind()
+        {
+            ctx.problem(&k, format!("found {kind:?}, but the preset is a {} config: expected {:?} or no kind", a.config.kind(), a.config.kind()));
+        }
+        apply_layer(a, &mut m, ctx);
+    }
+    m.allow(&["kind"]);
+    m.finish(ctx);
+    let algorithm = algorithm?;
+    algorithm::check(&algorithm.config, node, ctx);
+    Some(algorithm)
+}
+
+fn new_kind(kind: &str) -> AlgorithmConfig {
+    match kind {
+        "ppo" => AlgorithmConfig::Ppo(PpoConfig::default()),
+        "dqn" => AlgorithmConfig::Dqn(DqnConfig::default()),
+        _ => AlgorithmConfig::Random,
+    }
+}
+
+fn apply_layer(a: &mut Algorithm, m: &mut Map<'_>, ctx: &mut Ctx) {
+    if let Some(l) = m.take("label")
+        && let Some(label) = l.str(ctx)
+    {
+        a.label = label;
+    }
+    algorithm::apply(&mut a.config, m, ctx);
+}
+
+/// The algorithm preset `name` (from `launch_configs/algorithms/`); problems inside it are
+/// reported against the preset's file, an unknown name at `at`. Checks between fields are the
+/// caller's, after any overrides.
+fn preset_layer(name: &str, at: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
+    let Some(text) = presets::algorithm(name) else {
+        let names: Vec<&str> = presets::ALGORITHMS.iter().map(|(n, _)| *n).collect();
+        let hint = crate::yaml::suggestion(name, names.iter().copied());
+        ctx.problem(at, format!("no algorithm preset is named {name:?}{hint}: expected one of {}", names.join(", ")));
+        return None;
+    };
+    let mut preset_ctx = Ctx::new(format!("launch_configs/algorithms/{name}.yaml"));
+    let algorithm = parse_document(text, &mut preset_ctx).and_then(|doc| {
+        let node = root(&doc);
+        let mut m = node.map(&mut preset_ctx)?;
+        let kind = match m.take("kind") {
+            Some(k) => k.choice(&mut preset_ctx, &ALGORITHM_KINDS),
+            None => {
+                missing(&mut preset_ctx, &node, "kind", "ppo, dqn or random");
+                None
+            }
+        };
+        let mut a = kind.map(|k| Algorithm { label: name.to_string(), config: new_kind(&k) });
+        if let Some(a) = &mut a {
+            apply_layer(a, &mut m, &mut preset_ctx);
+            m.allow(&["description"]);
+        }
+        m.finish(&mut preset_ctx);
+        a
+    });
+    ctx.absorb(preset_ctx);
+    algorithm
+}
