@@ -1,4 +1,4 @@
-description: The altered dynamics of cartpole_inverted_dynamics without shifts: the stationary reference that shows they are learnable.
+description: "The altered dynamics of cartpole_inverted_dynamics without shifts: the stationary reference that shows they are learnable."
 world:
   kind: cartpole
   cart_mass: 2.0

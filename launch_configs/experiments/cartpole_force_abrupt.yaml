@@ -1,4 +1,4 @@
-description: The force switches between 20 and 5 every 1e6 steps (paper appendix).
+description: "The force switches between 20 and 5 every 1e6 steps (paper appendix)."
 world:
   kind: cartpole
   force_mag: 20.0

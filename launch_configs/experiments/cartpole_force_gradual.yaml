@@ -1,4 +1,4 @@
-description: The force falls from 20 to 5 over 1e6 steps and rises back over the next 1e6 (as the paper describes).
+description: "The force falls from 20 to 5 over 1e6 steps and rises back over the next 1e6 (as the paper describes)."
 world:
   kind: cartpole
   force_mag: 20.0

@@ -1,4 +1,4 @@
-description: The force falls from 20 to 5 over 1e6 steps, then jumps back: what the reference code does (a bug kept for comparison).
+description: "The force falls from 20 to 5 over 1e6 steps, then jumps back: what the reference code does (a bug kept for comparison)."
 world:
   kind: cartpole
   force_mag: 20.0

@@ -1,4 +1,4 @@
-description: Every other 5e5-step interval the cart weighs 2 kg, the pole is twice as long and the force is inverted; the shift that breaks PPO.
+description: "Every other 5e5-step interval the cart weighs 2 kg, the pole is twice as long and the force is inverted; the shift that breaks PPO."
 world:
   kind: cartpole
 shifts:

@@ -1,4 +1,4 @@
-description: Lifelong CartPole with gym's default physics, no shifts.
+description: "Lifelong CartPole with gym's default physics, no shifts."
 world:
   kind: cartpole
 algorithm: ppo

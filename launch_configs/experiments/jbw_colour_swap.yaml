@@ -1,4 +1,4 @@
-description: Colours are remapped by quadrant on every other 5e5-step interval; the paper's headline experiment.
+description: "Colours are remapped by quadrant on every other 5e5-step interval; the paper's headline experiment."
 world:
   kind: jellybean
 shifts:

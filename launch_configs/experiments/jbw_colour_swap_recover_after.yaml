@@ -1,4 +1,4 @@
-description: Colours are swapped once at step 1e6 and stay swapped.
+description: "Colours are swapped once at step 1e6 and stay swapped."
 world:
   kind: jellybean
 shifts:

@@ -1,4 +1,4 @@
-description: Empty and green cells swap colours on every other 5e5-step interval.
+description: "Empty and green cells swap colours on every other 5e5-step interval."
 world:
   kind: jellybean
 shifts:

@@ -1,4 +1,4 @@
-description: GW-Swap and a 180-degree rotation together, every other 5e5-step interval.
+description: "GW-Swap and a 180-degree rotation together, every other 5e5-step interval."
 world:
   kind: jellybean
 shifts:

@@ -1,4 +1,4 @@
-description: Rewards of bananas and onions swap sign every 1e6 steps (SPEC section 2).
+description: "Rewards of bananas and onions swap sign every 1e6 steps (SPEC section 2)."
 world:
   kind: jellybean
 shifts:

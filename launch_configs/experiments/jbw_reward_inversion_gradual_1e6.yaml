@@ -1,4 +1,4 @@
-description: Item rewards follow a triangle wave, +1 to -1 over 1e6 steps and back (SPEC section 2).
+description: "Item rewards follow a triangle wave, +1 to -1 over 1e6 steps and back (SPEC section 2)."
 world:
   kind: jellybean
 shifts:

@@ -1,4 +1,4 @@
-description: Reward inversion every 1e6 steps stacked on GW-Swap and rotation every 5e5.
+description: "Reward inversion every 1e6 steps stacked on GW-Swap and rotation every 5e5."
 world:
   kind: jellybean
 shifts:

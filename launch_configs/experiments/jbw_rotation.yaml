@@ -1,4 +1,4 @@
-description: The view is rotated by 180 degrees on every other 5e5-step interval, as the reference code does (the paper text says 90).
+description: "The view is rotated by 180 degrees on every other 5e5-step interval, as the reference code does (the paper text says 90)."
 world:
   kind: jellybean
 shifts:

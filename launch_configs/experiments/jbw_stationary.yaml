@@ -1,4 +1,4 @@
-description: JellyBean-Base without shifts, the stationary reference of every JellyBean figure.
+description: "JellyBean-Base without shifts, the stationary reference of every JellyBean figure."
 world:
   kind: jellybean
 algorithm: ppo

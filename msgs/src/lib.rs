@@ -194,7 +194,10 @@ impl Time {
     /// The simulation time of an environment step: one step is one second of sim time, so ROS
     /// tools that plot against time show steps directly. Saturates at `i32::MAX` steps.
     pub fn from_step(step: u64) -> Self {
-        Time { sec: i32::try_from(step).unwrap_or(i32::MAX), nanosec: 0 }
+        Time {
+            sec: i32::try_from(step).unwrap_or(i32::MAX),
+            nanosec: 0,
+        }
     }
 }
 
@@ -242,7 +245,10 @@ impl ShiftSpec {
     }
     /// A rotation by `degrees`.
     pub fn rotation(degrees: i32) -> Self {
-        ShiftSpec { rotation_degrees: degrees, ..Self::of_kind(Self::KIND_ROTATION) }
+        ShiftSpec {
+            rotation_degrees: degrees,
+            ..Self::of_kind(Self::KIND_ROTATION)
+        }
     }
     /// The quadrant colour swap.
     pub fn colour_swap() -> Self {

@@ -6,8 +6,15 @@ use std::path::Path;
 
 #[derive(Debug, PartialEq)]
 enum Line {
-    Field { ros_type: String, name: String },
-    Constant { ros_type: String, name: String, value: String },
+    Field {
+        ros_type: String,
+        name: String,
+    },
+    Constant {
+        ros_type: String,
+        name: String,
+        value: String,
+    },
 }
 
 /// Parses the subset of the rosidl `.msg` grammar this package uses: comments, constants
@@ -24,10 +31,17 @@ fn parse_msg(text: &str) -> Vec<Line> {
         let rest = rest.trim();
         if let Some((name, value)) = rest.split_once('=') {
             let value = value.trim().trim_matches('"').to_string();
-            lines.push(Line::Constant { ros_type: ros_type.into(), name: name.trim().into(), value });
+            lines.push(Line::Constant {
+                ros_type: ros_type.into(),
+                name: name.trim().into(),
+                value,
+            });
         } else {
             let name = rest.split_whitespace().next().unwrap();
-            lines.push(Line::Field { ros_type: ros_type.into(), name: name.into() });
+            lines.push(Line::Field {
+                ros_type: ros_type.into(),
+                name: name.into(),
+            });
         }
     }
     lines
@@ -35,7 +49,9 @@ fn parse_msg(text: &str) -> Vec<Line> {
 
 fn check<M: RosMessage>() {
     assert_eq!(M::PACKAGE, "lifelong_msgs");
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("msg").join(format!("{}.msg", M::NAME));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("msg")
+        .join(format!("{}.msg", M::NAME));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let parsed = parse_msg(&text);
     let fields: Vec<_> = parsed
@@ -45,15 +61,25 @@ fn check<M: RosMessage>() {
             _ => None,
         })
         .collect();
-    let rust_fields: Vec<_> =
-        M::fields().into_iter().map(|f| (f.name.to_string(), f.ros_type)).collect();
-    assert_eq!(fields, rust_fields, "fields of {} differ from {}", M::NAME, path.display());
+    let rust_fields: Vec<_> = M::fields()
+        .into_iter()
+        .map(|f| (f.name.to_string(), f.ros_type))
+        .collect();
+    assert_eq!(
+        fields,
+        rust_fields,
+        "fields of {} differ from {}",
+        M::NAME,
+        path.display()
+    );
     let constants: Vec<_> = parsed
         .iter()
         .filter_map(|l| match l {
-            Line::Constant { ros_type, name, value } => {
-                Some((name.clone(), ros_type.clone(), value.clone()))
-            }
+            Line::Constant {
+                ros_type,
+                name,
+                value,
+            } => Some((name.clone(), ros_type.clone(), value.clone())),
             _ => None,
         })
         .collect();
@@ -86,14 +112,26 @@ fn every_msg_file_has_a_rust_type_and_a_cmake_entry() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files: Vec<String> = std::fs::read_dir(dir.join("msg"))
         .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().trim_end_matches(".msg").to_string())
+        .map(|e| {
+            e.unwrap()
+                .file_name()
+                .to_string_lossy()
+                .trim_end_matches(".msg")
+                .to_string()
+        })
         .collect();
     files.sort();
     names.sort();
-    assert_eq!(files, names, "msg/ and for_each_message! list different messages");
+    assert_eq!(
+        files, names,
+        "msg/ and for_each_message! list different messages"
+    );
     let cmake = std::fs::read_to_string(dir.join("CMakeLists.txt")).unwrap();
     for name in &names {
-        assert!(cmake.contains(&format!("\"msg/{name}.msg\"")), "CMakeLists.txt lacks msg/{name}.msg");
+        assert!(
+            cmake.contains(&format!("\"msg/{name}.msg\"")),
+            "CMakeLists.txt lacks msg/{name}.msg"
+        );
     }
 }
 
@@ -103,9 +141,18 @@ fn builtin_time_matches_ros() {
     assert_eq!(
         Time::fields(),
         vec![
-            FieldDesc { name: "sec", ros_type: "int32".into() },
-            FieldDesc { name: "nanosec", ros_type: "uint32".into() }
+            FieldDesc {
+                name: "sec",
+                ros_type: "int32".into()
+            },
+            FieldDesc {
+                name: "nanosec",
+                ros_type: "uint32".into()
+            }
         ]
     );
-    assert_eq!(<Time as RosType>::ros_type("lifelong_msgs"), "builtin_interfaces/Time");
+    assert_eq!(
+        <Time as RosType>::ros_type("lifelong_msgs"),
+        "builtin_interfaces/Time"
+    );
 }

@@ -98,7 +98,10 @@ pub struct LstmConfig {
 
 impl Default for LstmConfig {
     fn default() -> Self {
-        LstmConfig { hidden_size: 256, sequence_length: 8 }
+        LstmConfig {
+            hidden_size: 256,
+            sequence_length: 8,
+        }
     }
 }
 
@@ -251,7 +254,10 @@ pub struct PrioritizedReplayConfig {
 
 impl Default for PrioritizedReplayConfig {
     fn default() -> Self {
-        PrioritizedReplayConfig { alpha: 0.6, beta: 0.0 }
+        PrioritizedReplayConfig {
+            alpha: 0.6,
+            beta: 0.0,
+        }
     }
 }
 
@@ -306,12 +312,27 @@ fn apply_ppo(c: &mut PpoConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
 
 fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     use CuriosityMethod::*;
-    m.choice_into(ctx, "method", &mut c.method, &[("icm", Icm), ("rnd", Rnd), ("ride", Ride), ("noveld", Noveld)]);
+    m.choice_into(
+        ctx,
+        "method",
+        &mut c.method,
+        &[
+            ("icm", Icm),
+            ("rnd", Rnd),
+            ("ride", Ride),
+            ("noveld", Noveld),
+        ],
+    );
     m.f64_into(ctx, "alpha", &mut c.alpha, Range::Probability);
     m.f64_into(ctx, "beta", &mut c.beta, Range::Probability);
     m.f64_into(ctx, "scale_s", &mut c.scale_s, Range::Positive);
     m.f64_into(ctx, "scale_r", &mut c.scale_r, Range::Positive);
-    m.f64_into(ctx, "forward_loss_weight", &mut c.forward_loss_weight, Range::Probability);
+    m.f64_into(
+        ctx,
+        "forward_loss_weight",
+        &mut c.forward_loss_weight,
+        Range::Probability,
+    );
     m.bool_into(ctx, "auto_balance", &mut c.auto_balance);
 }
 
@@ -324,29 +345,56 @@ fn apply_dqn(c: &mut DqnConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     m.f64_into(ctx, "gamma", &mut c.gamma, Range::UnitOpenClosed);
     m.u64_into(ctx, "train_freq", &mut c.train_freq, 1);
     m.u64_into(ctx, "gradient_steps", &mut c.gradient_steps, 1);
-    m.u64_into(ctx, "target_update_interval", &mut c.target_update_interval, 1);
-    m.f64_into(ctx, "exploration_fraction", &mut c.exploration_fraction, Range::Probability);
-    m.f64_into(ctx, "exploration_initial_eps", &mut c.exploration_initial_eps, Range::Probability);
-    m.f64_into(ctx, "exploration_final_eps", &mut c.exploration_final_eps, Range::Probability);
+    m.u64_into(
+        ctx,
+        "target_update_interval",
+        &mut c.target_update_interval,
+        1,
+    );
+    m.f64_into(
+        ctx,
+        "exploration_fraction",
+        &mut c.exploration_fraction,
+        Range::Probability,
+    );
+    m.f64_into(
+        ctx,
+        "exploration_initial_eps",
+        &mut c.exploration_initial_eps,
+        Range::Probability,
+    );
+    m.f64_into(
+        ctx,
+        "exploration_final_eps",
+        &mut c.exploration_final_eps,
+        Range::Probability,
+    );
     m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, Range::Positive);
     m.f64_into(ctx, "adam_eps", &mut c.adam_eps, Range::Positive);
     m.choice_into(
         ctx,
         "exploration",
         &mut c.exploration,
-        &[("linear", Exploration::Linear), ("informed", Exploration::Informed)],
+        &[
+            ("linear", Exploration::Linear),
+            ("informed", Exploration::Informed),
+        ],
     );
     m.choice_into(
         ctx,
         "action_selection",
         &mut c.action_selection,
-        &[("epsilon_greedy", ActionSelection::EpsilonGreedy), ("softmax", ActionSelection::Softmax)],
+        &[
+            ("epsilon_greedy", ActionSelection::EpsilonGreedy),
+            ("softmax", ActionSelection::Softmax),
+        ],
     );
     if let Some(node) = m.take("prioritized_replay") {
-        c.prioritized_replay = optional_section(&node, ctx, c.prioritized_replay.take(), |p, m, ctx| {
-            m.f64_into(ctx, "alpha", &mut p.alpha, Range::NonNegative);
-            m.f64_into(ctx, "beta", &mut p.beta, Range::Probability);
-        });
+        c.prioritized_replay =
+            optional_section(&node, ctx, c.prioritized_replay.take(), |p, m, ctx| {
+                m.f64_into(ctx, "alpha", &mut p.alpha, Range::NonNegative);
+                m.f64_into(ctx, "beta", &mut p.beta, Range::Probability);
+            });
     }
     if let Some(node) = m.take("soft_q") {
         c.soft_q = optional_section(&node, ctx, c.soft_q.take(), |s, m, ctx| {
@@ -389,7 +437,10 @@ pub(crate) fn check(config: &AlgorithmConfig, at: &Node<'_>, ctx: &mut Ctx) {
             if c.batch_size > c.n_steps {
                 ctx.problem(
                     at,
-                    format!("batch_size {} is larger than n_steps {}: expected batch_size <= n_steps", c.batch_size, c.n_steps),
+                    format!(
+                        "batch_size {} is larger than n_steps {}: expected batch_size <= n_steps",
+                        c.batch_size, c.n_steps
+                    ),
                 );
             }
             if c.normalize_advantage && c.batch_size < 2 {

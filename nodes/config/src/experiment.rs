@@ -34,12 +34,19 @@ pub enum TransportMode {
 }
 
 impl TransportMode {
-    const TABLE: [(&'static str, TransportMode); 3] =
-        [("shm", TransportMode::Shm), ("dds", TransportMode::Dds), ("in_process", TransportMode::InProcess)];
+    const TABLE: [(&'static str, TransportMode); 3] = [
+        ("shm", TransportMode::Shm),
+        ("dds", TransportMode::Dds),
+        ("in_process", TransportMode::InProcess),
+    ];
 
     /// The mode's name in configs.
     pub fn name(self) -> &'static str {
-        Self::TABLE.iter().find(|(_, m)| *m == self).expect("every mode is in the table").0
+        Self::TABLE
+            .iter()
+            .find(|(_, m)| *m == self)
+            .expect("every mode is in the table")
+            .0
     }
 }
 
@@ -56,7 +63,11 @@ pub struct RosConfig {
 
 impl Default for RosConfig {
     fn default() -> Self {
-        RosConfig { domain_id: None, namespace: None, networks: vec![Ipv4Addr::LOCALHOST] }
+        RosConfig {
+            domain_id: None,
+            namespace: None,
+            networks: vec![Ipv4Addr::LOCALHOST],
+        }
     }
 }
 
@@ -92,7 +103,8 @@ pub struct ExperimentConfig {
 impl ExperimentConfig {
     /// The run's shift plan (valid by construction: the loader checked it).
     pub fn plan(&self) -> ShiftPlan {
-        ShiftPlan::new(self.world.kind(), self.shifts.clone()).expect("shifts were checked at load time")
+        ShiftPlan::new(self.world.kind(), self.shifts.clone())
+            .expect("shifts were checked at load time")
     }
 
     /// The resolved config as JSON, which is also YAML: loading it gives this config back.
@@ -115,7 +127,8 @@ impl ExperimentConfig {
                 "x_limit": p.x_limit,
             }),
         };
-        let mut algorithm = serde_json::to_value(&self.algorithm.config).expect("configs serialise");
+        let mut algorithm =
+            serde_json::to_value(&self.algorithm.config).expect("configs serialise");
         algorithm["label"] = json!(self.algorithm.label);
         let mut ros = json!({ "networks": self.ros.networks.iter().map(|n| n.to_string()).collect::<Vec<_>>() });
         if let Some(d) = self.ros.domain_id {
@@ -146,7 +159,11 @@ fn shift_to_json(s: &ScheduledShift) -> Value {
     match s.kind {
         ShiftKind::Rotation { quarter_turns } => v["degrees"] = json!(quarter_turns as i64 * 90),
         ShiftKind::CartPoleParams(t) => {
-            for (key, value) in [("cart_mass", t.cart_mass), ("pole_half_length", t.pole_half_length), ("force_mag", t.force_mag)] {
+            for (key, value) in [
+                ("cart_mass", t.cart_mass),
+                ("pole_half_length", t.pole_half_length),
+                ("force_mag", t.force_mag),
+            ] {
                 if let Some(value) = value {
                     v[key] = json!(value);
                 }
@@ -155,7 +172,9 @@ fn shift_to_json(s: &ScheduledShift) -> Value {
         _ => {}
     }
     v["schedule"] = match s.schedule {
-        Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period } => {
+        Schedule::Toggle { period }
+        | Schedule::Gradual { period }
+        | Schedule::Sawtooth { period } => {
             json!({ "kind": s.schedule.name(), "period": period })
         }
         Schedule::Once { at } => json!({ "kind": "once", "at": at }),
@@ -191,16 +210,28 @@ pub struct Overrides {
 
 /// Loads and checks the experiment in `path`.
 pub fn load_file(path: &Path, overrides: &Overrides) -> Result<ExperimentConfig, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     load_str(&text, &path.display().to_string(), &stem, overrides)
 }
 
 /// Loads and checks an experiment from YAML text. `file` names it in problems; `default_name`
 /// is the name when the text gives none.
-pub fn load_str(text: &str, file: &str, default_name: &str, overrides: &Overrides) -> Result<ExperimentConfig, ConfigError> {
+pub fn load_str(
+    text: &str,
+    file: &str,
+    default_name: &str,
+    overrides: &Overrides,
+) -> Result<ExperimentConfig, ConfigError> {
     let mut ctx = Ctx::new(file);
-    let config = parse_document(text, &mut ctx).and_then(|doc| read_experiment(&root(&doc), &mut ctx, default_name, overrides));
+    let config = parse_document(text, &mut ctx)
+        .and_then(|doc| read_experiment(&root(&doc), &mut ctx, default_name, overrides));
     let problems = ctx.into_problems();
     match config {
         Some(config) if problems.is_empty() => Ok(config),
@@ -212,15 +243,31 @@ fn missing(ctx: &mut Ctx, at: &Node<'_>, key: &str, expected: &str) {
     ctx.problem(at, format!("missing key {key:?}: expected {expected}"));
 }
 
-fn read_experiment(node: &Node<'_>, ctx: &mut Ctx, default_name: &str, overrides: &Overrides) -> Option<ExperimentConfig> {
+fn read_experiment(
+    node: &Node<'_>,
+    ctx: &mut Ctx,
+    default_name: &str,
+    overrides: &Overrides,
+) -> Option<ExperimentConfig> {
     let mut m = node.map(ctx)?;
-    let name = m.take("name").and_then(|n| n.str(ctx)).unwrap_or_else(|| default_name.to_string());
-    let description = m.take("description").and_then(|n| n.str(ctx)).unwrap_or_default();
+    let name = m
+        .take("name")
+        .and_then(|n| n.str(ctx))
+        .unwrap_or_else(|| default_name.to_string());
+    let description = m
+        .take("description")
+        .and_then(|n| n.str(ctx))
+        .unwrap_or_default();
 
     let world = match m.take("world") {
         Some(n) => read_world(&n, ctx),
         None => {
-            missing(ctx, node, "world", "a mapping with kind: jellybean or kind: cartpole");
+            missing(
+                ctx,
+                node,
+                "world",
+                "a mapping with kind: jellybean or kind: cartpole",
+            );
             None
         }
     };
@@ -238,7 +285,12 @@ fn read_experiment(node: &Node<'_>, ctx: &mut Ctx, default_name: &str, overrides
         }
         (None, Some(n)) => read_algorithm(n, ctx),
         (None, None) => {
-            missing(ctx, node, "algorithm", "a preset name such as ppo, or a mapping with kind: ppo, dqn or random");
+            missing(
+                ctx,
+                node,
+                "algorithm",
+                "a preset name such as ppo, or a mapping with kind: ppo, dqn or random",
+            );
             None
         }
     };
@@ -253,7 +305,11 @@ fn read_experiment(node: &Node<'_>, ctx: &mut Ctx, default_name: &str, overrides
     m.u64_into(ctx, "soft_horizon", &mut soft_horizon, 1);
     let mut metrics_interval = 1000;
     m.u64_into(ctx, "metrics_interval", &mut metrics_interval, 1);
-    let output_dir = m.take("output_dir").and_then(|n| n.str(ctx)).unwrap_or_else(|| "runs".into()).into();
+    let output_dir = m
+        .take("output_dir")
+        .and_then(|n| n.str(ctx))
+        .unwrap_or_else(|| "runs".into())
+        .into();
 
     let mut transport = TransportMode::Shm;
     if let Some(n) = m.take("transport")
@@ -266,8 +322,16 @@ fn read_experiment(node: &Node<'_>, ctx: &mut Ctx, default_name: &str, overrides
     m.finish(ctx);
 
     let (world, shifts, algorithm) = (world?, shifts?, algorithm?);
-    if let AlgorithmConfig::Dqn(DqnConfig { exploration: Exploration::Informed, .. }) = &algorithm.config
-        && !shifts.iter().any(|s| matches!(s.schedule, Schedule::Toggle { .. } | Schedule::Gradual { .. }))
+    if let AlgorithmConfig::Dqn(DqnConfig {
+        exploration: Exploration::Informed,
+        ..
+    }) = &algorithm.config
+        && !shifts.iter().any(|s| {
+            matches!(
+                s.schedule,
+                Schedule::Toggle { .. } | Schedule::Gradual { .. }
+            )
+        })
     {
         let at = algorithm_node.unwrap_or_else(|| node.clone());
         ctx.problem(&at, "exploration is informed, which restarts epsilon at each shift of a periodic schedule: expected a shift with a toggle or gradual schedule");
@@ -303,8 +367,18 @@ fn read_world(node: &Node<'_>, ctx: &mut Ctx) -> Option<WorldConfig> {
             let mut range = c.vision_range as u64;
             m.u64_into(ctx, "vision_range", &mut range, 1);
             c.vision_range = range.min(u32::MAX as u64) as u32;
-            m.f64_into(ctx, "banana_probability", &mut c.banana_probability, Range::Probability);
-            m.f64_into(ctx, "onion_probability", &mut c.onion_probability, Range::Probability);
+            m.f64_into(
+                ctx,
+                "banana_probability",
+                &mut c.banana_probability,
+                Range::Probability,
+            );
+            m.f64_into(
+                ctx,
+                "onion_probability",
+                &mut c.onion_probability,
+                Range::Probability,
+            );
             match c.validate() {
                 Ok(()) => Some(WorldConfig::JellyBean(c)),
                 Err(e) => {
@@ -318,7 +392,12 @@ fn read_world(node: &Node<'_>, ctx: &mut Ctx) -> Option<WorldConfig> {
             m.f64_into(ctx, "gravity", &mut p.gravity, Range::Any);
             m.f64_into(ctx, "cart_mass", &mut p.cart_mass, Range::Positive);
             m.f64_into(ctx, "pole_mass", &mut p.pole_mass, Range::Positive);
-            m.f64_into(ctx, "pole_half_length", &mut p.pole_half_length, Range::Positive);
+            m.f64_into(
+                ctx,
+                "pole_half_length",
+                &mut p.pole_half_length,
+                Range::Positive,
+            );
             m.f64_into(ctx, "force_mag", &mut p.force_mag, Range::Any);
             m.f64_into(ctx, "tau", &mut p.tau, Range::Positive);
             m.f64_into(ctx, "x_limit", &mut p.x_limit, Range::Positive);
@@ -326,7 +405,18 @@ fn read_world(node: &Node<'_>, ctx: &mut Ctx) -> Option<WorldConfig> {
         }
         _ => {
             // The kind is unreadable: its other keys cannot be judged.
-            m.allow(&["vision_range", "banana_probability", "onion_probability", "gravity", "cart_mass", "pole_mass", "pole_half_length", "force_mag", "tau", "x_limit"]);
+            m.allow(&[
+                "vision_range",
+                "banana_probability",
+                "onion_probability",
+                "gravity",
+                "cart_mass",
+                "pole_mass",
+                "pole_half_length",
+                "force_mag",
+                "tau",
+                "x_limit",
+            ]);
             None
         }
     };
@@ -341,7 +431,13 @@ fn read_shifts(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<Vec<S
     for item in &items {
         match read_shift(item, ctx, world) {
             Some(s) if shifts.iter().any(|o| o.name == s.name) => {
-                ctx.problem(item, format!("a second shift is named {:?}: expected unique names (set name: on one)", s.name));
+                ctx.problem(
+                    item,
+                    format!(
+                        "a second shift is named {:?}: expected unique names (set name: on one)",
+                        s.name
+                    ),
+                );
                 ok = false;
             }
             Some(s) => shifts.push(s),
@@ -374,7 +470,12 @@ fn read_shift(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<Schedu
                 }
             }),
             None => {
-                missing(ctx, node, "degrees", "a multiple of 90 (the paper's presets use 180)");
+                missing(
+                    ctx,
+                    node,
+                    "degrees",
+                    "a multiple of 90 (the paper's presets use 180)",
+                );
                 None
             }
         },
@@ -404,13 +505,22 @@ fn read_shift(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<Schedu
     let schedule = match m.take("schedule") {
         Some(s) => read_schedule(&s, ctx),
         None => {
-            missing(ctx, node, "schedule", "a mapping such as {kind: toggle, period: 500000}");
+            missing(
+                ctx,
+                node,
+                "schedule",
+                "a mapping such as {kind: toggle, period: 500000}",
+            );
             None
         }
     };
     m.finish(ctx);
     let kind = kind?;
-    let shift = ScheduledShift { name: name.unwrap_or_else(|| kind.name().to_string()), kind, schedule: schedule? };
+    let shift = ScheduledShift {
+        name: name.unwrap_or_else(|| kind.name().to_string()),
+        kind,
+        schedule: schedule?,
+    };
     if let Err(e) = shift.validate(world) {
         ctx.problem(node, e.to_string());
         return None;
@@ -438,9 +548,15 @@ fn read_schedule(node: &Node<'_>, ctx: &mut Ctx) -> Option<Schedule> {
         (v != u64::MAX).then_some(v)
     };
     let schedule = match kind.as_deref() {
-        Some("toggle") => required("period", 1, &mut m, ctx).map(|period| Schedule::Toggle { period }),
-        Some("gradual") => required("period", 1, &mut m, ctx).map(|period| Schedule::Gradual { period }),
-        Some("sawtooth") => required("period", 1, &mut m, ctx).map(|period| Schedule::Sawtooth { period }),
+        Some("toggle") => {
+            required("period", 1, &mut m, ctx).map(|period| Schedule::Toggle { period })
+        }
+        Some("gradual") => {
+            required("period", 1, &mut m, ctx).map(|period| Schedule::Gradual { period })
+        }
+        Some("sawtooth") => {
+            required("period", 1, &mut m, ctx).map(|period| Schedule::Sawtooth { period })
+        }
         Some("once") => required("at", 0, &mut m, ctx).map(|at| Schedule::Once { at }),
         Some("window") => {
             let start = required("start", 0, &mut m, ctx);
@@ -472,7 +588,9 @@ fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
     let seeds: Vec<u64> = if node.is_str() {
         // "1..5": an inclusive range, as `lifelong sweep --seeds 1..5` takes.
         let text = node.str(ctx)?;
-        let parsed = text.split_once("..").and_then(|(a, b)| Some((a.trim().parse::<u64>().ok()?, b.trim().parse::<u64>().ok()?)));
+        let parsed = text.split_once("..").and_then(|(a, b)| {
+            Some((a.trim().parse::<u64>().ok()?, b.trim().parse::<u64>().ok()?))
+        });
         match parsed {
             Some((a, b)) if a <= b && b - a < 10_000 => (a..=b).collect(),
             _ => {
@@ -492,7 +610,10 @@ fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
     let mut sorted = seeds.clone();
     sorted.sort_unstable();
     if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
-        ctx.problem(node, format!("seed {} appears twice: expected distinct seeds", w[0]));
+        ctx.problem(
+            node,
+            format!("seed {} appears twice: expected distinct seeds", w[0]),
+        );
         return None;
     }
     Some(seeds)
@@ -500,7 +621,9 @@ fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
 
 fn read_ros(node: &Node<'_>, ctx: &mut Ctx) -> RosConfig {
     let mut ros = RosConfig::default();
-    let Some(mut m) = node.map(ctx) else { return ros };
+    let Some(mut m) = node.map(ctx) else {
+        return ros;
+    };
     if let Some(d) = m.take("domain_id")
         && let Some(v) = d.u64(ctx)
     {
@@ -564,7 +687,10 @@ fn read_algorithm(node: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
                 missing(ctx, node, "kind", "ppo, dqn or random (or preset: NAME)");
                 None
             }
-            Some(k) => k.choice(ctx, &ALGORITHM_KINDS).map(|kind| Algorithm { label: kind.clone(), config: new_kind(&kind) }),
+            Some(k) => k.choice(ctx, &ALGORITHM_KINDS).map(|kind| Algorithm {
+                label: kind.clone(),
+                config: new_kind(&kind),
+            }),
         }
     };
     if let Some(a) = &mut algorithm {
@@ -572,7 +698,14 @@ fn read_algorithm(node: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
             && let Some(kind) = k.choice(ctx, &ALGORITHM_KINDS)
             && kind != a.config.kind()
         {
-            ctx.problem(&k, format!("found {kind:?}, but the preset is a {} config: expected {:?} or no kind", a.config.kind(), a.config.kind()));
+            ctx.problem(
+                &k,
+                format!(
+                    "found {kind:?}, but the preset is a {} config: expected {:?} or no kind",
+                    a.config.kind(),
+                    a.config.kind()
+                ),
+            );
         }
         apply_layer(a, &mut m, ctx);
     }
@@ -607,7 +740,13 @@ fn preset_layer(name: &str, at: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
     let Some(text) = presets::algorithm(name) else {
         let names: Vec<&str> = presets::ALGORITHMS.iter().map(|(n, _)| *n).collect();
         let hint = crate::yaml::suggestion(name, names.iter().copied());
-        ctx.problem(at, format!("no algorithm preset is named {name:?}{hint}: expected one of {}", names.join(", ")));
+        ctx.problem(
+            at,
+            format!(
+                "no algorithm preset is named {name:?}{hint}: expected one of {}",
+                names.join(", ")
+            ),
+        );
         return None;
     };
     let mut preset_ctx = Ctx::new(format!("launch_configs/algorithms/{name}.yaml"));
@@ -621,7 +760,10 @@ fn preset_layer(name: &str, at: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
                 None
             }
         };
-        let mut a = kind.map(|k| Algorithm { label: name.to_string(), config: new_kind(&k) });
+        let mut a = kind.map(|k| Algorithm {
+            label: name.to_string(),
+            config: new_kind(&k),
+        });
         if let Some(a) = &mut a {
             apply_layer(a, &mut m, &mut preset_ctx);
             m.allow(&["description"]);

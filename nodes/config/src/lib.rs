@@ -30,5 +30,8 @@ pub mod presets;
 pub mod yaml;
 
 pub use algorithm::AlgorithmConfig;
-pub use experiment::{Algorithm, ConfigError, ExperimentConfig, Overrides, RosConfig, TransportMode, load_file, load_str};
+pub use experiment::{
+    Algorithm, ConfigError, ExperimentConfig, Overrides, RosConfig, TransportMode, load_file,
+    load_str,
+};
 pub use yaml::Problem;

@@ -61,5 +61,8 @@ pub fn algorithm(name: &str) -> Option<&'static str> {
 
 /// The text of experiment preset `name`.
 pub fn experiment(name: &str) -> Option<&'static str> {
-    EXPERIMENTS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+    EXPERIMENTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
 }

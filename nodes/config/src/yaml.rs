@@ -24,8 +24,16 @@ pub struct Problem {
 
 impl fmt::Display for Problem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let path = if self.path.is_empty() { "(document)" } else { &self.path };
-        write!(f, "{}:{}:{}: {}: {}", self.file, self.line, self.column, path, self.message)
+        let path = if self.path.is_empty() {
+            "(document)"
+        } else {
+            &self.path
+        };
+        write!(
+            f,
+            "{}:{}:{}: {}: {}",
+            self.file, self.line, self.column, path, self.message
+        )
     }
 }
 
@@ -39,7 +47,10 @@ pub struct Ctx {
 impl Ctx {
     /// A context for `file`.
     pub fn new(file: impl Into<String>) -> Self {
-        Ctx { file: file.into(), problems: Vec::new() }
+        Ctx {
+            file: file.into(),
+            problems: Vec::new(),
+        }
     }
 
     /// Records a problem at `node`.
@@ -80,7 +91,9 @@ pub fn parse_document(text: &str, ctx: &mut Ctx) -> Option<MarkedYaml<'static>> 
                     path: String::new(),
                     line: 1,
                     column: 1,
-                    message: "the file is empty: expected a mapping with name, world, algorithm, ...".into(),
+                    message:
+                        "the file is empty: expected a mapping with name, world, algorithm, ..."
+                            .into(),
                 });
                 None
             }
@@ -118,7 +131,10 @@ pub struct Node<'a> {
 
 /// The root of a document.
 pub fn root<'a>(yaml: &'a MarkedYaml<'a>) -> Node<'a> {
-    Node { yaml, path: String::new() }
+    Node {
+        yaml,
+        path: String::new(),
+    }
 }
 
 impl<'a> Node<'a> {
@@ -152,7 +168,10 @@ impl<'a> Node<'a> {
     }
 
     fn wrong(&self, ctx: &mut Ctx, expected: &str) {
-        ctx.problem(self, format!("found {}: expected {expected}", self.describe()));
+        ctx.problem(
+            self,
+            format!("found {}: expected {expected}", self.describe()),
+        );
     }
 
     /// A whole number >= 0. Floats with an exact integer value (`1e6`, `5.0e5`) count, since
@@ -180,7 +199,9 @@ impl<'a> Node<'a> {
     pub fn i64(&self, ctx: &mut Ctx) -> Option<i64> {
         match self.scalar() {
             Some(Scalar::Integer(i)) => Some(*i),
-            Some(Scalar::FloatingPoint(f)) if f.into_inner().fract() == 0.0 && f.into_inner().abs() < 9e18 => {
+            Some(Scalar::FloatingPoint(f))
+                if f.into_inner().fract() == 0.0 && f.into_inner().abs() < 9e18 =>
+            {
                 Some(f.into_inner() as i64)
             }
             _ => {
@@ -241,7 +262,14 @@ impl<'a> Node<'a> {
             Some(s)
         } else {
             let hint = suggestion(&s, choices.iter().copied());
-            ctx.problem(self, format!("found {:?}: expected one of {}{hint}", s, choices.join(", ")));
+            ctx.problem(
+                self,
+                format!(
+                    "found {:?}: expected one of {}{hint}",
+                    s,
+                    choices.join(", ")
+                ),
+            );
             None
         }
     }
@@ -253,7 +281,10 @@ impl<'a> Node<'a> {
                 items
                     .iter()
                     .enumerate()
-                    .map(|(i, y)| Node { yaml: y, path: format!("{}[{i}]", self.path) })
+                    .map(|(i, y)| Node {
+                        yaml: y,
+                        path: format!("{}[{i}]", self.path),
+                    })
                     .collect(),
             ),
             _ => {
@@ -273,17 +304,32 @@ impl<'a> Node<'a> {
         for (k, v) in entries {
             match &k.data {
                 YamlData::Value(Scalar::String(key)) => {
-                    let path = if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) };
+                    let path = if self.path.is_empty() {
+                        key.to_string()
+                    } else {
+                        format!("{}.{key}", self.path)
+                    };
                     out.push((key.to_string(), Node { yaml: v, path }, k));
                 }
                 _ => {
-                    let key = Node { yaml: k, path: self.path.clone() };
-                    ctx.problem(&key, format!("a key is {}: expected a string key", key.describe()));
+                    let key = Node {
+                        yaml: k,
+                        path: self.path.clone(),
+                    };
+                    ctx.problem(
+                        &key,
+                        format!("a key is {}: expected a string key", key.describe()),
+                    );
                 }
             }
         }
         let used = vec![false; out.len()];
-        Some(Map { entries: out, used, known: Vec::new(), path: self.path.clone() })
+        Some(Map {
+            entries: out,
+            used,
+            known: Vec::new(),
+            path: self.path.clone(),
+        })
     }
 }
 
@@ -325,14 +371,24 @@ impl<'a> Map<'a> {
             if *used {
                 continue;
             }
-            let path = if self.path.is_empty() { key.clone() } else { format!("{}.{key}", self.path) };
+            let path = if self.path.is_empty() {
+                key.clone()
+            } else {
+                format!("{}.{key}", self.path)
+            };
             let hint = suggestion(key, self.known.iter().copied());
             let mut known: Vec<&str> = self.known.clone();
             known.sort_unstable();
             known.dedup();
             ctx.problem(
-                &Node { yaml: key_node, path },
-                format!("unknown key {key:?}{hint}: expected one of {}", known.join(", ")),
+                &Node {
+                    yaml: key_node,
+                    path,
+                },
+                format!(
+                    "unknown key {key:?}{hint}: expected one of {}",
+                    known.join(", ")
+                ),
             );
         }
     }
@@ -386,7 +442,10 @@ impl Map<'_> {
             if v >= min {
                 *target = v;
             } else {
-                ctx.problem(&node, format!("found {v}: expected a whole number >= {min}"));
+                ctx.problem(
+                    &node,
+                    format!("found {v}: expected a whole number >= {min}"),
+                );
             }
         }
     }
@@ -414,11 +473,21 @@ impl Map<'_> {
     }
 
     /// One of the names in `table`.
-    pub fn choice_into<T: Copy>(&mut self, ctx: &mut Ctx, key: &'static str, target: &mut T, table: &[(&str, T)]) {
+    pub fn choice_into<T: Copy>(
+        &mut self,
+        ctx: &mut Ctx,
+        key: &'static str,
+        target: &mut T,
+        table: &[(&str, T)],
+    ) {
         if let Some(node) = self.take(key) {
             let names: Vec<&str> = table.iter().map(|(n, _)| *n).collect();
             if let Some(name) = node.choice(ctx, &names) {
-                *target = table.iter().find(|(n, _)| *n == name).expect("checked by choice").1;
+                *target = table
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .expect("checked by choice")
+                    .1;
             }
         }
     }
@@ -435,19 +504,30 @@ pub fn suggestion<'c>(given: &str, candidates: impl Iterator<Item = &'c str>) ->
         .unwrap_or_default()
 }
 
+/// Optimal string alignment distance: insertions, deletions, substitutions and swaps of
+/// neighbours each cost 1 (so "wrold" is one edit from "world").
 fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + (ca != *cb) as usize).min(row[j] + 1).min(cur + 1);
-            prev = cur;
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = (a[i - 1] != b[j - 1]) as usize;
+            d[i][j] = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
         }
     }
-    row[b.len()]
+    d[a.len()][b.len()]
 }
 
 #[cfg(test)]
@@ -494,7 +574,10 @@ mod tests {
         let mut ctx = Ctx::new("bad.yaml");
         assert!(parse_document("a: [1, 2\nb: 3\n", &mut ctx).is_none());
         assert!(ctx.problems()[0].message.starts_with("not valid YAML"));
-        assert_eq!(suggestion("n_step", ["n_steps", "batch_size"].into_iter()), " (did you mean \"n_steps\"?)");
+        assert_eq!(
+            suggestion("n_step", ["n_steps", "batch_size"].into_iter()),
+            " (did you mean \"n_steps\"?)"
+        );
         assert_eq!(suggestion("zzz", ["n_steps"].into_iter()), "");
     }
 }

@@ -127,7 +127,12 @@ impl CartPole {
             *s = rng.uniform(-0.05, 0.05);
         }
         state[2] = state[2].rem_euclid(TAU);
-        Ok(CartPole { params, state, rng, pole_resets: 0 })
+        Ok(CartPole {
+            params,
+            state,
+            rng,
+            pole_resets: 0,
+        })
     }
 
     /// Replaces the state (theta is wrapped into [0, 2 pi)).
@@ -197,7 +202,8 @@ impl CartPole {
         }
         // One step turns the pole by far less than pi, so it fell through the bottom exactly when
         // theta and raw_theta lie on different sides of pi within [0, 2 pi).
-        let fell_through_bottom = (0.0..TAU).contains(&raw_theta) && ((theta < PI) != (raw_theta < PI));
+        let fell_through_bottom =
+            (0.0..TAU).contains(&raw_theta) && ((theta < PI) != (raw_theta < PI));
         let new_theta = raw_theta.rem_euclid(TAU);
         let reward = reward(x, new_theta);
         if fell_through_bottom {
@@ -251,7 +257,10 @@ mod tests {
         let [x, x_dot, theta, theta_dot] = c.state();
         assert!((x - 0.02 * 88.0 / 451.0).abs() < 1e-12);
         assert!((x_dot - 2.0 * 88.0 / 451.0).abs() < 1e-12);
-        assert!((theta - (TAU - 0.24 / 41.0)).abs() < 1e-12, "theta wraps into [0, 2 pi)");
+        assert!(
+            (theta - (TAU - 0.24 / 41.0)).abs() < 1e-12,
+            "theta wraps into [0, 2 pi)"
+        );
         assert!((theta_dot - -24.0 / 41.0).abs() < 1e-12);
         let deg = (0.24f64 / 41.0).to_degrees();
         let expected = 1.0 - x * x / 11.52 - deg * deg / 288.0;
@@ -287,7 +296,10 @@ mod tests {
         assert_eq!(c.pole_resets(), 1);
         let [_, _, theta, theta_dot] = c.state();
         let off_upright = theta.min(TAU - theta);
-        assert!(off_upright <= 0.05 && theta_dot.abs() <= 0.05, "{theta} {theta_dot}");
+        assert!(
+            off_upright <= 0.05 && theta_dot.abs() <= 0.05,
+            "{theta} {theta_dot}"
+        );
         assert!(r < -100.0, "the fall is paid for where the pole was: {r}");
         // Passing upright (0 <-> 2 pi) is not a fall.
         c.set_state([0.0, 0.0, 0.001, -1.0]);
@@ -305,7 +317,10 @@ mod tests {
         let mut normal = at_rest();
         let mut inverted = at_rest();
         inverted
-            .set_params(CartPoleParams { force_mag: -10.0, ..Default::default() })
+            .set_params(CartPoleParams {
+                force_mag: -10.0,
+                ..Default::default()
+            })
             .unwrap();
         normal.step(Push::Right);
         inverted.step(Push::Left);
@@ -314,13 +329,28 @@ mod tests {
 
     #[test]
     fn bad_params_are_rejected() {
-        let bad = CartPoleParams { cart_mass: 0.0, ..Default::default() };
+        let bad = CartPoleParams {
+            cart_mass: 0.0,
+            ..Default::default()
+        };
         assert_eq!(
             CartPole::new(bad, 0).unwrap_err(),
-            CartPoleParamError::NotPositive { field: "cart_mass", value: 0.0 }
+            CartPoleParamError::NotPositive {
+                field: "cart_mass",
+                value: 0.0
+            }
         );
-        let bad = CartPoleParams { force_mag: f64::NAN, ..Default::default() };
-        assert!(matches!(bad.validate(), Err(CartPoleParamError::NotFinite { field: "force_mag", .. })));
+        let bad = CartPoleParams {
+            force_mag: f64::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(CartPoleParamError::NotFinite {
+                field: "force_mag",
+                ..
+            })
+        ));
     }
 
     #[test]

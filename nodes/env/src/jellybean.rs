@@ -122,7 +122,11 @@ pub struct JellyBeanConfig {
 
 impl Default for JellyBeanConfig {
     fn default() -> Self {
-        JellyBeanConfig { vision_range: 5, banana_probability: 0.1065, onion_probability: 0.1065 }
+        JellyBeanConfig {
+            vision_range: 5,
+            banana_probability: 0.1065,
+            onion_probability: 0.1065,
+        }
     }
 }
 
@@ -340,11 +344,17 @@ impl JellyBean {
                     Item::Empty => {}
                     Item::Banana => {
                         self.inventory.bananas += 1;
-                        return Collected { bananas: 1, onions: 0 };
+                        return Collected {
+                            bananas: 1,
+                            onions: 0,
+                        };
                     }
                     Item::Onion => {
                         self.inventory.onions += 1;
-                        return Collected { bananas: 0, onions: 1 };
+                        return Collected {
+                            bananas: 0,
+                            onions: 1,
+                        };
                     }
                 }
             }
@@ -355,7 +365,11 @@ impl JellyBean {
     /// The egocentric view as items, row-major over (axis 0: left to right, axis 1: behind to
     /// front). The agent's own cell is at the centre and is always empty.
     pub fn view_items(&mut self, out: &mut [Item]) {
-        assert_eq!(out.len(), self.window.len(), "view buffer has the wrong size");
+        assert_eq!(
+            out.len(),
+            self.window.len(),
+            "view buffer has the wrong size"
+        );
         self.fill_window();
         let table = &self.egocentric[self.heading as usize];
         for (o, &w) in out.iter_mut().zip(table) {
@@ -367,7 +381,11 @@ impl JellyBean {
     /// `(i * side + j) * 3 + c` with i from the agent's left to its right and j from behind to
     /// in front. Items are green (banana) and red (onion); the agent is blue at the centre.
     pub fn observe(&mut self, out: &mut [f32]) {
-        assert_eq!(out.len(), self.config.obs_len(), "observation buffer has the wrong size");
+        assert_eq!(
+            out.len(),
+            self.config.obs_len(),
+            "observation buffer has the wrong size"
+        );
         self.fill_window();
         let table = &self.egocentric[self.heading as usize];
         for (pixel, &w) in out.chunks_exact_mut(3).zip(table) {
@@ -479,7 +497,10 @@ mod tests {
                 w.heading()
             })
             .collect();
-        assert_eq!(seen, [Heading::Right, Heading::Down, Heading::Left, Heading::Up]);
+        assert_eq!(
+            seen,
+            [Heading::Right, Heading::Down, Heading::Left, Heading::Up]
+        );
         w.step(Action::TurnLeft);
         assert_eq!(w.heading(), Heading::Left);
         assert_eq!(w.position(), (0, 0));
@@ -569,7 +590,11 @@ mod tests {
         };
         let order = [(0, 0), (-3, 2), (5, -7), (1, 1)];
         let reversed: Vec<_> = order.iter().rev().copied().collect();
-        assert_eq!(cells(42, &order), cells(42, &reversed), "exploration order changed the world");
+        assert_eq!(
+            cells(42, &order),
+            cells(42, &reversed),
+            "exploration order changed the world"
+        );
         assert_ne!(cells(42, &order), cells(43, &order));
     }
 
@@ -607,7 +632,10 @@ mod tests {
             collected += c.bananas + c.onions;
             path.push(w.position());
         }
-        assert!(collected > 20, "a 300-cell line should hold about 64 items, got {collected}");
+        assert!(
+            collected > 20,
+            "a 300-cell line should hold about 64 items, got {collected}"
+        );
         assert_eq!(
             w.inventory().bananas + w.inventory().onions,
             collected as u64,
@@ -633,7 +661,11 @@ mod tests {
             w.observe(&mut obs);
         }
         // The view around (0, 0) touches the four patches that meet there.
-        assert_eq!(w.patch_count(), 4, "turning on the spot explores nothing new");
+        assert_eq!(
+            w.patch_count(),
+            4,
+            "turning on the spot explores nothing new"
+        );
         for _ in 0..320 {
             w.step(Action::Forward);
             w.observe(&mut obs);
@@ -644,9 +676,22 @@ mod tests {
 
     #[test]
     fn bad_config_is_rejected() {
-        let bad = JellyBeanConfig { vision_range: 16, ..Default::default() };
-        assert_eq!(JellyBean::new(bad, 0).unwrap_err(), JellyBeanConfigError::VisionRange(16));
-        let bad = JellyBeanConfig { banana_probability: 0.7, onion_probability: 0.4, ..Default::default() };
-        assert!(matches!(bad.validate(), Err(JellyBeanConfigError::ProbabilitySum(_))));
+        let bad = JellyBeanConfig {
+            vision_range: 16,
+            ..Default::default()
+        };
+        assert_eq!(
+            JellyBean::new(bad, 0).unwrap_err(),
+            JellyBeanConfigError::VisionRange(16)
+        );
+        let bad = JellyBeanConfig {
+            banana_probability: 0.7,
+            onion_probability: 0.4,
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(JellyBeanConfigError::ProbabilitySum(_))
+        ));
     }
 }

@@ -135,7 +135,9 @@ impl Env {
     /// A new world for `seed`.
     pub fn new(config: &WorldConfig, seed: u64) -> Result<Self, EnvError> {
         Ok(match config {
-            WorldConfig::JellyBean(c) => Env::JellyBean(JellyBean::new(c.clone(), seed)?, vec![0.0; c.obs_len()]),
+            WorldConfig::JellyBean(c) => {
+                Env::JellyBean(JellyBean::new(c.clone(), seed)?, vec![0.0; c.obs_len()])
+            }
             WorldConfig::CartPole(p) => Env::CartPole(CartPole::new(*p, seed)?, *p),
         })
     }
@@ -175,13 +177,20 @@ impl Env {
     /// Takes action `action` under `shifts`: their reward weight scales item rewards, their
     /// CartPole parameters drive this step's physics.
     pub fn step(&mut self, action: usize, shifts: &ShiftState) -> Result<StepOutcome, EnvError> {
-        let invalid = EnvError::InvalidAction { action, n_actions: self.n_actions() };
+        let invalid = EnvError::InvalidAction {
+            action,
+            n_actions: self.n_actions(),
+        };
         match self {
             Env::JellyBean(world, _) => {
                 let action = Action::from_index(action).ok_or(invalid)?;
                 let c = world.step(action);
                 let reward = shifts.reward_weight() * (c.bananas as f64 - c.onions as f64);
-                Ok(StepOutcome { reward, bananas: c.bananas, onions: c.onions })
+                Ok(StepOutcome {
+                    reward,
+                    bananas: c.bananas,
+                    onions: c.onions,
+                })
             }
             Env::CartPole(pole, base) => {
                 let push = Push::from_index(action).ok_or(invalid)?;
@@ -190,7 +199,10 @@ impl Env {
                     pole.set_params(params)?;
                 }
                 let reward = shifts.reward_weight() * pole.step(push);
-                Ok(StepOutcome { reward, ..Default::default() })
+                Ok(StepOutcome {
+                    reward,
+                    ..Default::default()
+                })
             }
         }
     }

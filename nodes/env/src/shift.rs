@@ -57,7 +57,9 @@ pub enum ShiftError {
         expected: &'static str,
     },
     /// A CartPole parameter shift that changes nothing.
-    #[error("cartpole_params names no parameter: expected at least one of cart_mass, pole_half_length, force_mag")]
+    #[error(
+        "cartpole_params names no parameter: expected at least one of cart_mass, pole_half_length, force_mag"
+    )]
     NoTarget,
     /// A shift applied to a world it does not belong to.
     #[error("{kind} shifts apply to the {expected} world, not to {world}")]
@@ -73,29 +75,47 @@ pub enum ShiftError {
 
 impl ShiftKind {
     /// Every kind's name, as in configs and `ShiftSpec.kind`.
-    pub const NAMES: [&'static str; 5] =
-        ["reward_inversion", "rotation", "colour_swap", "gw_swap", "cartpole_params"];
+    pub const NAMES: [&'static str; 5] = [
+        "reward_inversion",
+        "rotation",
+        "colour_swap",
+        "gw_swap",
+        "cartpole_params",
+    ];
 
     /// A rotation by `degrees` (any multiple of 90, negative included).
     pub fn rotation(degrees: i64) -> Result<Self, ShiftError> {
         if degrees % 90 != 0 {
             return Err(ShiftError::RotationNotQuarterTurn(degrees));
         }
-        Ok(ShiftKind::Rotation { quarter_turns: (degrees / 90).rem_euclid(4) as u8 })
+        Ok(ShiftKind::Rotation {
+            quarter_turns: (degrees / 90).rem_euclid(4) as u8,
+        })
     }
 
     /// A CartPole parameter shift, checked.
     pub fn cartpole_params(targets: CartPoleTargets) -> Result<Self, ShiftError> {
-        let CartPoleTargets { cart_mass, pole_half_length, force_mag } = targets;
+        let CartPoleTargets {
+            cart_mass,
+            pole_half_length,
+            force_mag,
+        } = targets;
         if cart_mass.is_none() && pole_half_length.is_none() && force_mag.is_none() {
             return Err(ShiftError::NoTarget);
         }
-        let positive = [("cart_mass", cart_mass), ("pole_half_length", pole_half_length)];
+        let positive = [
+            ("cart_mass", cart_mass),
+            ("pole_half_length", pole_half_length),
+        ];
         for (field, value) in positive {
             if let Some(value) = value
                 && !(value.is_finite() && value > 0.0)
             {
-                return Err(ShiftError::BadTarget { field, value, expected: "a finite value > 0" });
+                return Err(ShiftError::BadTarget {
+                    field,
+                    value,
+                    expected: "a finite value > 0",
+                });
             }
         }
         if let Some(value) = force_mag
@@ -131,7 +151,10 @@ impl ShiftKind {
 
     /// Whether intensities between 0 and 1 mean something (gradual schedules need this).
     pub fn is_continuous(&self) -> bool {
-        matches!(self, ShiftKind::RewardInversion | ShiftKind::CartPoleParams(_))
+        matches!(
+            self,
+            ShiftKind::RewardInversion | ShiftKind::CartPoleParams(_)
+        )
     }
 
     /// Checks that the shift belongs to `world`.
@@ -139,7 +162,11 @@ impl ShiftKind {
         if self.world() == world {
             Ok(())
         } else {
-            Err(ShiftError::WrongWorld { kind: self.name(), world, expected: self.world() })
+            Err(ShiftError::WrongWorld {
+                kind: self.name(),
+                world,
+                expected: self.world(),
+            })
         }
     }
 }
@@ -169,7 +196,11 @@ impl Default for ShiftState {
 impl ShiftState {
     /// No shift at all.
     pub fn identity() -> Self {
-        ShiftState { reward_weight: 1.0, image_ops: Vec::new(), cartpole: Vec::new() }
+        ShiftState {
+            reward_weight: 1.0,
+            image_ops: Vec::new(),
+            cartpole: Vec::new(),
+        }
     }
 
     /// Back to no shift at all, keeping allocations.
@@ -300,7 +331,9 @@ pub fn colour_swap(image: &mut [f32], side: usize) {
             } else {
                 continue;
             };
-            pixel.copy_from_slice(&COLOUR_SWAP_TABLE[(i >= half) as usize][(j >= half) as usize][which]);
+            pixel.copy_from_slice(
+                &COLOUR_SWAP_TABLE[(i >= half) as usize][(j >= half) as usize][which],
+            );
         }
     }
 }
@@ -328,7 +361,10 @@ mod tests {
     #[test]
     fn quarter_turn_is_numpy_rot90() {
         // numpy.rot90([[1, 2], [3, 4]]) == [[2, 4], [1, 3]] (one value per pixel here).
-        let mut img: Vec<f32> = [1.0, 2.0, 3.0, 4.0].iter().flat_map(|&v| [v, v, v]).collect();
+        let mut img: Vec<f32> = [1.0, 2.0, 3.0, 4.0]
+            .iter()
+            .flat_map(|&v| [v, v, v])
+            .collect();
         let mut scratch = vec![0.0; 12];
         rotate_quarter_turns(&mut img, 2, 1, &mut scratch);
         let firsts: Vec<f32> = img.chunks(3).map(|p| p[0]).collect();
@@ -360,10 +396,22 @@ mod tests {
 
     #[test]
     fn rotation_degrees_map_to_quarter_turns() {
-        assert_eq!(ShiftKind::rotation(180), Ok(ShiftKind::Rotation { quarter_turns: 2 }));
-        assert_eq!(ShiftKind::rotation(-90), Ok(ShiftKind::Rotation { quarter_turns: 3 }));
-        assert_eq!(ShiftKind::rotation(450), Ok(ShiftKind::Rotation { quarter_turns: 1 }));
-        assert_eq!(ShiftKind::rotation(45), Err(ShiftError::RotationNotQuarterTurn(45)));
+        assert_eq!(
+            ShiftKind::rotation(180),
+            Ok(ShiftKind::Rotation { quarter_turns: 2 })
+        );
+        assert_eq!(
+            ShiftKind::rotation(-90),
+            Ok(ShiftKind::Rotation { quarter_turns: 3 })
+        );
+        assert_eq!(
+            ShiftKind::rotation(450),
+            Ok(ShiftKind::Rotation { quarter_turns: 1 })
+        );
+        assert_eq!(
+            ShiftKind::rotation(45),
+            Err(ShiftError::RotationNotQuarterTurn(45))
+        );
     }
 
     #[test]
@@ -385,7 +433,11 @@ mod tests {
                 let mut img: Vec<f32> = (0..side * side).flat_map(|_| input).collect();
                 colour_swap(&mut img, side);
                 let k = (i * side + j) * 3;
-                assert_eq!(&img[k..k + 3], &expected[which], "cell ({i}, {j}) input {input:?}");
+                assert_eq!(
+                    &img[k..k + 3],
+                    &expected[which],
+                    "cell ({i}, {j}) input {input:?}"
+                );
             }
         }
         // Every cell of every quadrant, for one input colour.
@@ -412,9 +464,15 @@ mod tests {
     fn green_white_swap_swaps_only_empty_and_green() {
         let mut img = [EMPTY_RGB, BANANA_RGB, ONION_RGB, [0.0, 0.0, 1.0]].concat();
         green_white_swap(&mut img);
-        assert_eq!(img, [BANANA_RGB, EMPTY_RGB, ONION_RGB, [0.0, 0.0, 1.0]].concat());
+        assert_eq!(
+            img,
+            [BANANA_RGB, EMPTY_RGB, ONION_RGB, [0.0, 0.0, 1.0]].concat()
+        );
         green_white_swap(&mut img);
-        assert_eq!(img, [EMPTY_RGB, BANANA_RGB, ONION_RGB, [0.0, 0.0, 1.0]].concat());
+        assert_eq!(
+            img,
+            [EMPTY_RGB, BANANA_RGB, ONION_RGB, [0.0, 0.0, 1.0]].concat()
+        );
     }
 
     #[test]
@@ -442,8 +500,16 @@ mod tests {
         // Rotate first: the banana lands at (10, 10), then turns red by the [5:, 5:] rule.
         assert_eq!(&b[120 * 3..121 * 3], &RED);
         // Empty cells tell them apart: (0, 0) is empty in both inputs to the swap's last step.
-        assert_eq!(&a[0..3], &WHITE, "empty in [5:, 5:] became white, then moved to (0, 0)");
-        assert_eq!(&b[0..3], &GREEN, "rotated first, (0, 0) is empty in [:5, :5]: green");
+        assert_eq!(
+            &a[0..3],
+            &WHITE,
+            "empty in [5:, 5:] became white, then moved to (0, 0)"
+        );
+        assert_eq!(
+            &b[0..3],
+            &GREEN,
+            "rotated first, (0, 0) is empty in [:5, :5]: green"
+        );
     }
 
     #[test]
@@ -462,28 +528,55 @@ mod tests {
 
     #[test]
     fn cartpole_targets_interpolate_in_order() {
-        let base = CartPoleParams { force_mag: 20.0, ..Default::default() };
-        let to5 = CartPoleTargets { force_mag: Some(5.0), ..Default::default() };
+        let base = CartPoleParams {
+            force_mag: 20.0,
+            ..Default::default()
+        };
+        let to5 = CartPoleTargets {
+            force_mag: Some(5.0),
+            ..Default::default()
+        };
         let mut s = ShiftState::identity();
         s.push(&ShiftKind::CartPoleParams(to5), 0.5);
         assert_eq!(s.cartpole_params(&base).force_mag, 12.5);
         assert_eq!(s.cartpole_params(&base).cart_mass, 1.0);
-        let heavy = CartPoleTargets { cart_mass: Some(2.0), force_mag: Some(-10.0), ..Default::default() };
+        let heavy = CartPoleTargets {
+            cart_mass: Some(2.0),
+            force_mag: Some(-10.0),
+            ..Default::default()
+        };
         s.push(&ShiftKind::CartPoleParams(heavy), 1.0);
         let p = s.cartpole_params(&base);
-        assert_eq!((p.cart_mass, p.force_mag, p.pole_half_length), (2.0, -10.0, 0.5));
+        assert_eq!(
+            (p.cart_mass, p.force_mag, p.pole_half_length),
+            (2.0, -10.0, 0.5)
+        );
     }
 
     #[test]
     fn bad_targets_and_wrong_worlds_are_errors() {
         let none = CartPoleTargets::default();
         assert_eq!(ShiftKind::cartpole_params(none), Err(ShiftError::NoTarget));
-        let neg = CartPoleTargets { pole_half_length: Some(-1.0), ..Default::default() };
+        let neg = CartPoleTargets {
+            pole_half_length: Some(-1.0),
+            ..Default::default()
+        };
         assert!(matches!(
             ShiftKind::cartpole_params(neg),
-            Err(ShiftError::BadTarget { field: "pole_half_length", .. })
+            Err(ShiftError::BadTarget {
+                field: "pole_half_length",
+                ..
+            })
         ));
-        assert!(ShiftKind::ColourSwap.check_world(WorldKind::CartPole).is_err());
-        assert!(ShiftKind::ColourSwap.check_world(WorldKind::JellyBean).is_ok());
+        assert!(
+            ShiftKind::ColourSwap
+                .check_world(WorldKind::CartPole)
+                .is_err()
+        );
+        assert!(
+            ShiftKind::ColourSwap
+                .check_world(WorldKind::JellyBean)
+                .is_ok()
+        );
     }
 }

@@ -45,13 +45,26 @@ pub struct ShiftedEnv {
 
 impl ShiftedEnv {
     /// Puts `env` under `plan`, at step 0. The events of step 0 go to `events`.
-    pub fn new(env: Env, plan: ShiftPlan, events: &mut Vec<ShiftEvent>) -> Result<Self, WorldMismatch> {
+    pub fn new(
+        env: Env,
+        plan: ShiftPlan,
+        events: &mut Vec<ShiftEvent>,
+    ) -> Result<Self, WorldMismatch> {
         if plan.world() != env.kind() {
-            return Err(WorldMismatch { plan: plan.world(), env: env.kind() });
+            return Err(WorldMismatch {
+                plan: plan.world(),
+                env: env.kind(),
+            });
         }
         let state = plan.state_at(0);
         plan.events_at(0, events);
-        Ok(ShiftedEnv { env, plan, step: 0, state, soft_horizon: SOFT_HORIZON })
+        Ok(ShiftedEnv {
+            env,
+            plan,
+            step: 0,
+            state,
+            soft_horizon: SOFT_HORIZON,
+        })
     }
 
     /// Changes the soft horizon (steps per learning episode; > 0).
@@ -88,7 +101,12 @@ impl ShiftedEnv {
 
     /// Takes the next step with `action`, then writes the next observation into `obs` and the
     /// events of the new step into `events`.
-    pub fn step(&mut self, action: usize, obs: &mut [f32], events: &mut Vec<ShiftEvent>) -> Result<Transition, EnvError> {
+    pub fn step(
+        &mut self,
+        action: usize,
+        obs: &mut [f32],
+        events: &mut Vec<ShiftEvent>,
+    ) -> Result<Transition, EnvError> {
         let outcome = self.env.step(action, &self.state)?;
         let step = self.step;
         self.step += 1;
@@ -97,7 +115,11 @@ impl ShiftedEnv {
             self.plan.events_at(self.step, events);
         }
         self.env.observe(&self.state, obs);
-        Ok(Transition { step, outcome, horizon_end: (step + 1) % self.soft_horizon == 0 })
+        Ok(Transition {
+            step,
+            outcome,
+            horizon_end: (step + 1) % self.soft_horizon == 0,
+        })
     }
 
     /// Injects a command. The observation of the next step has been rendered already, so the

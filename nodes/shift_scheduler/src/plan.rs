@@ -49,7 +49,9 @@ impl ShiftEvent {
     pub fn to_msg(&self) -> msgs::ShiftEvent {
         let (source, request_id) = match &self.source {
             Source::Schedule => (msgs::ShiftEvent::SOURCE_SCHEDULE, String::new()),
-            Source::Injected { request_id } => (msgs::ShiftEvent::SOURCE_INJECTED, request_id.clone()),
+            Source::Injected { request_id } => {
+                (msgs::ShiftEvent::SOURCE_INJECTED, request_id.clone())
+            }
         };
         msgs::ShiftEvent {
             stamp: msgs::Time::from_step(self.step),
@@ -122,8 +124,18 @@ impl ScheduledShift {
     /// Checks the shift against its world and its schedule.
     pub fn validate(&self, world: WorldKind) -> Result<(), PlanError> {
         let name = self.name.clone();
-        self.kind.check_world(world).map_err(|source| PlanError::Shift { name: name.clone(), source })?;
-        self.schedule.validate().map_err(|source| PlanError::Schedule { name: name.clone(), source })?;
+        self.kind
+            .check_world(world)
+            .map_err(|source| PlanError::Shift {
+                name: name.clone(),
+                source,
+            })?;
+        self.schedule
+            .validate()
+            .map_err(|source| PlanError::Schedule {
+                name: name.clone(),
+                source,
+            })?;
         if self.schedule.is_continuous() && !self.kind.is_continuous() {
             return Err(PlanError::DiscreteOnContinuous {
                 name,
@@ -154,7 +166,9 @@ pub enum InjectError {
     #[error("shift: {0}")]
     Shift(#[from] lifelong_env::shift::ShiftError),
     /// The step has passed, or is too close to guarantee.
-    #[error("at_step is {at_step}: the earliest step that can still be guaranteed is {earliest} (or 0 for as soon as possible)")]
+    #[error(
+        "at_step is {at_step}: the earliest step that can still be guaranteed is {earliest} (or 0 for as soon as possible)"
+    )]
     TooLate {
         /// The command's step.
         at_step: u64,
@@ -162,7 +176,9 @@ pub enum InjectError {
         earliest: u64,
     },
     /// at_step + duration_steps does not fit in 64 bits.
-    #[error("at_step {at_step} + duration_steps {duration} overflows: expected a window that ends before step 2^64")]
+    #[error(
+        "at_step {at_step} + duration_steps {duration} overflows: expected a window that ends before step 2^64"
+    )]
     Overflow {
         /// Start.
         at_step: u64,
@@ -191,7 +207,11 @@ impl ShiftPlan {
                 return Err(PlanError::DuplicateName(shift.name.clone()));
             }
         }
-        Ok(ShiftPlan { world, scheduled, injected: Vec::new() })
+        Ok(ShiftPlan {
+            world,
+            scheduled,
+            injected: Vec::new(),
+        })
     }
 
     /// The world this plan is for.
@@ -211,7 +231,9 @@ impl ShiftPlan {
     }
 
     fn all(&self) -> impl Iterator<Item = &ScheduledShift> {
-        self.scheduled.iter().chain(self.injected.iter().map(|(_, s)| s))
+        self.scheduled
+            .iter()
+            .chain(self.injected.iter().map(|(_, s)| s))
     }
 
     /// The composed state at step `t`, written into `state` (reusing its allocations).
@@ -237,10 +259,14 @@ impl ShiftPlan {
     /// The events of step `t`, appended to `out` in plan order.
     pub fn events_at(&self, t: u64, out: &mut Vec<ShiftEvent>) {
         let scheduled = self.scheduled.iter().map(|s| (s, Source::Schedule));
-        let injected = self
-            .injected
-            .iter()
-            .map(|(id, s)| (s, Source::Injected { request_id: id.clone() }));
+        let injected = self.injected.iter().map(|(id, s)| {
+            (
+                s,
+                Source::Injected {
+                    request_id: id.clone(),
+                },
+            )
+        });
         for (s, source) in scheduled.chain(injected) {
             if s.schedule.changes_at(t) {
                 out.push(ShiftEvent {
@@ -260,7 +286,9 @@ impl ShiftPlan {
         let mut steps: Vec<u64> = Vec::new();
         for s in self.all() {
             match s.schedule {
-                Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period } => {
+                Schedule::Toggle { period }
+                | Schedule::Gradual { period }
+                | Schedule::Sawtooth { period } => {
                     let first = from.div_ceil(period).max(1) * period;
                     steps.extend((first..to).step_by(period as usize));
                 }
@@ -280,21 +308,36 @@ impl ShiftPlan {
 
     /// Validates a ShiftCommand and, if it is sound, adds it to the plan. `earliest` is the first
     /// step whose state has not yet been used. Returns the step it takes effect.
-    pub fn inject(&mut self, command: &msgs::ShiftCommand, earliest: u64) -> Result<u64, InjectError> {
+    pub fn inject(
+        &mut self,
+        command: &msgs::ShiftCommand,
+        earliest: u64,
+    ) -> Result<u64, InjectError> {
         if !command.world.is_empty() && command.world != self.world.name() {
-            return Err(InjectError::WrongWorld { given: command.world.clone(), expected: self.world.name() });
+            return Err(InjectError::WrongWorld {
+                given: command.world.clone(),
+                expected: self.world.name(),
+            });
         }
         let kind = kind_from_spec(&command.shift)?;
         kind.check_world(self.world)?;
         let start = match command.at_step {
             0 => earliest,
-            t if t < earliest => return Err(InjectError::TooLate { at_step: t, earliest }),
+            t if t < earliest => {
+                return Err(InjectError::TooLate {
+                    at_step: t,
+                    earliest,
+                });
+            }
             t => t,
         };
         let schedule = match command.duration_steps {
             0 => Schedule::Once { at: start },
             d => {
-                let end = start.checked_add(d).ok_or(InjectError::Overflow { at_step: start, duration: d })?;
+                let end = start.checked_add(d).ok_or(InjectError::Overflow {
+                    at_step: start,
+                    duration: d,
+                })?;
                 Schedule::Window { start, end }
             }
         };
@@ -307,7 +350,14 @@ impl ShiftPlan {
         } else {
             format!("injected/{id}")
         };
-        self.injected.push((id.clone(), ScheduledShift { name, kind, schedule }));
+        self.injected.push((
+            id.clone(),
+            ScheduledShift {
+                name,
+                kind,
+                schedule,
+            },
+        ));
         Ok(start)
     }
 
@@ -327,14 +377,20 @@ impl ShiftPlan {
             value: msg.world.clone(),
             expected: "jellybean, cartpole".into(),
         })?;
-        let shifts = msg.shifts.iter().map(scheduled_from_msg).collect::<Result<_, _>>()?;
+        let shifts = msg
+            .shifts
+            .iter()
+            .map(scheduled_from_msg)
+            .collect::<Result<_, _>>()?;
         ShiftPlan::new(world, shifts)
     }
 }
 
 fn scheduled_to_msg(s: &ScheduledShift) -> msgs::ScheduledShift {
     let (period_steps, start_step, end_step) = match s.schedule {
-        Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period } => (period, 0, 0),
+        Schedule::Toggle { period }
+        | Schedule::Gradual { period }
+        | Schedule::Sawtooth { period } => (period, 0, 0),
         Schedule::Once { at } => (0, at, 0),
         Schedule::Window { start, end } => (0, start, end),
     };
@@ -349,13 +405,25 @@ fn scheduled_to_msg(s: &ScheduledShift) -> msgs::ScheduledShift {
 }
 
 fn scheduled_from_msg(m: &msgs::ScheduledShift) -> Result<ScheduledShift, PlanError> {
-    let kind = kind_from_spec(&m.shift).map_err(|source| PlanError::Spec { name: m.name.clone(), source })?;
+    let kind = kind_from_spec(&m.shift).map_err(|source| PlanError::Spec {
+        name: m.name.clone(),
+        source,
+    })?;
     let schedule = match m.schedule_kind.as_str() {
-        "toggle" => Schedule::Toggle { period: m.period_steps },
-        "gradual" => Schedule::Gradual { period: m.period_steps },
-        "sawtooth" => Schedule::Sawtooth { period: m.period_steps },
+        "toggle" => Schedule::Toggle {
+            period: m.period_steps,
+        },
+        "gradual" => Schedule::Gradual {
+            period: m.period_steps,
+        },
+        "sawtooth" => Schedule::Sawtooth {
+            period: m.period_steps,
+        },
         "once" => Schedule::Once { at: m.start_step },
-        "window" => Schedule::Window { start: m.start_step, end: m.end_step },
+        "window" => Schedule::Window {
+            start: m.start_step,
+            end: m.end_step,
+        },
         other => {
             return Err(PlanError::Unknown {
                 field: "schedule_kind",
@@ -364,5 +432,9 @@ fn scheduled_from_msg(m: &msgs::ScheduledShift) -> Result<ScheduledShift, PlanEr
             });
         }
     };
-    Ok(ScheduledShift { name: m.name.clone(), kind, schedule })
+    Ok(ScheduledShift {
+        name: m.name.clone(),
+        kind,
+        schedule,
+    })
 }

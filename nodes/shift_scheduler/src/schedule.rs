@@ -74,12 +74,18 @@ impl Schedule {
     /// Checks periods and windows.
     pub fn validate(&self) -> Result<(), ScheduleError> {
         match *self {
-            Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period }
+            Schedule::Toggle { period }
+            | Schedule::Gradual { period }
+            | Schedule::Sawtooth { period }
                 if period == 0 =>
             {
-                Err(ScheduleError::ZeroPeriod { schedule: self.name() })
+                Err(ScheduleError::ZeroPeriod {
+                    schedule: self.name(),
+                })
             }
-            Schedule::Window { start, end } if end <= start => Err(ScheduleError::EmptyWindow { start, end }),
+            Schedule::Window { start, end } if end <= start => {
+                Err(ScheduleError::EmptyWindow { start, end })
+            }
             _ => Ok(()),
         }
     }
@@ -111,9 +117,9 @@ impl Schedule {
     /// wave turns, a sawtooth drops. These are the steps a ShiftEvent is emitted for.
     pub fn changes_at(&self, t: u64) -> bool {
         match *self {
-            Schedule::Toggle { period } | Schedule::Gradual { period } | Schedule::Sawtooth { period } => {
-                t > 0 && t % period == 0
-            }
+            Schedule::Toggle { period }
+            | Schedule::Gradual { period }
+            | Schedule::Sawtooth { period } => t > 0 && t % period == 0,
             Schedule::Once { at } => t == at,
             Schedule::Window { start, end } => t == start || t == end,
         }
@@ -129,7 +135,10 @@ mod tests {
         let n = 100_000;
         let s = Schedule::Toggle { period: n };
         let at = |t| s.intensity(t);
-        assert_eq!([at(0), at(n - 1), at(n), at(2 * n - 1), at(2 * n), at(3 * n)], [0.0, 0.0, 1.0, 1.0, 0.0, 1.0]);
+        assert_eq!(
+            [at(0), at(n - 1), at(n), at(2 * n - 1), at(2 * n), at(3 * n)],
+            [0.0, 0.0, 1.0, 1.0, 0.0, 1.0]
+        );
         assert!(!s.changes_at(0) && !s.changes_at(n - 1));
         assert!(s.changes_at(n) && s.changes_at(2 * n) && !s.changes_at(2 * n - 1));
     }
@@ -140,7 +149,10 @@ mod tests {
         let n = 500_000;
         let s = Schedule::Toggle { period: n };
         let weight = |t| 1.0 - 2.0 * s.intensity(t);
-        assert_eq!([weight(n - 1), weight(n), weight(2 * n - 1), weight(2 * n)], [1.0, -1.0, -1.0, 1.0]);
+        assert_eq!(
+            [weight(n - 1), weight(n), weight(2 * n - 1), weight(2 * n)],
+            [1.0, -1.0, -1.0, 1.0]
+        );
     }
 
     #[test]
@@ -172,10 +184,25 @@ mod tests {
         let v: Vec<f64> = (0..6).map(|t| s.intensity(t)).collect();
         assert_eq!(v, [0.0, 0.25, 0.5, 0.75, 0.0, 0.25]);
         let s = Schedule::Once { at: 1_000_000 };
-        assert_eq!([s.intensity(999_999), s.intensity(1_000_000), s.intensity(u64::MAX)], [0.0, 1.0, 1.0]);
+        assert_eq!(
+            [
+                s.intensity(999_999),
+                s.intensity(1_000_000),
+                s.intensity(u64::MAX)
+            ],
+            [0.0, 1.0, 1.0]
+        );
         assert!(s.changes_at(1_000_000) && !s.changes_at(1_000_001));
         let s = Schedule::Window { start: 10, end: 20 };
-        assert_eq!([s.intensity(9), s.intensity(10), s.intensity(19), s.intensity(20)], [0.0, 1.0, 1.0, 0.0]);
+        assert_eq!(
+            [
+                s.intensity(9),
+                s.intensity(10),
+                s.intensity(19),
+                s.intensity(20)
+            ],
+            [0.0, 1.0, 1.0, 0.0]
+        );
         assert!(s.changes_at(10) && s.changes_at(20) && !s.changes_at(15));
     }
 

@@ -9,7 +9,9 @@ use lifelong_msgs::ShiftSpec;
 #[non_exhaustive]
 pub enum SpecError {
     /// `kind` is not one of the known kinds.
-    #[error("kind is {0:?}: expected one of reward_inversion, rotation, colour_swap, gw_swap, cartpole_params")]
+    #[error(
+        "kind is {0:?}: expected one of reward_inversion, rotation, colour_swap, gw_swap, cartpole_params"
+    )]
     UnknownKind(String),
     /// The kind's parameters are out of range.
     #[error(transparent)]
@@ -40,7 +42,9 @@ pub fn spec_from_kind(kind: &ShiftKind) -> ShiftSpec {
         ShiftKind::Rotation { quarter_turns } => ShiftSpec::rotation(quarter_turns as i32 * 90),
         ShiftKind::ColourSwap => ShiftSpec::colour_swap(),
         ShiftKind::GreenWhiteSwap => ShiftSpec::gw_swap(),
-        ShiftKind::CartPoleParams(t) => ShiftSpec::cartpole_params(t.cart_mass, t.pole_half_length, t.force_mag),
+        ShiftKind::CartPoleParams(t) => {
+            ShiftSpec::cartpole_params(t.cart_mass, t.pole_half_length, t.force_mag)
+        }
     }
 }
 
@@ -56,8 +60,15 @@ mod tests {
             ShiftKind::Rotation { quarter_turns: 2 },
             ShiftKind::ColourSwap,
             ShiftKind::GreenWhiteSwap,
-            ShiftKind::CartPoleParams(CartPoleTargets { cart_mass: Some(2.0), pole_half_length: Some(1.0), force_mag: Some(-10.0) }),
-            ShiftKind::CartPoleParams(CartPoleTargets { force_mag: Some(5.0), ..Default::default() }),
+            ShiftKind::CartPoleParams(CartPoleTargets {
+                cart_mass: Some(2.0),
+                pole_half_length: Some(1.0),
+                force_mag: Some(-10.0),
+            }),
+            ShiftKind::CartPoleParams(CartPoleTargets {
+                force_mag: Some(5.0),
+                ..Default::default()
+            }),
         ];
         for kind in kinds {
             assert_eq!(kind_from_spec(&spec_from_kind(&kind)), Ok(kind));
@@ -72,11 +83,22 @@ mod tests {
             "rotation of 45 degrees: expected a multiple of 90 (..., -90, 0, 90, 180, 270, ...)"
         );
         spec.kind = "teleport".into();
-        assert_eq!(kind_from_spec(&spec), Err(SpecError::UnknownKind("teleport".into())));
+        assert_eq!(
+            kind_from_spec(&spec),
+            Err(SpecError::UnknownKind("teleport".into()))
+        );
         let inf = ShiftSpec::cartpole_params(Some(f64::INFINITY), None, None);
-        assert!(kind_from_spec(&inf).unwrap_err().to_string().contains("cart_mass target is inf"));
+        assert!(
+            kind_from_spec(&inf)
+                .unwrap_err()
+                .to_string()
+                .contains("cart_mass target is inf")
+        );
         let nothing = ShiftSpec::cartpole_params(None, None, None);
-        assert_eq!(kind_from_spec(&nothing), Err(SpecError::Shift(ShiftError::NoTarget)));
+        assert_eq!(
+            kind_from_spec(&nothing),
+            Err(SpecError::Shift(ShiftError::NoTarget))
+        );
         // A default (all-zero) message from a careless sender.
         assert!(kind_from_spec(&ShiftSpec::default()).is_err());
     }

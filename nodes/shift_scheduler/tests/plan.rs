@@ -8,7 +8,11 @@ use lifelong_msgs as msgs;
 use lifelong_shift::*;
 
 fn shift(name: &str, kind: ShiftKind, schedule: Schedule) -> ScheduledShift {
-    ScheduledShift { name: name.into(), kind, schedule }
+    ScheduledShift {
+        name: name.into(),
+        kind,
+        schedule,
+    }
 }
 
 fn jellybean() -> Env {
@@ -21,9 +25,21 @@ fn stacked_schedules_compose_in_order() {
     let plan = ShiftPlan::new(
         WorldKind::JellyBean,
         vec![
-            shift("reward_inversion", ShiftKind::RewardInversion, Schedule::Toggle { period: 100 }),
-            shift("gw_swap", ShiftKind::GreenWhiteSwap, Schedule::Toggle { period: 50 }),
-            shift("rotation", ShiftKind::rotation(180).unwrap(), Schedule::Toggle { period: 50 }),
+            shift(
+                "reward_inversion",
+                ShiftKind::RewardInversion,
+                Schedule::Toggle { period: 100 },
+            ),
+            shift(
+                "gw_swap",
+                ShiftKind::GreenWhiteSwap,
+                Schedule::Toggle { period: 50 },
+            ),
+            shift(
+                "rotation",
+                ShiftKind::rotation(180).unwrap(),
+                Schedule::Toggle { period: 50 },
+            ),
         ],
     )
     .unwrap();
@@ -34,7 +50,10 @@ fn stacked_schedules_compose_in_order() {
     assert_eq!(plan.state_at(100).reward_weight(), -1.0);
     assert!(!plan.state_at(100).transforms_images());
     let events = plan.events_between(0, 201);
-    let got: Vec<(u64, &str, f64)> = events.iter().map(|e| (e.step, e.name.as_str(), e.intensity)).collect();
+    let got: Vec<(u64, &str, f64)> = events
+        .iter()
+        .map(|e| (e.step, e.name.as_str(), e.intensity))
+        .collect();
     assert_eq!(
         got,
         [
@@ -57,8 +76,16 @@ fn driver_events_match_events_between_and_observations_are_shifted() {
     let plan = ShiftPlan::new(
         WorldKind::JellyBean,
         vec![
-            shift("gw_swap", ShiftKind::GreenWhiteSwap, Schedule::Toggle { period: 30 }),
-            shift("inv", ShiftKind::RewardInversion, Schedule::Gradual { period: 40 }),
+            shift(
+                "gw_swap",
+                ShiftKind::GreenWhiteSwap,
+                Schedule::Toggle { period: 30 },
+            ),
+            shift(
+                "inv",
+                ShiftKind::RewardInversion,
+                Schedule::Gradual { period: 40 },
+            ),
         ],
     )
     .unwrap();
@@ -75,7 +102,10 @@ fn driver_events_match_events_between_and_observations_are_shifted() {
         let base = plain.step(action, &identity).unwrap();
         let weight = 1.0 - 2.0 * Schedule::Gradual { period: 40 }.intensity(t);
         assert_eq!(tr.step, t);
-        assert!((tr.outcome.reward - weight * base.reward).abs() < 1e-12, "step {t}");
+        assert!(
+            (tr.outcome.reward - weight * base.reward).abs() < 1e-12,
+            "step {t}"
+        );
         plain.observe(&identity, &mut plain_obs);
         // After step t the observation belongs to step t + 1: swapped on [30, 60) and [90, 120).
         let swapped = ((t + 1) / 30) % 2 == 1;
@@ -121,7 +151,11 @@ fn injected_shift_takes_effect_at_its_step_and_is_logged() {
         at_step: 0,
         duration_steps: 5,
     };
-    assert_eq!(world.inject(&command), Ok(11), "step 10's state is in use: the earliest is 11");
+    assert_eq!(
+        world.inject(&command),
+        Ok(11),
+        "step 10's state is in use: the earliest is 11"
+    );
     assert_eq!(
         world.inject(&command),
         Err(InjectError::DuplicateRequest("flip-1".into())),
@@ -130,32 +164,84 @@ fn injected_shift_takes_effect_at_its_step_and_is_logged() {
     for _ in 0..10 {
         world.step(0, &mut obs, &mut events).unwrap();
     }
-    let got: Vec<(u64, f64, String)> = events.iter().map(|e| (e.step, e.intensity, e.name.clone())).collect();
-    assert_eq!(got, [(11, 1.0, "injected/flip-1".into()), (16, 0.0, "injected/flip-1".into())]);
+    let got: Vec<(u64, f64, String)> = events
+        .iter()
+        .map(|e| (e.step, e.intensity, e.name.clone()))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (11, 1.0, "injected/flip-1".into()),
+            (16, 0.0, "injected/flip-1".into())
+        ]
+    );
     let msg = events[0].to_msg();
     assert_eq!(msg.source, msgs::ShiftEvent::SOURCE_INJECTED);
     assert_eq!(msg.request_id, "flip-1");
-    assert_eq!(msg.stamp, msgs::Time { sec: 11, nanosec: 0 });
+    assert_eq!(
+        msg.stamp,
+        msgs::Time {
+            sec: 11,
+            nanosec: 0
+        }
+    );
 }
 
 #[test]
 fn bad_commands_are_rejected_and_change_nothing() {
     let mut plan = ShiftPlan::new(WorldKind::JellyBean, vec![]).unwrap();
     let before = plan.clone();
-    let good = msgs::ShiftCommand { shift: msgs::ShiftSpec::rotation(90), ..Default::default() };
+    let good = msgs::ShiftCommand {
+        shift: msgs::ShiftSpec::rotation(90),
+        ..Default::default()
+    };
     let cases: Vec<(msgs::ShiftCommand, &str)> = vec![
-        (msgs::ShiftCommand { shift: msgs::ShiftSpec::rotation(45), ..good.clone() }, "rotation of 45 degrees"),
         (
-            msgs::ShiftCommand { shift: msgs::ShiftSpec { kind: "warp".into(), ..Default::default() }, ..good.clone() },
+            msgs::ShiftCommand {
+                shift: msgs::ShiftSpec::rotation(45),
+                ..good.clone()
+            },
+            "rotation of 45 degrees",
+        ),
+        (
+            msgs::ShiftCommand {
+                shift: msgs::ShiftSpec {
+                    kind: "warp".into(),
+                    ..Default::default()
+                },
+                ..good.clone()
+            },
             "kind is \"warp\"",
         ),
-        (msgs::ShiftCommand { world: "cartpole".into(), ..good.clone() }, "world is \"cartpole\""),
         (
-            msgs::ShiftCommand { shift: msgs::ShiftSpec::cartpole_params(Some(2.0), None, None), ..good.clone() },
+            msgs::ShiftCommand {
+                world: "cartpole".into(),
+                ..good.clone()
+            },
+            "world is \"cartpole\"",
+        ),
+        (
+            msgs::ShiftCommand {
+                shift: msgs::ShiftSpec::cartpole_params(Some(2.0), None, None),
+                ..good.clone()
+            },
             "cartpole_params shifts apply to the cartpole world",
         ),
-        (msgs::ShiftCommand { at_step: 5, ..good.clone() }, "at_step is 5"),
-        (msgs::ShiftCommand { at_step: 100, duration_steps: u64::MAX, ..good.clone() }, "overflows"),
+        (
+            msgs::ShiftCommand {
+                at_step: 5,
+                ..good.clone()
+            },
+            "at_step is 5",
+        ),
+        (
+            msgs::ShiftCommand {
+                at_step: 100,
+                duration_steps: u64::MAX,
+                ..good.clone()
+            },
+            "overflows",
+        ),
     ];
     for (command, reason) in cases {
         let err = plan.inject(&command, 10).unwrap_err().to_string();
@@ -167,29 +253,71 @@ fn bad_commands_are_rejected_and_change_nothing() {
 
 #[test]
 fn invalid_plans_are_refused() {
-    let gradual_swap = shift("swap", ShiftKind::ColourSwap, Schedule::Gradual { period: 10 });
+    let gradual_swap = shift(
+        "swap",
+        ShiftKind::ColourSwap,
+        Schedule::Gradual { period: 10 },
+    );
     assert!(matches!(
         ShiftPlan::new(WorldKind::JellyBean, vec![gradual_swap]),
         Err(PlanError::DiscreteOnContinuous { .. })
     ));
     let twice = vec![
         shift("a", ShiftKind::ColourSwap, Schedule::Toggle { period: 10 }),
-        shift("a", ShiftKind::GreenWhiteSwap, Schedule::Toggle { period: 10 }),
+        shift(
+            "a",
+            ShiftKind::GreenWhiteSwap,
+            Schedule::Toggle { period: 10 },
+        ),
     ];
-    assert_eq!(ShiftPlan::new(WorldKind::JellyBean, twice), Err(PlanError::DuplicateName("a".into())));
-    let wrong_world = shift("inv", ShiftKind::ColourSwap, Schedule::Toggle { period: 10 });
+    assert_eq!(
+        ShiftPlan::new(WorldKind::JellyBean, twice),
+        Err(PlanError::DuplicateName("a".into()))
+    );
+    let wrong_world = shift(
+        "inv",
+        ShiftKind::ColourSwap,
+        Schedule::Toggle { period: 10 },
+    );
     assert!(ShiftPlan::new(WorldKind::CartPole, vec![wrong_world]).is_err());
-    let zero = shift("inv", ShiftKind::RewardInversion, Schedule::Toggle { period: 0 });
-    assert!(matches!(ShiftPlan::new(WorldKind::JellyBean, vec![zero]), Err(PlanError::Schedule { .. })));
+    let zero = shift(
+        "inv",
+        ShiftKind::RewardInversion,
+        Schedule::Toggle { period: 0 },
+    );
+    assert!(matches!(
+        ShiftPlan::new(WorldKind::JellyBean, vec![zero]),
+        Err(PlanError::Schedule { .. })
+    ));
 }
 
 #[test]
 fn cartpole_force_gradual_and_inverted_dynamics() {
-    let base = CartPoleParams { force_mag: 20.0, ..Default::default() };
-    let to5 = ShiftKind::cartpole_params(CartPoleTargets { force_mag: Some(5.0), ..Default::default() }).unwrap();
-    let plan = ShiftPlan::new(WorldKind::CartPole, vec![shift("force", to5, Schedule::Gradual { period: 1_000_000 })]).unwrap();
+    let base = CartPoleParams {
+        force_mag: 20.0,
+        ..Default::default()
+    };
+    let to5 = ShiftKind::cartpole_params(CartPoleTargets {
+        force_mag: Some(5.0),
+        ..Default::default()
+    })
+    .unwrap();
+    let plan = ShiftPlan::new(
+        WorldKind::CartPole,
+        vec![shift("force", to5, Schedule::Gradual { period: 1_000_000 })],
+    )
+    .unwrap();
     let force = |t| plan.state_at(t).cartpole_params(&base).force_mag;
-    assert_eq!([force(0), force(500_000), force(1_000_000), force(1_500_000), force(2_000_000)], [20.0, 12.5, 5.0, 12.5, 20.0]);
+    assert_eq!(
+        [
+            force(0),
+            force(500_000),
+            force(1_000_000),
+            force(1_500_000),
+            force(2_000_000)
+        ],
+        [20.0, 12.5, 5.0, 12.5, 20.0]
+    );
 
     // Inverted dynamics every 5e5 (scaled down): the world really runs the shifted physics.
     let inverted = ShiftKind::cartpole_params(CartPoleTargets {
@@ -198,7 +326,11 @@ fn cartpole_force_gradual_and_inverted_dynamics() {
         force_mag: Some(-10.0),
     })
     .unwrap();
-    let plan = ShiftPlan::new(WorldKind::CartPole, vec![shift("inverted", inverted, Schedule::Toggle { period: 5 })]).unwrap();
+    let plan = ShiftPlan::new(
+        WorldKind::CartPole,
+        vec![shift("inverted", inverted, Schedule::Toggle { period: 5 })],
+    )
+    .unwrap();
     let env = Env::new(&WorldConfig::CartPole(CartPoleParams::default()), 3).unwrap();
     let mut world = ShiftedEnv::new(env, plan, &mut Vec::new()).unwrap();
     let mut obs = [0.0f32; 4];
@@ -210,7 +342,12 @@ fn cartpole_force_gradual_and_inverted_dynamics() {
         }
     }
     // Step t runs with the state of t: steps 5..9 inverted.
-    assert_eq!(seen, [10.0, 10.0, 10.0, 10.0, 10.0, -10.0, -10.0, -10.0, -10.0, -10.0, 10.0, 10.0]);
+    assert_eq!(
+        seen,
+        [
+            10.0, 10.0, 10.0, 10.0, 10.0, -10.0, -10.0, -10.0, -10.0, -10.0, 10.0, 10.0
+        ]
+    );
 }
 
 #[test]
@@ -218,9 +355,21 @@ fn plan_message_round_trip() {
     let plan = ShiftPlan::new(
         WorldKind::JellyBean,
         vec![
-            shift("inv", ShiftKind::RewardInversion, Schedule::Gradual { period: 1000 }),
-            shift("rot", ShiftKind::rotation(270).unwrap(), Schedule::Once { at: 77 }),
-            shift("swap", ShiftKind::ColourSwap, Schedule::Window { start: 5, end: 9 }),
+            shift(
+                "inv",
+                ShiftKind::RewardInversion,
+                Schedule::Gradual { period: 1000 },
+            ),
+            shift(
+                "rot",
+                ShiftKind::rotation(270).unwrap(),
+                Schedule::Once { at: 77 },
+            ),
+            shift(
+                "swap",
+                ShiftKind::ColourSwap,
+                Schedule::Window { start: 5, end: 9 },
+            ),
         ],
     )
     .unwrap();
@@ -229,5 +378,10 @@ fn plan_message_round_trip() {
     assert_eq!(ShiftPlan::from_msg(&msg), Ok(plan));
     let mut bad = msg.clone();
     bad.shifts[0].schedule_kind = "sometimes".into();
-    assert!(ShiftPlan::from_msg(&bad).unwrap_err().to_string().contains("schedule_kind is \"sometimes\""));
+    assert!(
+        ShiftPlan::from_msg(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("schedule_kind is \"sometimes\"")
+    );
 }

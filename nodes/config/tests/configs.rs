@@ -1,0 +1,425 @@
+//! Every preset loads; every kind of broken config gets its own message, with path and line.
+
+use lifelong_config::algorithm::{CuriosityMethod, Exploration};
+use lifelong_config::{AlgorithmConfig, ConfigError, Overrides, load_file, load_str, presets};
+use lifelong_env::WorldConfig;
+use lifelong_shift::Schedule;
+use std::path::Path;
+
+fn launch_configs() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch_configs")
+}
+
+fn problems(yaml: &str) -> Vec<String> {
+    match load_str(yaml, "t.yaml", "t", &Overrides::default()) {
+        Ok(c) => panic!("loaded: {c:?}"),
+        Err(ConfigError::Invalid(p)) => p.iter().map(|p| p.to_string()).collect(),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn one_problem(yaml: &str) -> String {
+    let p = problems(yaml);
+    assert_eq!(p.len(), 1, "{p:#?}");
+    p.into_iter().next().unwrap()
+}
+
+const BASE: &str = "world: {kind: jellybean}\nalgorithm: ppo\n";
+
+#[test]
+fn presets_match_the_directory() {
+    for (dir, list) in [
+        ("algorithms", presets::ALGORITHMS),
+        ("experiments", presets::EXPERIMENTS),
+    ] {
+        let mut on_disk: Vec<String> = std::fs::read_dir(launch_configs().join(dir))
+            .unwrap()
+            .map(|e| {
+                e.unwrap()
+                    .path()
+                    .file_stem()
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned()
+            })
+            .collect();
+        on_disk.sort();
+        let listed: Vec<String> = list.iter().map(|(n, _)| n.to_string()).collect();
+        assert_eq!(
+            on_disk, listed,
+            "launch_configs/{dir} and presets.rs differ"
+        );
+    }
+}
+
+#[test]
+fn every_experiment_loads_with_every_algorithm_preset() {
+    for (experiment, _) in presets::EXPERIMENTS {
+        let path = launch_configs()
+            .join("experiments")
+            .join(format!("{experiment}.yaml"));
+        let config =
+            load_file(&path, &Overrides::default()).unwrap_or_else(|e| panic!("{experiment}: {e}"));
+        assert_eq!(&config.name, experiment);
+        assert_eq!(config.seeds, [1, 2, 3, 4, 5]);
+        assert_eq!(config.total_steps, 2_000_000);
+        assert!(
+            !config.description.is_empty(),
+            "{experiment} has no description"
+        );
+        for (algorithm, _) in presets::ALGORITHMS {
+            let overrides = Overrides {
+                algorithm_preset: Some(algorithm.to_string()),
+            };
+            let result = load_file(&path, &overrides);
+            // Informed epsilon needs a periodic shift to restart at: the loader says so.
+            let informed = algorithm.starts_with("dqn_informed");
+            let periodic = config.shifts.iter().any(|s| {
+                matches!(
+                    s.schedule,
+                    Schedule::Toggle { .. } | Schedule::Gradual { .. }
+                )
+            });
+            match result {
+                Ok(c) => {
+                    assert!(
+                        !informed || periodic,
+                        "{experiment} + {algorithm} should be refused"
+                    );
+                    assert_eq!(&c.algorithm.label, algorithm);
+                }
+                Err(e) => {
+                    assert!(informed && !periodic, "{experiment} + {algorithm}: {e}");
+                    assert!(e.to_string().contains("exploration is informed"), "{e}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn presets_carry_the_papers_numbers() {
+    let load = |name: &str| {
+        load_file(
+            &launch_configs().join(format!("experiments/{name}.yaml")),
+            &Overrides::default(),
+        )
+        .unwrap()
+    };
+    let c = load("jbw_reward_inversion_gw_swap_rotation");
+    let got: Vec<(&str, Schedule)> = c
+        .shifts
+        .iter()
+        .map(|s| (s.kind.name(), s.schedule))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            ("reward_inversion", Schedule::Toggle { period: 1_000_000 }),
+            ("gw_swap", Schedule::Toggle { period: 500_000 }),
+            ("rotation", Schedule::Toggle { period: 500_000 }),
+        ]
+    );
+    let c = load("cartpole_force_gradual");
+    let WorldConfig::CartPole(p) = &c.world else {
+        panic!()
+    };
+    assert_eq!(p.force_mag, 20.0);
+    assert_eq!(
+        c.plan().state_at(1_000_000).cartpole_params(p).force_mag,
+        5.0
+    );
+    let AlgorithmConfig::Ppo(ppo) = &c.algorithm.config else {
+        panic!()
+    };
+    assert_eq!(
+        (
+            ppo.n_steps,
+            ppo.batch_size,
+            ppo.n_epochs,
+            ppo.learning_rate,
+            ppo.adam_eps
+        ),
+        (2048, 64, 10, 3e-4, 1e-5)
+    );
+
+    let with = |algo: &str| {
+        let o = Overrides {
+            algorithm_preset: Some(algo.into()),
+        };
+        load_file(
+            &launch_configs().join("experiments/jbw_colour_swap.yaml"),
+            &o,
+        )
+        .unwrap()
+        .algorithm
+        .config
+    };
+    let AlgorithmConfig::Ppo(icm) = with("ppo_icm_rm_cartpole") else {
+        panic!()
+    };
+    let cur = icm.curiosity.unwrap();
+    assert_eq!(
+        (cur.method, cur.alpha, cur.beta, cur.scale_s, cur.scale_r),
+        (CuriosityMethod::Icm, 0.15, 0.15, 1.0, 0.2)
+    );
+    let AlgorithmConfig::Dqn(dqn) = with("dqn_informed_buffer_5e3") else {
+        panic!()
+    };
+    assert_eq!(
+        (
+            dqn.buffer_size,
+            dqn.exploration,
+            dqn.learning_starts,
+            dqn.target_update_interval
+        ),
+        (5000, Exploration::Informed, 50_000, 10_000)
+    );
+    let AlgorithmConfig::Dqn(soft) = with("soft_q") else {
+        panic!()
+    };
+    assert_eq!(
+        (
+            soft.gamma,
+            soft.max_grad_norm,
+            soft.soft_q.unwrap().temperature
+        ),
+        (0.75, 1.0, 0.1)
+    );
+    let AlgorithmConfig::Ppo(me) = with("ppo_me") else {
+        panic!()
+    };
+    assert_eq!(me.ent_coef, 0.01);
+}
+
+#[test]
+fn resolved_config_loads_back_to_itself() {
+    for (experiment, text) in presets::EXPERIMENTS {
+        for algorithm in ["ppo_icm_rm", "dqn_per", "ppo_lstm", "random", "soft_q"] {
+            let o = Overrides {
+                algorithm_preset: Some(algorithm.into()),
+            };
+            let config = load_str(text, experiment, experiment, &o).unwrap();
+            let json = serde_json::to_string_pretty(&config.to_json()).unwrap();
+            let back = load_str(&json, "resolved.json", "x", &Overrides::default())
+                .unwrap_or_else(|e| panic!("{experiment} + {algorithm}: {e}\n{json}"));
+            assert_eq!(back, config, "{experiment} + {algorithm}");
+        }
+    }
+}
+
+#[test]
+fn preset_with_overrides() {
+    let c = load_str("world: {kind: jellybean}\nalgorithm: {preset: ppo_icm, curiosity: {alpha: 0.9}, n_epochs: 4, label: icm_a09}\n", "t", "t", &Overrides::default()).unwrap();
+    let AlgorithmConfig::Ppo(p) = &c.algorithm.config else {
+        panic!()
+    };
+    assert_eq!(p.n_epochs, 4);
+    assert_eq!(p.curiosity.as_ref().unwrap().alpha, 0.9);
+    assert_eq!(
+        p.curiosity.as_ref().unwrap().scale_s,
+        0.01,
+        "the preset's other values stay"
+    );
+    assert_eq!(c.algorithm.label, "icm_a09");
+    assert_eq!(c.seeds, [1]);
+    assert_eq!(
+        c.ros.networks,
+        [std::net::Ipv4Addr::LOCALHOST],
+        "DDS stays on loopback by default"
+    );
+}
+
+#[test]
+fn each_kind_of_broken_config_has_its_own_message() {
+    let cases: &[(&str, &str)] = &[
+        (
+            "world: {kind: jellybean}\nalgorithm: {kind: ppo, n_step: 128}\n",
+            "t.yaml:2:24: algorithm.n_step: unknown key \"n_step\" (did you mean \"n_steps\"?): expected one of",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {kind: ppo, gamma: high}\n",
+            "t.yaml:2:31: algorithm.gamma: found the string \"high\": expected a finite number",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {kind: ppo, gamma: 1.5}\n",
+            "algorithm.gamma: found 1.5: expected a number in (0, 1]",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {kind: ppo, batch_size: 4096}\n",
+            "t.yaml:2:12: algorithm: batch_size 4096 is larger than n_steps 2048",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: pp0\n",
+            "t.yaml:2:12: algorithm: no algorithm preset is named \"pp0\" (did you mean \"ppo\"?)",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {kind: a2c}\n",
+            "algorithm.kind: found \"a2c\": expected one of random, ppo, dqn",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {preset: ppo, kind: dqn}\n",
+            "found \"dqn\", but the preset is a ppo config",
+        ),
+        (
+            "world: {kind: minigrid}\nalgorithm: ppo\n",
+            "t.yaml:1:15: world.kind: found \"minigrid\": expected one of jellybean, cartpole",
+        ),
+        (
+            "world: {kind: jellybean, vision_range: 20}\nalgorithm: ppo\n",
+            "t.yaml:1:8: world: vision_range is 20: expected 1 to 15 cells",
+        ),
+        (
+            "world: {kind: cartpole, cart_mass: -1}\nalgorithm: ppo\n",
+            "world.cart_mass: found -1: expected a number > 0",
+        ),
+        (
+            "algorithm: ppo\n",
+            "t.yaml:1:1: (document): missing key \"world\"",
+        ),
+        ("world: {kind: jellybean}\n", "missing key \"algorithm\""),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 0}\n",
+            "t.yaml:5:38: shifts[0].schedule.period: found 0: expected a whole number >= 1",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: -100000}\n",
+            "shifts[0].schedule.period: found the integer -100000: expected a whole number >= 0",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle}\n",
+            "t.yaml:5:15: shifts[0].schedule: missing key \"period\"",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: colour_swap\n    schedule: {kind: gradual, period: 10}\n",
+            "t.yaml:4:5: shifts[0]: shift \"colour_swap\": a colour_swap shift is on or off, but a gradual schedule has intensities between 0 and 1",
+        ),
+        (
+            "world: {kind: cartpole}\nalgorithm: ppo\nshifts:\n  - kind: colour_swap\n    schedule: {kind: toggle, period: 10}\n",
+            "colour_swap shifts apply to the jellybean world, not to cartpole",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: rotation\n    degrees: 45\n    schedule: {kind: toggle, period: 10}\n",
+            "t.yaml:5:14: shifts[0].degrees: rotation of 45 degrees: expected a multiple of 90",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: teleport\n    schedule: {kind: toggle, period: 10}\n",
+            "shifts[0].kind: found \"teleport\": expected one of reward_inversion, rotation, colour_swap, gw_swap, cartpole_params",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: gw_swap\n    schedule: {kind: window, start: 10, end: 5}\n",
+            "window ends at step 5, not after its start 10",
+        ),
+        (
+            "world: {kind: cartpole}\nalgorithm: ppo\nshifts:\n  - kind: cartpole_params\n    schedule: {kind: toggle, period: 10}\n",
+            "cartpole_params names no parameter",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: gw_swap\n    schedule: {kind: toggle, period: 10}\n  - kind: gw_swap\n    schedule: {kind: toggle, period: 20}\n",
+            "t.yaml:6:5: shifts[1]: a second shift is named \"gw_swap\"",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: {preset: ppo_icm, curiosity: {alpha: 0.9, beta: 0.2}}\n",
+            "curiosity.alpha + curiosity.beta is 0.9 + 0.2 = 1.1: expected at most 1",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: dqn_informed\n",
+            "exploration is informed",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nseeds: [1, 2, 2]\n",
+            "t.yaml:3:8: seeds: seed 2 appears twice",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nseeds: 5..1\n",
+            "seeds: found \"5..1\": expected a list of seeds or an inclusive range",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntotal_steps: 0\n",
+            "total_steps: found 0: expected a whole number >= 1",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {mode: udp}\n",
+            "transport.mode: found \"udp\": expected one of shm, dds, in_process",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nros: {domain_id: 300}\n",
+            "ros.domain_id: found 300: expected a domain id from 0 to 232",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nros: {networks: [localhost]}\n",
+            "ros.networks[0]: found \"localhost\": expected an IPv4 address",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nros: {namespace: run1}\n",
+            "ros.namespace: found \"run1\": expected an absolute ROS namespace",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nwrold: 1\n",
+            "t.yaml:3:1: wrold: unknown key \"wrold\" (did you mean \"world\"?)",
+        ),
+        (
+            "world: {kind: jellybean\nalgorithm: ppo\n",
+            "not valid YAML",
+        ),
+        ("", "the file is empty"),
+        (
+            "- 1\n- 2\n",
+            "t.yaml:1:1: (document): found a list: expected a mapping",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\n---\nworld: {kind: cartpole}\n",
+            "the file holds 2 YAML documents",
+        ),
+    ];
+    for (yaml, expected) in cases {
+        let got = one_problem(yaml);
+        assert!(
+            got.contains(expected),
+            "for\n{yaml}\ngot      {got}\nexpected {expected}"
+        );
+    }
+}
+
+#[test]
+fn every_problem_is_reported_at_once() {
+    let yaml = "\
+world: {kind: jellybean, vision_rnage: 5}
+shifts:
+  - kind: rotation
+    degrees: 45
+    schedule: {kind: toggle, period: 5e5}
+  - kind: reward_inversion
+    schedule: {kind: sometimes}
+algorithm: {kind: ppo, n_steps: 1.5, clip_range: -0.2}
+seeds: []
+";
+    let got = problems(yaml);
+    let expected = [
+        "t.yaml:1:26: world.vision_rnage: unknown key \"vision_rnage\" (did you mean \"vision_range\"?)",
+        "t.yaml:4:14: shifts[0].degrees: rotation of 45 degrees",
+        "t.yaml:7:22: shifts[1].schedule.kind: found \"sometimes\": expected one of toggle, once, window, gradual, sawtooth",
+        "t.yaml:8:33: algorithm.n_steps: found the number 1.5: expected a whole number >= 0",
+        "t.yaml:8:50: algorithm.clip_range: found -0.2: expected a number > 0",
+        "t.yaml:9:8: seeds: found an empty list: expected at least one seed",
+    ];
+    assert_eq!(got.len(), expected.len(), "{got:#?}");
+    for (g, e) in got.iter().zip(expected) {
+        assert!(g.starts_with(e), "got      {g}\nexpected {e}");
+    }
+}
+
+#[test]
+fn missing_file_is_an_io_error_naming_it() {
+    let err = load_file(Path::new("/nonexistent/x.yaml"), &Overrides::default()).unwrap_err();
+    assert!(
+        err.to_string()
+            .starts_with("cannot read /nonexistent/x.yaml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn base_config_is_valid() {
+    load_str(BASE, "t", "t", &Overrides::default()).unwrap();
+}
