@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Creates (once) a Python venv with real ROS 2 Jazzy rclpy from PyPI wheels (Fast DDS), colcon,
 # and the Cyclone DDS Python binding, then builds the lifelong_msgs interface package with colcon.
-# Idempotent: a venv whose requirements hash matches is reused.
+# The venv is reused while its requirements are unchanged; the package is rebuilt every time.
 #   usage: scripts/ros_venv.sh            prints the venv path and the colcon install path
 # Environment: LIFELONG_ROS_VENV (default /var/tmp/lifelong-ros-venv),
 #              LIFELONG_MSGS_BUILD (default /var/tmp/lifelong-msgs-build)
@@ -34,9 +34,8 @@ for pair in "/opt/python/cp311-cp311/include/python3.11=$py_include" \
   fi
 done
 
-# Rebuild the interface package when any of its files changed.
-src_hash=$(cat "$here"/msgs/package.xml "$here"/msgs/CMakeLists.txt "$here"/msgs/msg/*.msg | sha256sum | cut -d' ' -f1)
-if [ ! -f "$build/.src.sha256" ] || [ "$(cat "$build/.src.sha256")" != "$src_hash" ]; then
+# Build the interface package afresh every time (about 10 s), so the test proves it builds.
+{
   echo "ros_venv: colcon build of lifelong_msgs into $build" >&2
   rm -rf "$build"; mkdir -p "$build/src"
   cp -r "$here/msgs" "$build/src/lifelong_msgs"
@@ -49,7 +48,6 @@ if [ ! -f "$build/.src.sha256" ] || [ "$(cat "$build/.src.sha256")" != "$src_has
     colcon build --packages-select lifelong_msgs --event-handlers console_direct- >"$build/colcon.log" 2>&1 \
       || { cat "$build/colcon.log" >&2; exit 1; }
   )
-  echo "$src_hash" > "$build/.src.sha256"
-fi
+}
 echo "$venv"
 echo "$build/install"

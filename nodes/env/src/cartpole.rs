@@ -359,7 +359,7 @@ mod tests {
             let c = CartPole::new(CartPoleParams::default(), seed).unwrap();
             let [x, x_dot, theta, theta_dot] = c.state();
             assert!(x.abs() < 0.05 && x_dot.abs() < 0.05 && theta_dot.abs() < 0.05);
-            assert!(theta < 0.05 || theta > TAU - 0.05);
+            assert!(!(0.05..=TAU - 0.05).contains(&theta), "{theta}");
         }
     }
 }

@@ -32,6 +32,7 @@
 pub mod cartpole;
 pub mod jellybean;
 pub mod rng;
+pub mod scripted;
 pub mod shift;
 
 use cartpole::{CartPole, CartPoleParamError, CartPoleParams, Push};

@@ -1,1 +1,209 @@
-fn main() {}
+//! `lifelong`: the command line of the lifelong RL system.
+
+mod bench;
+mod walk;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use lifelong_config::{ConfigError, ExperimentConfig, Overrides, load_file, load_str, presets};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Lifelong (never-reset, non-stationary) reinforcement learning, as ROS 2 nodes.
+#[derive(Parser)]
+#[command(version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check experiment configs and report every problem with its line (default: all presets).
+    Validate {
+        /// Config files or directories of them; none means every preset.
+        paths: Vec<PathBuf>,
+        /// Check each file with this algorithm preset instead of its own `algorithm`.
+        #[arg(long)]
+        algo: Option<String>,
+        /// Print each resolved config as JSON (every default filled in).
+        #[arg(long)]
+        print: bool,
+    },
+    /// List the experiment and algorithm presets.
+    Presets,
+    /// Step a world under an experiment's shifts with a scripted policy and write what it saw.
+    Walk(walk::WalkArgs),
+    /// Measure environment steps per second and memory per explored patch.
+    Bench(bench::BenchArgs),
+    /// The main job for now: validate every preset, then walk JellyBean under stacked shifts and
+    /// CartPole under inverted dynamics, and print where the results are.
+    Demo {
+        /// Directory for the run directories.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Validate { paths, algo, print } => validate(&paths, algo, print),
+        Command::Presets => {
+            list_presets();
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Walk(args) => walk::run(&args).map(|_| ExitCode::SUCCESS),
+        Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
+        Command::Demo { out } => demo(&out),
+    }
+}
+
+/// A config named on the command line: a file, or the name of an experiment preset.
+pub fn load_experiment(name_or_path: &str, overrides: &Overrides) -> Result<ExperimentConfig> {
+    let path = Path::new(name_or_path);
+    if path.exists() {
+        return load_file(path, overrides).map_err(anyhow::Error::from);
+    }
+    if let Some(text) = presets::experiment(name_or_path) {
+        let file = format!("launch_configs/experiments/{name_or_path}.yaml");
+        return load_str(text, &file, name_or_path, overrides).map_err(anyhow::Error::from);
+    }
+    let names: Vec<&str> = presets::EXPERIMENTS.iter().map(|(n, _)| *n).collect();
+    bail!(
+        "{name_or_path:?} is neither a file nor an experiment preset: expected a path or one of {}",
+        names.join(", ")
+    )
+}
+
+fn validate(paths: &[PathBuf], algo: Option<String>, print: bool) -> Result<ExitCode> {
+    let overrides = Overrides {
+        algorithm_preset: algo,
+    };
+    let mut targets: Vec<(String, Result<ExperimentConfig, ConfigError>)> = Vec::new();
+    if paths.is_empty() {
+        for (name, text) in presets::EXPERIMENTS {
+            let file = format!("launch_configs/experiments/{name}.yaml");
+            targets.push((file.clone(), load_str(text, &file, name, &overrides)));
+        }
+    }
+    for path in paths {
+        if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .with_context(|| format!("cannot list {}", path.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+                .collect();
+            files.sort();
+            if files.is_empty() {
+                bail!("{} holds no .yaml files", path.display());
+            }
+            for file in files {
+                targets.push((file.display().to_string(), load_file(&file, &overrides)));
+            }
+        } else {
+            targets.push((path.display().to_string(), load_file(path, &overrides)));
+        }
+    }
+    let mut failed = 0;
+    for (file, result) in &targets {
+        match result {
+            Ok(config) => {
+                println!(
+                    "ok    {file}: {} on {}, {} shift(s), {}, {} seed(s) x {} steps",
+                    config.name,
+                    config.world.kind(),
+                    config.shifts.len(),
+                    config.algorithm.label,
+                    config.seeds.len(),
+                    config.total_steps
+                );
+                if print {
+                    println!("{}", serde_json::to_string_pretty(&config.to_json())?);
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                println!("FAIL  {file}: {e}");
+            }
+        }
+    }
+    println!(
+        "{} config(s) checked, {} with problems",
+        targets.len(),
+        failed
+    );
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn first_comment_or_description(text: &str) -> String {
+    for line in text.lines() {
+        if let Some(d) = line.strip_prefix("description: ") {
+            return d.trim_matches('"').to_string();
+        }
+        if let Some(c) = line.strip_prefix("# ") {
+            return c.to_string();
+        }
+    }
+    String::new()
+}
+
+fn list_presets() {
+    println!("Experiments (launch_configs/experiments/):");
+    for (name, text) in presets::EXPERIMENTS {
+        println!("  {name:<40} {}", first_comment_or_description(text));
+    }
+    println!("\nAlgorithms (launch_configs/algorithms/), for `algorithm: NAME` or `--algo NAME`:");
+    for (name, text) in presets::ALGORITHMS {
+        println!("  {name:<40} {}", first_comment_or_description(text));
+    }
+}
+
+fn demo(out: &Path) -> Result<ExitCode> {
+    println!("== 1. Every experiment preset, checked");
+    if validate(&[], None, false)? != ExitCode::SUCCESS {
+        bail!("a preset does not validate");
+    }
+    let mut dirs = Vec::new();
+    for (preset, steps) in [
+        ("jbw_reward_inversion_gw_swap_rotation", 60_000),
+        ("cartpole_inverted_dynamics", 30_000),
+    ] {
+        println!("\n== 2. Walk: {preset}, schedules compressed 100x");
+        let args = walk::WalkArgs {
+            config: preset.to_string(),
+            steps: Some(steps),
+            seed: None,
+            compress: 100,
+            policy: walk::PolicyChoice::Scripted,
+            out: out.to_path_buf(),
+            quiet: false,
+        };
+        dirs.push(walk::run(&args)?);
+    }
+    println!("\nResults:");
+    for d in dirs {
+        println!("  {}", d.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

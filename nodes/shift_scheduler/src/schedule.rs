@@ -90,6 +90,29 @@ impl Schedule {
         }
     }
 
+    /// The same schedule played `factor` times faster: every period and step divided by
+    /// `factor` (rounded down), for quick looks at long experiments.
+    pub fn compressed(&self, factor: u64) -> Result<Schedule, ScheduleError> {
+        assert!(factor > 0, "a compression factor must be at least 1");
+        let s = match *self {
+            Schedule::Toggle { period } => Schedule::Toggle {
+                period: period / factor,
+            },
+            Schedule::Gradual { period } => Schedule::Gradual {
+                period: period / factor,
+            },
+            Schedule::Sawtooth { period } => Schedule::Sawtooth {
+                period: period / factor,
+            },
+            Schedule::Once { at } => Schedule::Once { at: at / factor },
+            Schedule::Window { start, end } => Schedule::Window {
+                start: start / factor,
+                end: end / factor,
+            },
+        };
+        s.validate().map(|()| s)
+    }
+
     /// Whether intensities strictly between 0 and 1 occur.
     pub fn is_continuous(&self) -> bool {
         matches!(self, Schedule::Gradual { .. } | Schedule::Sawtooth { .. })
@@ -204,6 +227,22 @@ mod tests {
             [0.0, 1.0, 1.0, 0.0]
         );
         assert!(s.changes_at(10) && s.changes_at(20) && !s.changes_at(15));
+    }
+
+    #[test]
+    fn compression_divides_every_step() {
+        assert_eq!(
+            Schedule::Toggle { period: 500_000 }.compressed(100),
+            Ok(Schedule::Toggle { period: 5_000 })
+        );
+        assert_eq!(
+            Schedule::Once { at: 1_000_000 }.compressed(1000),
+            Ok(Schedule::Once { at: 1000 })
+        );
+        assert_eq!(
+            Schedule::Toggle { period: 50 }.compressed(100),
+            Err(ScheduleError::ZeroPeriod { schedule: "toggle" })
+        );
     }
 
     #[test]

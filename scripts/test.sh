@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The test command (README, .ci/run): formatting, lints, every Rust test, and the ROS 2 interop
+# checks against real rclpy (ROS 2 Jazzy wheels from PyPI) with lifelong_msgs built by colcon.
+#   LIFELONG_SKIP_ROS=1 scripts/test.sh    skips the rclpy part (no PyPI access)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/lifelong-target}
+export CARGO_TERM_COLOR=${CARGO_TERM_COLOR:-never}
+
+# Runs a command in a private network namespace with only loopback up, when we may (root with
+# unshare): whatever it starts can reach no network. Tests that open DDS must run this way.
+isolated() {
+  if [ "$(id -u)" = 0 ] && command -v unshare >/dev/null && command -v ip >/dev/null; then
+    unshare -n sh -c 'ip link set lo up && exec "$@"' isolated "$@"
+  else
+    echo "test.sh: not root or no unshare/ip: running without a private network namespace" >&2
+    "$@"
+  fi
+}
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+echo "== cargo build (tests, examples, benches)"
+cargo build --workspace --all-targets --quiet
+echo "== cargo test"
+isolated cargo test --workspace --offline --quiet 2>&1 | tee "$CARGO_TARGET_DIR/test.log"
+
+if [ "${LIFELONG_SKIP_ROS:-0}" = 1 ]; then
+  echo "== ROS 2 interop skipped (LIFELONG_SKIP_ROS=1)"
+  exit 0
+fi
+echo "== ROS 2 interop: lifelong_msgs built by colcon, round-tripped through rclpy"
+mapfile -t ros < <(scripts/ros_venv.sh)
+venv=${ros[0]}; install=${ros[1]}
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
+"$CARGO_TARGET_DIR"/debug/examples/cdr_samples > "$work/samples.jsonl"
+# The ROS setup scripts read unset variables: no `set -u` while sourcing them.
+# shellcheck disable=SC1091
+( set +u && source "$venv/bin/activate" && source "$install/setup.bash" \
+  && isolated python3 tests/interop/msgs_roundtrip.py "$work/samples.jsonl" "$work/rclpy.jsonl" )
+"$CARGO_TARGET_DIR"/debug/examples/cdr_samples --check "$work/rclpy.jsonl"
