@@ -1,0 +1,156 @@
+//! The command line as a user meets it: exit codes, messages, and the files a walk writes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn lifelong() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lifelong"));
+    c.env("RUST_LOG", "warn");
+    c
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lifelong-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn validate_passes_every_preset_and_fails_a_broken_file_with_all_its_problems() {
+    let out = lifelong().arg("validate").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("19 config(s) checked, 0 with problems"),
+        "{stdout}"
+    );
+
+    let dir = temp_dir("validate");
+    let bad = dir.join("bad.yaml");
+    std::fs::write(&bad, "world: {kind: jellybean}\nshifts:\n  - kind: rotation\n    degrees: 45\n    schedule: {kind: toggle, period: 10}\nalgorithm: {kind: ppo, n_step: 5}\n").unwrap();
+    let out = lifelong().arg("validate").arg(&bad).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("2 problems in the config"), "{stdout}");
+    assert!(
+        stdout.contains("bad.yaml:4:14: shifts[0].degrees: rotation of 45 degrees"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(
+            "bad.yaml:6:24: algorithm.n_step: unknown key \"n_step\" (did you mean \"n_steps\"?)"
+        ),
+        "{stdout}"
+    );
+
+    let out = lifelong()
+        .args(["validate", "/nonexistent.yaml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("cannot read /nonexistent.yaml"));
+}
+
+#[test]
+fn bad_arguments_are_refused_with_reasons() {
+    let out = lifelong()
+        .args(["walk", "no_such_preset"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("\"no_such_preset\" is neither a file nor an experiment preset"),
+        "{stderr}"
+    );
+    let out = lifelong()
+        .args(["walk", "jbw_colour_swap", "--compress", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let out = lifelong()
+        .args(["walk", "jbw_colour_swap", "--compress", "1000000"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--compress 1000000 leaves shift \"colour_swap\" without a schedule"),
+        "{stderr}"
+    );
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn walk_writes_shifts_metrics_and_views() {
+    let out_dir = temp_dir("walk");
+    let out = lifelong()
+        .args([
+            "walk",
+            "jbw_gw_swap_rotation",
+            "--compress",
+            "1000",
+            "--steps",
+            "2500",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    assert!(
+        stdout.contains(&run.display().to_string()),
+        "the walk prints where its results are"
+    );
+
+    // Periods of 5e5 / 1000 = 500: events every 500 steps for both shifts. Step 2500's comes too:
+    // the observation after the last step (2499) is already rendered in step 2500's state.
+    let shifts = read(&run, "shifts.csv");
+    let steps: Vec<&str> = shifts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        ["500", "500", "1000", "1000", "1500", "1500", "2000", "2000", "2500", "2500"]
+    );
+    assert!(
+        shifts
+            .lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("500,gw_swap,gw_swap,1,schedule,")
+    );
+
+    let metrics = read(&run, "metrics.csv");
+    assert_eq!(
+        metrics.lines().count(),
+        1 + 2,
+        "header and one row per 1000 steps"
+    );
+    assert!(
+        metrics.starts_with("step,reward_sum,reward_mean,bananas,onions,reward_weight,patches")
+    );
+    assert!(read(&run, "views.txt").contains("gw_swap on, rotation on"));
+    let resolved: serde_json::Value =
+        serde_json::from_str(&read(&run, "config.resolved.json")).unwrap();
+    assert_eq!(resolved["shifts"][0]["schedule"]["period"], 500);
+    assert_eq!(resolved["walk"]["compress"], 1000);
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
