@@ -433,3 +433,30 @@ macro_rules! for_each_message {
         $visit!(Progress);
     };
 }
+
+/// Checks an absolute ROS 2 namespace (`/a/b_c`): it starts with `/`, does not end with one,
+/// and each part is letters, digits and single underscores, not starting with a digit. rcl
+/// rejects other names, so a node named against these rules would be invisible to ROS tools.
+pub fn check_namespace(namespace: &str) -> Result<(), String> {
+    let expected = "expected an absolute ROS namespace such as /lifelong/run1 (letters, digits, _, parts not starting with a digit)";
+    let Some(rest) = namespace.strip_prefix('/') else {
+        return Err(format!(
+            "namespace {namespace:?} does not start with '/': {expected}"
+        ));
+    };
+    if rest.is_empty() {
+        return Ok(()); // the root namespace
+    }
+    for part in rest.split('/') {
+        let valid = !part.is_empty()
+            && !part.starts_with(|c: char| c.is_ascii_digit())
+            && !part.contains("__")
+            && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !valid {
+            return Err(format!(
+                "namespace {namespace:?} has the part {part:?}: {expected}"
+            ));
+        }
+    }
+    Ok(())
+}

@@ -637,17 +637,9 @@ fn read_ros(node: &Node<'_>, ctx: &mut Ctx) -> RosConfig {
     if let Some(n) = m.take("namespace")
         && let Some(ns) = n.str(ctx)
     {
-        let valid = ns.starts_with('/')
-            && !ns.ends_with('/')
-            && ns[1..].split('/').all(|part| {
-                !part.is_empty()
-                    && !part.starts_with(|c: char| c.is_ascii_digit())
-                    && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-            });
-        if valid {
-            ros.namespace = Some(ns);
-        } else {
-            ctx.problem(&n, format!("found {ns:?}: expected an absolute ROS namespace such as /lifelong/run1 (letters, digits, _, parts not starting with a digit)"));
+        match lifelong_msgs::check_namespace(&ns) {
+            Ok(()) => ros.namespace = Some(ns),
+            Err(reason) => ctx.problem(&n, reason),
         }
     }
     if let Some(n) = m.take("networks")

@@ -352,7 +352,11 @@ fn each_kind_of_broken_config_has_its_own_message() {
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nros: {namespace: run1}\n",
-            "ros.namespace: found \"run1\": expected an absolute ROS namespace",
+            "ros.namespace: namespace \"run1\" does not start with '/'",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nros: {namespace: /demo/1}\n",
+            "ros.namespace: namespace \"/demo/1\" has the part \"1\": expected an absolute ROS namespace",
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nwrold: 1\n",

@@ -1,0 +1,25 @@
+//! Transport for the lifelong nodes. Today: ROS 2 topics over RustDDS (through `ros2-client`),
+//! with the house rules built in:
+//!
+//! - every DDS participant is restricted to the configured interfaces, loopback by default, so
+//!   discovery never sprays multicast on a user's network;
+//! - QoS is always explicit ([`qos`]): state-like topics are reliable + transient-local, signals
+//!   reliable keep-last 10, never the crate's defaults (best-effort, depth 1);
+//! - the domain id comes from the config, else `ROS_DOMAIN_ID`, else 0 ([`domain_id`]);
+//! - messages from strangers that do not decode are logged and skipped, never a panic.
+//!
+//! ```no_run
+//! use lifelong_bus::{RosContext, qos};
+//! use lifelong_msgs::ShiftEvent;
+//!
+//! let ros = RosContext::new(lifelong_bus::domain_id(None).unwrap(), &[std::net::Ipv4Addr::LOCALHOST]).unwrap();
+//! let mut node = ros.node("/demo/seed1", "env").unwrap();
+//! let events = node.publisher::<ShiftEvent>("shift/events", qos::signal()).unwrap();
+//! events.publish(ShiftEvent::default()).unwrap();
+//! ```
+#![warn(missing_docs)]
+
+pub mod qos;
+mod ros;
+
+pub use ros::{BusError, RosContext, RosNode, RosPublisher, RosSubscription, domain_id};

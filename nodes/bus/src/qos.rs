@@ -1,0 +1,42 @@
+//! The QoS profiles of the house (ARCHITECTURE.md): never the crate defaults.
+//!
+//! rclpy and rclcpp default to reliable, volatile, keep-last 10. A reader and a writer match only
+//! when the writer offers at least what the reader requests (reliable >= best-effort,
+//! transient-local >= volatile), so our writers offer the stronger side.
+
+use ros2_client::QosProfile;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use std::time::Duration;
+
+/// State-like topics (the shift schedule): reliable, transient-local, keep-last 1, so a node or a
+/// `ros2 topic echo` that joins late still gets the current value.
+pub fn state() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_millis(100)),
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// Commands and their answers (ShiftCommand, CommandResult): reliable, transient-local,
+/// keep-last 32, so a command sent just before discovery completes is not lost.
+pub fn control() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_millis(100)),
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 32 })
+}
+
+/// Signals (changepoints, shift events, progress, clock): reliable, volatile, keep-last 10, as
+/// rclpy's default profile, which `ros2 topic echo` requests.
+pub fn signal() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_millis(100)),
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}

@@ -1,0 +1,287 @@
+//! ROS 2 over RustDDS: one participant per process, restricted to the given interfaces.
+
+use lifelong_msgs::RosMessage;
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use std::net::Ipv4Addr;
+
+/// Why a ROS entity could not be made or used.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BusError {
+    /// `ROS_DOMAIN_ID` or a configured domain is not a usable domain id.
+    #[error("ROS domain id {value:?} ({origin}): expected a whole number from 0 to 232")]
+    DomainId {
+        /// The text or number given.
+        value: String,
+        /// Where it came from.
+        origin: &'static str,
+    },
+    /// The DDS participant could not be created.
+    #[error(
+        "cannot create the DDS participant on domain {domain_id} (interfaces {networks}): {reason}"
+    )]
+    Participant {
+        /// The domain.
+        domain_id: u16,
+        /// The interfaces it was restricted to.
+        networks: String,
+        /// Why.
+        reason: String,
+    },
+    /// A node, topic, publisher or subscription could not be created.
+    #[error("cannot create {what}: {reason}")]
+    Create {
+        /// What, e.g. `node /demo/seed1/env` or `topic shift/events`.
+        what: String,
+        /// Why.
+        reason: String,
+    },
+    /// A message could not be written.
+    #[error("cannot publish on {topic}: {reason}")]
+    Publish {
+        /// The topic.
+        topic: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The domain id to use: the configured one, else `ROS_DOMAIN_ID`, else 0 (as ROS 2 does).
+pub fn domain_id(configured: Option<u32>) -> Result<u16, BusError> {
+    let (text, source) = match (configured, std::env::var("ROS_DOMAIN_ID")) {
+        (Some(d), _) => (d.to_string(), "from the config"),
+        (None, Ok(v)) if !v.trim().is_empty() => (v.trim().to_string(), "from ROS_DOMAIN_ID"),
+        (None, _) => return Ok(0),
+    };
+    match text.parse::<u16>() {
+        Ok(d) if d <= 232 => Ok(d),
+        _ => Err(BusError::DomainId {
+            value: text,
+            origin: source,
+        }),
+    }
+}
+
+/// The DDS participant of a process and the ROS 2 context around it.
+#[derive(Clone)]
+pub struct RosContext {
+    context: Context,
+    domain_id: u16,
+}
+
+impl RosContext {
+    /// A participant on `domain_id` that uses only the interfaces with these addresses.
+    pub fn new(domain_id: u16, networks: &[Ipv4Addr]) -> Result<Self, BusError> {
+        let list = networks
+            .iter()
+            .map(|n| n.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let fail = |reason: String| BusError::Participant {
+            domain_id,
+            networks: list.clone(),
+            reason,
+        };
+        if networks.is_empty() {
+            return Err(fail(
+                "no interface given: expected at least one address, such as 127.0.0.1".into(),
+            ));
+        }
+        let participant = DomainParticipantBuilder::new(domain_id)
+            .with_only_networks(networks.iter().copied())
+            .build()
+            .map_err(|e| fail(e.to_string()))?;
+        let context =
+            Context::from_domain_participant(participant).map_err(|e| fail(format!("{e:?}")))?;
+        Ok(RosContext { context, domain_id })
+    }
+
+    /// The domain id in use.
+    pub fn domain_id(&self) -> u16 {
+        self.domain_id
+    }
+
+    /// A ROS 2 node `name` in `namespace` (absolute, e.g. `/demo/seed1`). It publishes
+    /// `ros_discovery_info`, so ROS tools list it, and logs to `/rosout`.
+    pub fn node(&self, namespace: &str, name: &str) -> Result<RosNode, BusError> {
+        let what = || format!("node {namespace}/{name}");
+        lifelong_msgs::check_namespace(namespace).map_err(|reason| BusError::Create {
+            what: what(),
+            reason,
+        })?;
+        let node_name = NodeName::new(namespace, name).map_err(|e| BusError::Create {
+            what: what(),
+            reason: format!("{e:?}"),
+        })?;
+        let node = self
+            .context
+            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+            .map_err(|e| BusError::Create {
+                what: what(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(RosNode { node })
+    }
+}
+
+/// A ROS 2 node of this process.
+pub struct RosNode {
+    node: Node,
+}
+
+/// A typed ROS 2 publisher.
+pub struct RosPublisher<M: RosMessage> {
+    inner: ros2_client::Publisher<M>,
+    topic: String,
+}
+
+/// A typed ROS 2 subscription.
+pub struct RosSubscription<M: RosMessage> {
+    inner: ros2_client::Subscription<M>,
+    topic: String,
+}
+
+impl RosNode {
+    fn topic<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, BusError> {
+        let fail = |reason: String| BusError::Create {
+            what: format!("topic {topic}"),
+            reason,
+        };
+        let name = Name::parse(topic).map_err(|e| fail(format!("{e:?}")))?;
+        self.node
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+            .map_err(|e| fail(format!("{e:?}")))
+    }
+
+    /// A publisher of `M` on `topic` (relative names go under the node's namespace).
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<RosPublisher<M>, BusError> {
+        let t = self.topic::<M>(topic, &qos)?;
+        let inner = self
+            .node
+            .create_publisher(&t, Some(qos))
+            .map_err(|e| BusError::Create {
+                what: format!("publisher on {topic}"),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(RosPublisher {
+            inner,
+            topic: self.resolve(topic),
+        })
+    }
+
+    /// A subscription to `M` on `topic` (relative names go under the node's namespace).
+    pub fn subscription<M: RosMessage + 'static>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<RosSubscription<M>, BusError> {
+        let t = self.topic::<M>(topic, &qos)?;
+        let inner = self
+            .node
+            .create_subscription(&t, Some(qos))
+            .map_err(|e| BusError::Create {
+                what: format!("subscription to {topic}"),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(RosSubscription {
+            inner,
+            topic: self.resolve(topic),
+        })
+    }
+
+    /// Runs the node's background tasks (ROS graph discovery, parameter services) on a thread of
+    /// their own, until the node is dropped.
+    pub fn spin_in_background(&mut self) -> Result<(), BusError> {
+        let spinner = self.node.spinner().map_err(|e| BusError::Create {
+            what: format!("spinner of {}", self.node.fully_qualified_name()),
+            reason: format!("{e:?}"),
+        })?;
+        std::thread::Builder::new()
+            .name("ros-spinner".into())
+            .spawn(move || {
+                if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                    tracing::warn!("ROS spinner stopped: {e:?}");
+                }
+            })
+            .map_err(|e| BusError::Create {
+                what: "spinner thread".into(),
+                reason: e.to_string(),
+            })?;
+        Ok(())
+    }
+
+    /// The node's fully qualified name, e.g. `/demo/seed1/env`.
+    pub fn name(&self) -> String {
+        self.node.fully_qualified_name()
+    }
+
+    /// The node's namespace.
+    pub fn namespace(&self) -> &str {
+        self.node.namespace()
+    }
+
+    /// The underlying ros2-client node.
+    pub fn inner(&self) -> &Node {
+        &self.node
+    }
+
+    fn resolve(&self, topic: &str) -> String {
+        if topic.starts_with('/') {
+            topic.to_string()
+        } else {
+            format!("{}/{topic}", self.node.namespace().trim_end_matches('/'))
+        }
+    }
+}
+
+impl<M: RosMessage> RosPublisher<M> {
+    /// Writes one message.
+    pub fn publish(&self, message: M) -> Result<(), BusError> {
+        self.inner.publish(message).map_err(|e| BusError::Publish {
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// How many subscriptions are matched (needs the node's spinner for remote ones).
+    pub fn subscription_count(&self, node: &RosNode) -> usize {
+        self.inner.get_subscription_count(&node.node)
+    }
+}
+
+impl<M: RosMessage + 'static> RosSubscription<M> {
+    /// The next message, if one has arrived. A sample that does not decode (a stranger's bad
+    /// message) is logged and skipped.
+    pub fn try_take(&self) -> Option<M> {
+        // Bounded, so a reader that keeps failing cannot stall the node's loop.
+        for _ in 0..64 {
+            match self.inner.take() {
+                Ok(Some((message, _info))) => return Some(message),
+                Ok(None) => return None,
+                Err(e) => {
+                    tracing::warn!(topic = %self.topic, "skipped a sample that does not decode: {e:?}")
+                }
+            }
+        }
+        None
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
