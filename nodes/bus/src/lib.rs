@@ -23,3 +23,5 @@ pub mod qos;
 mod ros;
 
 pub use ros::{BusError, RosContext, RosNode, RosPublisher, RosSubscription, domain_id};
+/// A ROS 2 QoS profile (ros2-client's).
+pub use ros2_client::QosProfile;

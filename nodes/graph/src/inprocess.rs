@@ -1,0 +1,142 @@
+//! In-process mode: the five nodes as threads of one process, wired with in-memory links. The
+//! node loops are the same ones the multi-process graph runs.
+
+use crate::link::{Receiver, mem_link};
+use crate::nodes::*;
+use crate::run::{Live, NodeContext, NodeError, RunSpec};
+use crate::wire::{ActionMsg, ControlMsg, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_bus::RosContext;
+use lifelong_msgs::ShiftCommand;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::thread::JoinHandle;
+
+/// How each node ended.
+#[derive(Debug)]
+pub struct GraphReport {
+    /// The environment's report, or why it failed.
+    pub env: Result<EnvReport, NodeError>,
+    /// Steps the actor saw.
+    pub actor: Result<u64, NodeError>,
+    /// The learner's last policy version.
+    pub learner: Result<u64, NodeError>,
+    /// Changepoints detected.
+    pub curiosity: Result<usize, NodeError>,
+    /// Commands handled.
+    pub scheduler: Result<usize, NodeError>,
+}
+
+impl GraphReport {
+    /// Each failed node with its error; empty when all finished.
+    pub fn failures(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        let mut check = |name, r: Result<(), &NodeError>| {
+            if let Err(e) = r {
+                out.push((name, e.to_string()));
+            }
+        };
+        check("env", self.env.as_ref().map(|_| ()));
+        check("actor", self.actor.as_ref().map(|_| ()));
+        check("learner", self.learner.as_ref().map(|_| ()));
+        check("curiosity", self.curiosity.as_ref().map(|_| ()));
+        check("shift_scheduler", self.scheduler.as_ref().map(|_| ()));
+        out
+    }
+}
+
+fn spawn<T: Send + 'static>(
+    name: &'static str,
+    live: &Arc<Live>,
+    f: impl FnOnce() -> Result<T, NodeError> + Send + 'static,
+) -> JoinHandle<Result<T, NodeError>> {
+    let live = live.clone();
+    std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            let r = f();
+            if let Err(e) = &r
+                && !matches!(e, NodeError::Stopped)
+            {
+                tracing::error!("node {name} failed: {e}");
+                // One node down stops the rest: their peers would wait forever.
+                live.stop.store(true, Ordering::Relaxed);
+            }
+            r
+        })
+        .expect("threads can be spawned")
+}
+
+fn join<T>(h: JoinHandle<Result<T, NodeError>>) -> Result<T, NodeError> {
+    h.join().unwrap_or_else(|_| {
+        Err(NodeError::Link(crate::link::LinkError::Disconnected(
+            "a node thread panicked".into(),
+        )))
+    })
+}
+
+/// Runs the graph to the end. `commands` lets the caller inject shifts without ROS.
+pub fn run_in_process(
+    spec: RunSpec,
+    ros: Option<RosContext>,
+    live: Arc<Live>,
+    commands: Option<Box<dyn Receiver<ShiftCommand>>>,
+) -> GraphReport {
+    let ctx = NodeContext {
+        spec: Arc::new(spec),
+        ros,
+        live: live.clone(),
+    };
+    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>("steps", 1);
+    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>("actions", 1);
+    let (rollouts_tx, mut rollouts_rx) = mem_link::<RolloutMsg>("rollouts", 2);
+    let (policy_tx, mut policy_rx) = mem_link::<PolicyMsg>("policy", 1);
+    let (to_env_tx, mut to_env_rx) = mem_link::<ControlMsg>("control to env", 1);
+    let (to_sched_tx, mut to_sched_rx) = mem_link::<ControlMsg>("control to scheduler", 1);
+
+    let env_ports = EnvPorts {
+        steps: Box::new(steps_tx),
+        actions: Box::new(actions_rx.remove(0)),
+        control_in: Box::new(to_env_rx.remove(0)),
+        control_out: Box::new(to_sched_tx),
+    };
+    let actor_ports = ActorPorts {
+        steps: Box::new(steps_rx.remove(0)),
+        actions: Box::new(actions_tx),
+        rollouts: Box::new(rollouts_tx),
+        policy: Box::new(policy_rx.remove(0)),
+    };
+    let learner_ports = LearnerPorts {
+        rollouts: Box::new(rollouts_rx.remove(0)),
+        policy: Box::new(policy_tx),
+    };
+    let curiosity_ports = CuriosityPorts {
+        rollouts: Box::new(rollouts_rx.remove(0)),
+    };
+    let scheduler_ports = SchedulerPorts {
+        control_out: Box::new(to_env_tx),
+        control_in: Box::new(to_sched_rx.remove(0)),
+        local_commands: commands,
+    };
+
+    let c = ctx.clone();
+    let scheduler = spawn("shift_scheduler", &live, move || {
+        run_scheduler(&c, scheduler_ports)
+    });
+    let c = ctx.clone();
+    let learner = spawn("learner", &live, move || run_learner(&c, learner_ports));
+    let c = ctx.clone();
+    let curiosity = spawn("curiosity", &live, move || {
+        run_curiosity(&c, curiosity_ports)
+    });
+    let c = ctx.clone();
+    let actor = spawn("actor", &live, move || run_actor(&c, actor_ports));
+    let c = ctx;
+    let env = spawn("env", &live, move || run_env(&c, env_ports));
+    GraphReport {
+        env: join(env),
+        actor: join(actor),
+        learner: join(learner),
+        curiosity: join(curiosity),
+        scheduler: join(scheduler),
+    }
+}

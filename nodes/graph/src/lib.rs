@@ -1,0 +1,22 @@
+//! The five nodes of a lifelong RL run and how they are wired (ARCHITECTURE.md):
+//!
+//! ```text
+//! shift_scheduler <-ShiftCommand/CommandResult (ROS)-> users, rclpy, `lifelong inject`
+//! shift_scheduler --injections--> env --observations--> actor --actions--> env   (per step)
+//! actor --rollouts--> learner, curiosity                                           (per rollout)
+//! learner --policy versions--> actor
+//! env --ShiftEvent, Progress (ROS)--> anyone;  curiosity --Changepoint (ROS)--> anyone
+//! ```
+//!
+//! Each node loop ([`nodes`]) sees its links only as [`link::Sender`] and [`link::Receiver`]
+//! traits, so one loop serves every mode; [`inprocess`] wires them with in-memory channels.
+#![warn(missing_docs)]
+
+pub mod inprocess;
+pub mod link;
+pub mod nodes;
+pub mod run;
+pub mod wire;
+
+pub use inprocess::{GraphReport, run_in_process};
+pub use run::{Live, NodeContext, NodeError, RunSpec, topics};

@@ -1,0 +1,615 @@
+//! The five node loops. Each takes its links as traits and its ROS node from the context, so the
+//! same loop runs as a thread (in-process mode) or as a process of its own.
+
+use crate::link::{Receiver, Sender};
+use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
+use crate::wire::{ActionMsg, ControlMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_bus::qos;
+use lifelong_config::AlgorithmConfig;
+use lifelong_curiosity::stats::{CartPoleStats, JellyBeanStats, RolloutView};
+use lifelong_curiosity::{PageHinkley, PageHinkleyConfig};
+use lifelong_env::scripted::RandomPolicy;
+use lifelong_env::{Env, WorldConfig};
+use lifelong_msgs as msgs;
+use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv, Source};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+/// How often a waiting node checks the stop flag.
+const POLL: Duration = Duration::from_millis(50);
+
+/// Waits for a message, checking the stop flag, up to the run's patience.
+fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T, NodeError> {
+    let deadline = std::time::Instant::now() + ctx.spec.patience;
+    loop {
+        if ctx.live.stopped() {
+            return Err(NodeError::Stopped);
+        }
+        if let Some(m) = rx.recv_timeout(POLL)? {
+            return Ok(m);
+        }
+        if std::time::Instant::now() > deadline {
+            return Err(crate::link::LinkError::Timeout {
+                link: link.into(),
+                seconds: ctx.spec.patience.as_secs(),
+            }
+            .into());
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Environment
+
+/// The environment node's links.
+pub struct EnvPorts {
+    /// Observations out, one per step.
+    pub steps: Box<dyn Sender<StepMsg>>,
+    /// Actions in, one per step.
+    pub actions: Box<dyn Receiver<ActionMsg>>,
+    /// Injections in from the scheduler.
+    pub control_in: Box<dyn Receiver<ControlMsg>>,
+    /// Replies out to the scheduler.
+    pub control_out: Box<dyn Sender<ControlMsg>>,
+}
+
+/// What the environment node reports at the end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvReport {
+    /// Steps taken.
+    pub steps: u64,
+    /// Sum of rewards.
+    pub reward_sum: f64,
+    /// Shift events logged (scheduled and injected).
+    pub events: usize,
+}
+
+fn shift_row(e: &ShiftEvent) -> String {
+    let (source, id) = match &e.source {
+        Source::Schedule => ("schedule", ""),
+        Source::Injected { request_id } => ("injected", request_id.as_str()),
+    };
+    format!(
+        "{},{},{},{},{source},{id}",
+        e.step,
+        e.name,
+        e.kind.name(),
+        e.intensity
+    )
+}
+
+/// Steps the world in lock-step with the actor, applies shifts at their exact steps, answers
+/// injections, and writes `metrics.csv` and `shifts.csv`.
+pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, NodeError> {
+    let spec = &ctx.spec;
+    let config = &spec.config;
+    let mut ros = ctx.ros_node("env")?;
+    let events_out =
+        MaybePublisher::<msgs::ShiftEvent>::new(&mut ros, topics::SHIFT_EVENTS, qos::signal())?;
+    let progress_out =
+        MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
+
+    let plan = ShiftPlan::new(config.world.kind(), config.shifts.clone())
+        .expect("the config checked its shifts");
+    let env = Env::new(&config.world, spec.seed)?;
+    let mut events = Vec::new();
+    let mut world = ShiftedEnv::new(env, plan, &mut events)
+        .expect("plan and world come from one config")
+        .with_soft_horizon(config.soft_horizon);
+    let jellybean = matches!(config.world, WorldConfig::JellyBean(_));
+    let mut metrics = ctx.csv(
+        "metrics.csv",
+        if jellybean {
+            "step,reward_sum,reward_mean,bananas,onions,reward_weight"
+        } else {
+            "step,reward_sum,reward_mean,pole_resets,cart_mass,pole_half_length,force_mag"
+        },
+    )?;
+    let mut shifts = ctx.csv("shifts.csv", "step,name,kind,intensity,source,request_id")?;
+    let mut logged = 0;
+    let total_steps = spec.total_steps;
+    let mut log_events =
+        |events: &mut Vec<ShiftEvent>, shifts: &mut Csv| -> Result<(), NodeError> {
+            // A state computed for the step after the last one never acts: it is not an event.
+            for e in events.drain(..).filter(|e| e.step < total_steps) {
+                logged += 1;
+                shifts.row(&shift_row(&e))?;
+                tracing::info!(
+                    step = e.step,
+                    "shift {} {} (intensity {})",
+                    e.name,
+                    e.kind.name(),
+                    e.intensity
+                );
+                events_out.publish(e.to_msg());
+            }
+            Ok(())
+        };
+    log_events(&mut events, &mut shifts)?;
+
+    let mut obs = vec![0.0f32; world.env().obs_len()];
+    world.observe(&mut obs);
+    let (mut reward, mut horizon_end) = (0.0f32, false);
+    let mut window = (0.0f64, 0u64, 0u64);
+    let mut total = 0.0f64;
+    for t in 0..spec.total_steps {
+        while let Some(msg) = ports.control_in.try_recv()? {
+            if let ControlMsg::Inject(command) = msg {
+                let result = world.inject(&command).map_err(|e| e.to_string());
+                ports.control_out.send(&ControlMsg::InjectReply {
+                    request_id: command.request_id.clone(),
+                    result,
+                })?;
+            }
+        }
+        ports.steps.send(&StepMsg {
+            step: t,
+            obs: obs.clone(),
+            reward,
+            horizon_end,
+            last: false,
+        })?;
+        let action = wait(ports.actions.as_mut(), ctx, "actions")?;
+        if action.step != t {
+            return Err(crate::link::LinkError::Transport {
+                link: "actions".into(),
+                reason: format!("action for step {} arrived at step {t}", action.step),
+            }
+            .into());
+        }
+        let tr = world.step(action.action as usize, &mut obs, &mut events)?;
+        reward = tr.outcome.reward as f32;
+        horizon_end = tr.horizon_end;
+        total += tr.outcome.reward;
+        window.0 += tr.outcome.reward;
+        window.1 += tr.outcome.bananas as u64;
+        window.2 += tr.outcome.onions as u64;
+        if !events.is_empty() {
+            log_events(&mut events, &mut shifts)?;
+        }
+        let done = t + 1;
+        ctx.live.step.store(done, Ordering::Relaxed);
+        if done % config.metrics_interval == 0 || done == spec.total_steps {
+            let n = (done - 1) % config.metrics_interval + 1;
+            let (sum, b, o) = window;
+            let mean = sum / n as f64;
+            let row = match world.env() {
+                Env::JellyBean(..) => format!(
+                    "{done},{sum},{mean},{b},{o},{}",
+                    world.state().reward_weight()
+                ),
+                Env::CartPole(p, _) => {
+                    let q = p.params();
+                    format!(
+                        "{done},{sum},{mean},{},{},{},{}",
+                        p.pole_resets(),
+                        q.cart_mass,
+                        q.pole_half_length,
+                        q.force_mag
+                    )
+                }
+            };
+            metrics.row(&row)?;
+            ctx.live
+                .reward_milli
+                .store((mean * 1000.0).round() as i64, Ordering::Relaxed);
+            progress_out.publish(msgs::Progress {
+                stamp: msgs::Time::from_step(done),
+                run: spec.namespace.clone(),
+                node: "env".into(),
+                step: done,
+                metrics: vec![msgs::Metric {
+                    name: "rollout/reward_mean".into(),
+                    value: mean,
+                }],
+            });
+            window = (0.0, 0, 0);
+        }
+    }
+    ports.steps.send(&StepMsg {
+        step: spec.total_steps,
+        obs,
+        reward,
+        horizon_end,
+        last: true,
+    })?;
+    ports.control_out.send(&ControlMsg::Finished)?;
+    metrics.flush()?;
+    shifts.flush()?;
+    drop(log_events);
+    Ok(EnvReport {
+        steps: spec.total_steps,
+        reward_sum: total,
+        events: logged,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Actor
+
+/// The actor node's links.
+pub struct ActorPorts {
+    /// Observations in.
+    pub steps: Box<dyn Receiver<StepMsg>>,
+    /// Actions out.
+    pub actions: Box<dyn Sender<ActionMsg>>,
+    /// Rollouts out (to the learner and the curiosity node).
+    pub rollouts: Box<dyn Sender<RolloutMsg>>,
+    /// Policies in from the learner.
+    pub policy: Box<dyn Receiver<PolicyMsg>>,
+}
+
+enum Acting {
+    Random(RandomPolicy),
+}
+
+/// Acts with the learner's current policy, collects rollouts of n_steps and hands them on; in
+/// lock-step it waits for the policy that learned from a rollout before acting again, so it never
+/// acts on a stale version.
+pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeError> {
+    let n_steps = ctx.spec.rollout_steps();
+    let n_actions = match ctx.spec.config.world {
+        WorldConfig::JellyBean(_) => 3,
+        WorldConfig::CartPole(_) => 2,
+    };
+    let adopt = |p: &PolicyMsg| match p.kind {
+        PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),
+    };
+    let first = wait(ports.policy.as_mut(), ctx, "policy")?;
+    let mut version = first.version;
+    let mut policy = adopt(&first);
+    let mut rollout: Option<RolloutMsg> = None;
+    loop {
+        let step = wait(ports.steps.as_mut(), ctx, "steps")?;
+        let r = rollout.get_or_insert_with(|| RolloutMsg {
+            first_step: step.step,
+            obs_len: step.obs.len(),
+            obs: step.obs.clone(),
+            actions: Vec::with_capacity(n_steps),
+            rewards: Vec::with_capacity(n_steps),
+            dones: Vec::with_capacity(n_steps),
+            policy_version: version,
+            last: false,
+        });
+        if step.step > r.first_step {
+            // The observation after the previous transition, and that transition's outcome.
+            r.obs.extend_from_slice(&step.obs);
+            r.rewards.push(step.reward);
+            r.dones.push(step.horizon_end as u8);
+        }
+        if r.len() == n_steps || step.last {
+            let mut full = rollout.take().expect("just filled");
+            full.last = step.last;
+            ports.rollouts.send(&full)?;
+            if step.last {
+                return Ok(step.step);
+            }
+            let next = wait(ports.policy.as_mut(), ctx, "policy")?;
+            version = next.version;
+            policy = adopt(&next);
+            rollout = Some(RolloutMsg {
+                first_step: step.step,
+                obs_len: step.obs.len(),
+                obs: step.obs.clone(),
+                actions: Vec::with_capacity(n_steps),
+                rewards: Vec::with_capacity(n_steps),
+                dones: Vec::with_capacity(n_steps),
+                policy_version: version,
+                last: false,
+            });
+        }
+        let action = match &mut policy {
+            Acting::Random(p) => p.act() as u32,
+        };
+        rollout.as_mut().expect("open rollout").actions.push(action);
+        ports.actions.send(&ActionMsg {
+            step: step.step,
+            action,
+        })?;
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Learner
+
+/// The learner node's links.
+pub struct LearnerPorts {
+    /// Rollouts in.
+    pub rollouts: Box<dyn Receiver<RolloutMsg>>,
+    /// Policies out.
+    pub policy: Box<dyn Sender<PolicyMsg>>,
+}
+
+/// Serves the policy and learns from each rollout. Until PPO lands (issue 4) the policy is the
+/// paper's uniform-random baseline; the learner still versions it per rollout and writes
+/// `train.csv` with each rollout's statistics.
+pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, NodeError> {
+    let mut ros = ctx.ros_node("learner")?;
+    let progress_out =
+        MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
+    if !matches!(ctx.spec.config.algorithm.config, AlgorithmConfig::Random) {
+        tracing::warn!(
+            "algorithm {} is not implemented yet: the learner serves the uniform-random policy",
+            ctx.spec.config.algorithm.label
+        );
+    }
+    let seed = lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70);
+    let mut version = 0;
+    ports.policy.send(&PolicyMsg {
+        version,
+        kind: PolicyKind::Random { seed },
+    })?;
+    let mut train = ctx.csv(
+        "train.csv",
+        "policy_version,first_step,steps,reward_mean,horizon_ends",
+    )?;
+    loop {
+        let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        let mean = r.rewards.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64;
+        let ends = r.dones.iter().filter(|&&d| d == 1).count();
+        train.row(&format!(
+            "{},{},{},{mean},{ends}",
+            r.policy_version,
+            r.first_step,
+            r.len()
+        ))?;
+        progress_out.publish(msgs::Progress {
+            stamp: msgs::Time::from_step(r.end_step()),
+            run: ctx.spec.namespace.clone(),
+            node: "learner".into(),
+            step: r.end_step(),
+            metrics: vec![
+                msgs::Metric {
+                    name: "rollout/reward_mean".into(),
+                    value: mean,
+                },
+                msgs::Metric {
+                    name: "train/policy_version".into(),
+                    value: version as f64,
+                },
+            ],
+        });
+        if r.last {
+            train.flush()?;
+            return Ok(version);
+        }
+        version += 1;
+        ports.policy.send(&PolicyMsg {
+            version,
+            kind: PolicyKind::Random {
+                seed: lifelong_env::rng::mix64(seed ^ version),
+            },
+        })?;
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Curiosity / changepoints
+
+/// The curiosity node's links.
+pub struct CuriosityPorts {
+    /// Rollouts in.
+    pub rollouts: Box<dyn Receiver<RolloutMsg>>,
+}
+
+/// Computes each rollout's statistics, runs a Page-Hinkley detector on every component,
+/// publishes each evaluation as a Changepoint, and writes `detector_signals.csv` (every
+/// evaluation) and `changepoints.csv` (detections).
+pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
+    let mut ros = ctx.ros_node("curiosity")?;
+    let changepoints_out =
+        MaybePublisher::<msgs::Changepoint>::new(&mut ros, topics::CHANGEPOINT, qos::signal())?;
+    enum Stats {
+        JellyBean(JellyBeanStats),
+        CartPole(CartPoleStats),
+    }
+    let (stats, components) = match &ctx.spec.config.world {
+        WorldConfig::JellyBean(c) => (
+            Stats::JellyBean(JellyBeanStats::new(c.view_side())),
+            JellyBeanStats::components(),
+        ),
+        WorldConfig::CartPole(p) => (
+            Stats::CartPole(CartPoleStats::new(*p)),
+            CartPoleStats::components(),
+        ),
+    };
+    let mut detectors: Vec<PageHinkley> = components
+        .iter()
+        .map(|_| PageHinkley::new(PageHinkleyConfig::default()))
+        .collect();
+    let mut signals = ctx.csv(
+        "detector_signals.csv",
+        "step,detector,component,value,score,threshold,detected",
+    )?;
+    let mut found = ctx.csv(
+        "changepoints.csv",
+        "step,detector,component,value,score,threshold",
+    )?;
+    let mut detections = 0;
+    loop {
+        let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        if !r.is_empty() {
+            let view = RolloutView {
+                obs: &r.obs,
+                obs_len: r.obs_len,
+                actions: &r.actions,
+                rewards: &r.rewards,
+            };
+            let values = match &stats {
+                Stats::JellyBean(s) => s.compute(&view),
+                Stats::CartPole(s) => s.compute(&view),
+            };
+            let step = r.end_step();
+            for ((component, detector), value) in components.iter().zip(&mut detectors).zip(values)
+            {
+                if !value.is_finite() {
+                    continue;
+                }
+                let d = detector.update(value);
+                signals.row(&format!(
+                    "{step},page_hinkley,{component},{value},{},{},{}",
+                    d.score, d.threshold, d.detected as u8
+                ))?;
+                if d.detected {
+                    detections += 1;
+                    found.row(&format!(
+                        "{step},page_hinkley,{component},{value},{},{}",
+                        d.score, d.threshold
+                    ))?;
+                    tracing::info!(step, "changepoint in {component} (score {:.1})", d.score);
+                    *ctx.live.last_changepoint.lock().expect("not poisoned") =
+                        Some((step, component.clone()));
+                }
+                changepoints_out.publish(msgs::Changepoint {
+                    stamp: msgs::Time::from_step(step),
+                    step,
+                    detector: "page_hinkley".into(),
+                    component: component.clone(),
+                    score: d.score,
+                    threshold: d.threshold,
+                    detected: d.detected,
+                });
+            }
+        }
+        if r.last {
+            signals.flush()?;
+            found.flush()?;
+            return Ok(detections);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shift scheduler
+
+/// The shift scheduler's links.
+pub struct SchedulerPorts {
+    /// Injections out to the environment.
+    pub control_out: Box<dyn Sender<ControlMsg>>,
+    /// Replies in from the environment.
+    pub control_in: Box<dyn Receiver<ControlMsg>>,
+    /// Commands from inside the process (tests, the launcher), besides the ROS topic.
+    pub local_commands: Option<Box<dyn Receiver<msgs::ShiftCommand>>>,
+}
+
+/// Publishes the shift plan, takes ShiftCommands on `<ns>/shift/inject`, has the environment
+/// apply them at an exact step, answers each with a CommandResult on `<ns>/shift/result`, and
+/// writes `commands.csv`.
+pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usize, NodeError> {
+    let spec = &ctx.spec;
+    let mut ros = ctx.ros_node("shift_scheduler")?;
+    let schedule_out =
+        MaybePublisher::<msgs::ShiftSchedule>::new(&mut ros, topics::SHIFT_SCHEDULE, qos::state())?;
+    let results_out =
+        MaybePublisher::<msgs::CommandResult>::new(&mut ros, topics::SHIFT_RESULT, qos::control())?;
+    let commands_in = match &mut ros {
+        Some(n) => {
+            Some(n.subscription::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?)
+        }
+        None => None,
+    };
+    let mut plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())
+        .expect("the config checked its shifts");
+    schedule_out.publish(plan.to_msg(&spec.namespace));
+    let mut log = ctx.csv(
+        "commands.csv",
+        "request_id,kind,at_step,duration_steps,accepted,effective_step,reason",
+    )?;
+    let mut pending: Vec<msgs::ShiftCommand> = Vec::new();
+    let mut handled = 0;
+    loop {
+        if ctx.live.stopped() {
+            return Err(NodeError::Stopped);
+        }
+        let mut incoming = Vec::new();
+        if let Some(sub) = &commands_in {
+            while let Some(c) = sub.try_take() {
+                incoming.push(c);
+            }
+        }
+        if let Some(local) = &mut ports.local_commands {
+            while let Some(c) = local.try_recv()? {
+                incoming.push(c);
+            }
+        }
+        for command in incoming {
+            tracing::info!(
+                "shift command {:?}: {} at step {}",
+                command.request_id,
+                command.shift.kind,
+                command.at_step
+            );
+            ports
+                .control_out
+                .send(&ControlMsg::Inject(command.clone()))?;
+            pending.push(command);
+        }
+        match ports.control_in.recv_timeout(Duration::from_millis(5))? {
+            Some(ControlMsg::InjectReply { request_id, result }) => {
+                let Some(k) = pending.iter().position(|c| c.request_id == request_id) else {
+                    continue;
+                };
+                let command = pending.remove(k);
+                let (accepted, step, reason) = match &result {
+                    Ok(step) => (true, *step, String::new()),
+                    Err(reason) => (false, 0, reason.clone()),
+                };
+                if accepted {
+                    // The plan as it now stands, injected shift included, for late readers.
+                    let at = msgs::ShiftCommand {
+                        at_step: step,
+                        ..command.clone()
+                    };
+                    if plan.inject(&at, step).is_ok() {
+                        schedule_out.publish(plan.to_msg(&spec.namespace));
+                    }
+                    tracing::info!(
+                        "shift command {request_id:?} accepted: takes effect at step {step}"
+                    );
+                } else {
+                    tracing::warn!("shift command {request_id:?} rejected: {reason}");
+                }
+                log.row(&format!(
+                    "{},{},{},{},{},{step},{}",
+                    csv_field(&request_id),
+                    csv_field(&command.shift.kind),
+                    command.at_step,
+                    command.duration_steps,
+                    accepted as u8,
+                    csv_field(&reason)
+                ))?;
+                results_out.publish(msgs::CommandResult {
+                    request_id,
+                    accepted,
+                    effective_step: step,
+                    reason,
+                });
+                handled += 1;
+            }
+            Some(ControlMsg::Finished) => {
+                for command in pending.drain(..) {
+                    results_out.publish(msgs::CommandResult {
+                        request_id: command.request_id,
+                        accepted: false,
+                        effective_step: 0,
+                        reason: "the run ended before the command could take effect".into(),
+                    });
+                }
+                log.flush()?;
+                // Give late readers of the last results a moment before the node goes away.
+                std::thread::sleep(Duration::from_millis(200));
+                return Ok(handled);
+            }
+            Some(ControlMsg::Inject(_)) | None => {}
+        }
+    }
+}
+
+/// A text field for CSV: quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

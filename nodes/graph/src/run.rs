@@ -1,0 +1,207 @@
+//! What every node of a run shares: the resolved run, its directory, its ROS context, and the
+//! live counters the launcher shows.
+
+use crate::link::LinkError;
+use lifelong_bus::{BusError, QosProfile, RosContext, RosNode, RosPublisher};
+use lifelong_config::ExperimentConfig;
+use lifelong_msgs::RosMessage;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// ROS topic names, relative to the run's namespace.
+pub mod topics {
+    /// ShiftCommand in (control QoS).
+    pub const SHIFT_INJECT: &str = "shift/inject";
+    /// CommandResult out (control QoS).
+    pub const SHIFT_RESULT: &str = "shift/result";
+    /// ShiftSchedule out (state QoS: late joiners get the plan).
+    pub const SHIFT_SCHEDULE: &str = "shift/schedule";
+    /// ShiftEvent out (signal QoS).
+    pub const SHIFT_EVENTS: &str = "shift/events";
+    /// Changepoint out (signal QoS).
+    pub const CHANGEPOINT: &str = "changepoint";
+    /// Progress out (signal QoS).
+    pub const PROGRESS: &str = "progress";
+}
+
+/// One run: one experiment config with one seed.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// The resolved experiment.
+    pub config: ExperimentConfig,
+    /// The seed of this run.
+    pub seed: u64,
+    /// Environment steps to take.
+    pub total_steps: u64,
+    /// ROS namespace of the run's nodes, e.g. `/jbw_colour_swap/seed1`.
+    pub namespace: String,
+    /// Where the run's files go.
+    pub run_dir: PathBuf,
+    /// How long a node waits for a message before declaring its peer stuck.
+    pub patience: Duration,
+}
+
+impl RunSpec {
+    /// The default namespace of a run: `/<experiment>/seed<seed>` (ROS names may not start a
+    /// part with a digit, hence `seed1` rather than `1`).
+    pub fn default_namespace(name: &str, seed: u64) -> String {
+        let clean: String = name
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        let clean = if clean.starts_with(|c: char| c.is_ascii_digit()) || clean.is_empty() {
+            format!("run_{clean}")
+        } else {
+            clean
+        };
+        format!("/{}/seed{seed}", clean.trim_end_matches('_'))
+    }
+
+    /// Steps per rollout: the learner's n_steps (2048 for algorithms without rollouts).
+    pub fn rollout_steps(&self) -> usize {
+        match &self.config.algorithm.config {
+            lifelong_config::AlgorithmConfig::Ppo(p) => p.n_steps as usize,
+            _ => 2048,
+        }
+    }
+}
+
+/// Why a node stopped early.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NodeError {
+    /// A link to another node failed.
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    /// A run file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The world refused a step (an invalid action from the actor).
+    #[error(transparent)]
+    Env(#[from] lifelong_env::EnvError),
+    /// ROS entities could not be made.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// Told to stop (Ctrl-C, or another node failed).
+    #[error("stopped")]
+    Stopped,
+}
+
+/// Counters the launcher reads to show progress, and the flag that stops every node.
+#[derive(Debug, Default)]
+pub struct Live {
+    /// Environment steps taken.
+    pub step: AtomicU64,
+    /// Mean reward of the last metrics window, in thousandths.
+    pub reward_milli: AtomicI64,
+    /// The last detected changepoint: (step, component).
+    pub last_changepoint: Mutex<Option<(u64, String)>>,
+    /// Set to stop every node at its next check.
+    pub stop: AtomicBool,
+}
+
+impl Live {
+    /// Whether the run was told to stop.
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// What a node is handed besides its links.
+#[derive(Clone)]
+pub struct NodeContext {
+    /// The run.
+    pub spec: Arc<RunSpec>,
+    /// The ROS context of this process, if ROS is on.
+    pub ros: Option<RosContext>,
+    /// Live counters and the stop flag.
+    pub live: Arc<Live>,
+}
+
+impl NodeContext {
+    /// This node's ROS node, if ROS is on.
+    pub fn ros_node(&self, name: &str) -> Result<Option<RosNode>, NodeError> {
+        match &self.ros {
+            Some(ros) => Ok(Some(ros.node(&self.spec.namespace, name)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// A CSV file in the run directory with its header written.
+    pub fn csv(&self, name: &str, header: &str) -> Result<Csv, NodeError> {
+        Csv::create(&self.spec.run_dir.join(name), header)
+    }
+}
+
+/// A publisher that exists only when ROS is on.
+pub struct MaybePublisher<M: RosMessage>(Option<RosPublisher<M>>);
+
+impl<M: RosMessage> MaybePublisher<M> {
+    /// A publisher on `topic` of `node`, if there is a node.
+    pub fn new(
+        node: &mut Option<RosNode>,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Self, NodeError> {
+        Ok(MaybePublisher(match node {
+            Some(n) => Some(n.publisher::<M>(topic, qos)?),
+            None => None,
+        }))
+    }
+
+    /// Publishes, logging (not failing) on error: a signal lost must not stop the run.
+    pub fn publish(&self, message: M) {
+        if let Some(p) = &self.0
+            && let Err(e) = p.publish(message)
+        {
+            tracing::warn!("{e}");
+        }
+    }
+}
+
+/// A CSV file written row by row, flushed on drop.
+pub struct Csv {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+}
+
+impl Csv {
+    /// Creates `path` with its header.
+    pub fn create(path: &Path, header: &str) -> Result<Self, NodeError> {
+        let io = |source| NodeError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = std::fs::File::create(path).map_err(io)?;
+        let mut csv = Csv {
+            path: path.to_path_buf(),
+            out: std::io::BufWriter::new(file),
+        };
+        csv.row(header)?;
+        Ok(csv)
+    }
+
+    /// Writes one line (without its newline).
+    pub fn row(&mut self, line: &str) -> Result<(), NodeError> {
+        writeln!(self.out, "{line}").map_err(|source| NodeError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    /// Writes everything out.
+    pub fn flush(&mut self) -> Result<(), NodeError> {
+        self.out.flush().map_err(|source| NodeError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
