@@ -216,7 +216,6 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     ports.control_out.send(&ControlMsg::Finished)?;
     metrics.flush()?;
     shifts.flush()?;
-    drop(log_events);
     Ok(EnvReport {
         steps: spec.total_steps,
         reward_sum: total,

@@ -1,6 +1,8 @@
 //! `lifelong`: the command line of the lifelong RL system.
 
 mod bench;
+mod ros_tools;
+mod run;
 mod walk;
 
 use anyhow::{Context, Result, bail};
@@ -32,6 +34,12 @@ enum Command {
     },
     /// List the experiment and algorithm presets.
     Presets,
+    /// Run one experiment with one seed: the five nodes, ROS 2 topics, a run directory.
+    Run(run::RunArgs),
+    /// Print a run's ROS 2 topic: changepoint, shifts, progress, schedule or results.
+    Echo(ros_tools::EchoArgs),
+    /// Inject a shift into a running run over ROS 2 and wait for the answer.
+    Inject(ros_tools::InjectArgs),
     /// Step a world under an experiment's shifts with a scripted policy and write what it saw.
     Walk(walk::WalkArgs),
     /// Measure environment steps per second and memory per explored patch.
@@ -69,6 +77,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             list_presets();
             Ok(ExitCode::SUCCESS)
         }
+        Command::Run(args) => run::run(&args).map(|_| ExitCode::SUCCESS),
+        Command::Echo(args) => ros_tools::echo(&args).map(|_| ExitCode::SUCCESS),
+        Command::Inject(args) => ros_tools::inject(&args).map(|accepted| {
+            if accepted {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            }
+        }),
         Command::Walk(args) => walk::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Demo { out } => demo(&out),

@@ -156,6 +156,8 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         let before =
             (jellybean && world.plan().changes_at(world.step_count() + 1)).then(|| obs.clone());
         let t = world.step(action, &mut obs, &mut events)?;
+        // A state computed for the step after the last one never acts: it is not an event.
+        events.retain(|e| e.step < steps);
         let phase = phases.last_mut().expect("one phase at least");
         phase.steps += 1;
         phase.reward += t.outcome.reward;

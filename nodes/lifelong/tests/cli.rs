@@ -118,8 +118,8 @@ fn walk_writes_shifts_metrics_and_views() {
         "the walk prints where its results are"
     );
 
-    // Periods of 5e5 / 1000 = 500: events every 500 steps for both shifts. Step 2500's comes too:
-    // the observation after the last step (2499) is already rendered in step 2500's state.
+    // Periods of 5e5 / 1000 = 500: events every 500 steps for both shifts, up to the last step
+    // taken (2499): step 2500's state is computed, but no step acts in it.
     let shifts = read(&run, "shifts.csv");
     let steps: Vec<&str> = shifts
         .lines()

@@ -1,0 +1,331 @@
+//! `lifelong echo` and `lifelong inject`: a run's ROS 2 topics from the command line (there is
+//! no `ros2` CLI among the PyPI wheels; `examples/rclpy/` has the same tools for ROS users).
+
+use anyhow::{Result, bail};
+use lifelong_bus::{RosContext, qos};
+use lifelong_graph::topics;
+use lifelong_msgs as msgs;
+use std::net::Ipv4Addr;
+use std::time::{Duration, Instant};
+
+/// Where the run is.
+#[derive(Debug, clap::Args)]
+pub struct Target {
+    /// The run's namespace, e.g. /jbw_colour_swap/seed1.
+    #[arg(long)]
+    pub ns: String,
+    /// ROS domain id (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    pub domain: Option<u32>,
+    /// Interface addresses DDS may use.
+    #[arg(long, default_value = "127.0.0.1", value_delimiter = ',')]
+    pub networks: Vec<Ipv4Addr>,
+}
+
+impl Target {
+    fn context(&self) -> Result<RosContext> {
+        lifelong_msgs::check_namespace(&self.ns).map_err(|e| anyhow::anyhow!("--ns: {e}"))?;
+        Ok(RosContext::new(
+            lifelong_bus::domain_id(self.domain)?,
+            &self.networks,
+        )?)
+    }
+}
+
+/// What to echo.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Topic {
+    /// `<ns>/changepoint` (lifelong_msgs/Changepoint).
+    Changepoint,
+    /// `<ns>/shift/events` (lifelong_msgs/ShiftEvent).
+    Shifts,
+    /// `<ns>/progress` (lifelong_msgs/Progress).
+    Progress,
+    /// `<ns>/shift/schedule` (lifelong_msgs/ShiftSchedule).
+    Schedule,
+    /// `<ns>/shift/result` (lifelong_msgs/CommandResult).
+    Results,
+}
+
+/// Arguments of `lifelong echo`.
+#[derive(Debug, clap::Args)]
+pub struct EchoArgs {
+    /// The topic.
+    #[arg(value_enum)]
+    pub topic: Topic,
+    #[command(flatten)]
+    pub target: Target,
+    /// Changepoints: only detections, not every evaluation.
+    #[arg(long)]
+    pub detected_only: bool,
+    /// Stop after this many messages.
+    #[arg(long)]
+    pub count: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub timeout: Option<u64>,
+}
+
+fn spec_text(s: &msgs::ShiftSpec) -> String {
+    match s.kind.as_str() {
+        msgs::ShiftSpec::KIND_ROTATION => format!("rotation {} deg", s.rotation_degrees),
+        msgs::ShiftSpec::KIND_CARTPOLE_PARAMS => {
+            let part = |name: &str, v: f64| {
+                if v.is_nan() {
+                    None
+                } else {
+                    Some(format!("{name}={v}"))
+                }
+            };
+            let parts: Vec<String> = [
+                part("cart_mass", s.cart_mass),
+                part("pole_half_length", s.pole_half_length),
+                part("force_mag", s.force_mag),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            format!("cartpole_params {}", parts.join(" "))
+        }
+        other => other.to_string(),
+    }
+}
+
+/// Prints messages until the count or timeout is reached (or forever).
+pub fn echo(args: &EchoArgs) -> Result<()> {
+    let ros = args.target.context()?;
+    let mut node = ros.node(
+        &args.target.ns,
+        &format!("lifelong_echo_{}", std::process::id()),
+    )?;
+    let deadline = args
+        .timeout
+        .map(|s| Instant::now() + Duration::from_secs(s));
+    let mut printed = 0u64;
+    macro_rules! poll {
+        ($ty:ty, $topic:expr, $qos:expr, $fmt:expr) => {{
+            let sub = node.subscription::<$ty>($topic, $qos)?;
+            eprintln!(
+                "echoing {} ({})",
+                sub.topic(),
+                <$ty as lifelong_msgs::RosMessage>::type_name()
+            );
+            loop {
+                while let Some(m) = sub.try_take() {
+                    if let Some(line) = $fmt(&m) {
+                        println!("{line}");
+                        printed += 1;
+                    }
+                    if args.count.is_some_and(|c| printed >= c) {
+                        return Ok(());
+                    }
+                }
+                if deadline.is_some_and(|d| Instant::now() > d) {
+                    return Ok(());
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }};
+    }
+    match args.topic {
+        Topic::Changepoint => poll!(
+            msgs::Changepoint,
+            topics::CHANGEPOINT,
+            qos::signal(),
+            |m: &msgs::Changepoint| {
+                (!args.detected_only || m.detected).then(|| {
+                    format!(
+                        "step {:>9}  {:<12} {:<28} score {:>9.2} / {:<6} {}",
+                        m.step,
+                        m.detector,
+                        m.component,
+                        m.score,
+                        m.threshold,
+                        if m.detected { "CHANGE" } else { "" }
+                    )
+                })
+            }
+        ),
+        Topic::Shifts => poll!(
+            msgs::ShiftEvent,
+            topics::SHIFT_EVENTS,
+            qos::signal(),
+            |m: &msgs::ShiftEvent| Some(format!(
+                "step {:>9}  {:<28} {:<40} intensity {} ({}{})",
+                m.step,
+                m.name,
+                spec_text(&m.shift),
+                m.intensity,
+                m.source,
+                if m.request_id.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", m.request_id)
+                }
+            ))
+        ),
+        Topic::Progress => poll!(
+            msgs::Progress,
+            topics::PROGRESS,
+            qos::signal(),
+            |m: &msgs::Progress| Some(format!(
+                "step {:>9}  {:<8} {}",
+                m.step,
+                m.node,
+                m.metrics
+                    .iter()
+                    .map(|x| format!("{}={:.4}", x.name, x.value))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ))
+        ),
+        Topic::Schedule => poll!(
+            msgs::ShiftSchedule,
+            topics::SHIFT_SCHEDULE,
+            qos::state(),
+            |m: &msgs::ShiftSchedule| {
+                let mut s = format!("schedule of {} ({}):", m.run, m.world);
+                for x in &m.shifts {
+                    s.push_str(&format!(
+                        "\n  {:<28} {:<40} {} period {} start {} end {}",
+                        x.name,
+                        spec_text(&x.shift),
+                        x.schedule_kind,
+                        x.period_steps,
+                        x.start_step,
+                        x.end_step
+                    ));
+                }
+                Some(s)
+            }
+        ),
+        Topic::Results => poll!(
+            msgs::CommandResult,
+            topics::SHIFT_RESULT,
+            qos::control(),
+            |m: &msgs::CommandResult| Some(if m.accepted {
+                format!(
+                    "{}: accepted, takes effect at step {}",
+                    m.request_id, m.effective_step
+                )
+            } else {
+                format!("{}: rejected: {}", m.request_id, m.reason)
+            })
+        ),
+    }
+}
+
+/// The shift to inject.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Kind {
+    /// Invert item rewards.
+    RewardInversion,
+    /// Rotate the view by --degrees.
+    Rotation,
+    /// The quadrant colour swap.
+    ColourSwap,
+    /// Swap empty and green.
+    GwSwap,
+    /// Move CartPole parameters (--cart-mass, --pole-half-length, --force-mag).
+    CartpoleParams,
+}
+
+/// Arguments of `lifelong inject`.
+#[derive(Debug, clap::Args)]
+pub struct InjectArgs {
+    /// The shift.
+    #[arg(value_enum)]
+    pub kind: Kind,
+    #[command(flatten)]
+    pub target: Target,
+    /// rotation: degrees (a multiple of 90).
+    #[arg(long, default_value_t = 180, allow_negative_numbers = true)]
+    pub degrees: i32,
+    /// cartpole_params: target cart mass (kg).
+    #[arg(long)]
+    pub cart_mass: Option<f64>,
+    /// cartpole_params: target pole half-length (m).
+    #[arg(long)]
+    pub pole_half_length: Option<f64>,
+    /// cartpole_params: target force (N; negative inverts the actions).
+    #[arg(long, allow_negative_numbers = true)]
+    pub force_mag: Option<f64>,
+    /// Environment step at which it takes effect (0: as soon as possible).
+    #[arg(long, default_value_t = 0)]
+    pub at: u64,
+    /// Steps it stays applied (0: until the end of the run).
+    #[arg(long, default_value_t = 0)]
+    pub duration: u64,
+    /// The world the run must have (empty: any).
+    #[arg(long, default_value = "")]
+    pub world: String,
+    /// Request id (default: made from the process id and the time).
+    #[arg(long)]
+    pub id: Option<String>,
+    /// Seconds to wait for the answer.
+    #[arg(long, default_value_t = 20)]
+    pub timeout: u64,
+}
+
+/// Sends the command and waits for its CommandResult. Returns whether it was accepted.
+pub fn inject(args: &InjectArgs) -> Result<bool> {
+    let shift = match args.kind {
+        Kind::RewardInversion => msgs::ShiftSpec::reward_inversion(),
+        Kind::Rotation => msgs::ShiftSpec::rotation(args.degrees),
+        Kind::ColourSwap => msgs::ShiftSpec::colour_swap(),
+        Kind::GwSwap => msgs::ShiftSpec::gw_swap(),
+        Kind::CartpoleParams => {
+            msgs::ShiftSpec::cartpole_params(args.cart_mass, args.pole_half_length, args.force_mag)
+        }
+    };
+    let request_id = args.id.clone().unwrap_or_else(|| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        format!("cli-{}-{nanos}", std::process::id())
+    });
+    let command = msgs::ShiftCommand {
+        request_id: request_id.clone(),
+        world: args.world.clone(),
+        shift,
+        at_step: args.at,
+        duration_steps: args.duration,
+    };
+    let ros = args.target.context()?;
+    let mut node = ros.node(
+        &args.target.ns,
+        &format!("lifelong_inject_{}", std::process::id()),
+    )?;
+    let results = node.subscription::<msgs::CommandResult>(topics::SHIFT_RESULT, qos::control())?;
+    let commands = node.publisher::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?;
+    // Transient-local: the command waits in the writer until the scheduler is discovered.
+    commands.publish(command)?;
+    eprintln!("sent {request_id} to {}", commands.topic());
+    let deadline = Instant::now() + Duration::from_secs(args.timeout);
+    while Instant::now() < deadline {
+        while let Some(r) = results.try_take() {
+            if r.request_id != request_id {
+                continue;
+            }
+            if r.accepted {
+                println!(
+                    "{request_id}: accepted, takes effect at step {}",
+                    r.effective_step
+                );
+            } else {
+                println!("{request_id}: rejected: {}", r.reason);
+            }
+            // Let the writer's acknowledgements go out before the participant closes.
+            std::thread::sleep(Duration::from_millis(100));
+            return Ok(r.accepted);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    bail!(
+        "no answer to {request_id} on {} within {} s: is a run with namespace {} up?",
+        results.topic(),
+        args.timeout,
+        args.target.ns
+    )
+}
