@@ -41,3 +41,17 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 ( set +u && source "$venv/bin/activate" && source "$install/setup.bash" \
   && isolated python3 tests/interop/msgs_roundtrip.py "$work/samples.jsonl" "$work/rclpy.jsonl" )
 "$CARGO_TARGET_DIR"/debug/examples/cdr_samples --check "$work/rclpy.jsonl"
+
+echo "== ROS 2 interop: a live run watched and steered by rclpy (Fast DDS) and Cyclone DDS"
+# shellcheck disable=SC1091
+( set +u && source "$venv/bin/activate" && source "$install/setup.bash" \
+  && isolated bash tests/interop/live_run.sh "$CARGO_TARGET_DIR/debug/lifelong" )
+
+echo "== No DDS packet leaves loopback with the default config"
+if [ "$(id -u)" = 0 ]; then
+  command -v tcpdump >/dev/null || apt-get install -y -qq tcpdump >/dev/null 2>&1 \
+    || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq tcpdump >/dev/null; }
+  bash tests/interop/no_leak.sh "$CARGO_TARGET_DIR/debug/lifelong"
+else
+  echo "test.sh: not root: the veth capture test needs a network namespace of its own; skipped" >&2
+fi

@@ -215,8 +215,9 @@ pub fn echo(args: &EchoArgs) -> Result<()> {
     }
 }
 
-/// The shift to inject.
+/// The shift to inject (names as in configs and ShiftSpec.kind).
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
+#[value(rename_all = "snake_case")]
 pub enum Kind {
     /// Invert item rewards.
     RewardInversion,

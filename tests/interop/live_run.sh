@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# A live run watched and steered by two independent DDS implementations: real rclpy (ROS 2 Jazzy,
+# Fast DDS) and Eclipse Cyclone DDS. Each sees the run's changepoints and shift events, and a
+# shift each injects is applied at a logged step; a bad command is refused with its reason.
+# Run inside a private network namespace with the ROS venv and lifelong_msgs sourced
+# (scripts/test.sh does all three).   usage: live_run.sh LIFELONG_BINARY
+set -euo pipefail
+bin=$1
+passed=0 failed=0
+here=$(cd "$(dirname "$0")/../.." && pwd)
+work=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+export ROS_DOMAIN_ID=37 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST RUST_LOG=warn,rustdds=off PYTHONUNBUFFERED=1
+ns=/interop/seed1
+
+cat > "$work/interop.yaml" <<'YAML'
+name: interop
+description: "Reward inversion every 20480 steps (10 rollouts), for the live interop test."
+world: {kind: jellybean}
+shifts:
+  - kind: reward_inversion
+    schedule: {kind: toggle, period: 20480}
+algorithm: random
+total_steps: 1000000
+ros: {namespace: /interop/seed1}
+YAML
+
+"$bin" run "$work/interop.yaml" --out "$work/runs" > "$work/run.log" 2>&1 &
+run_pid=$!
+
+py=(python3 -u)
+"${py[@]}" "$here/examples/rclpy/echo_changepoints.py" --ns $ns --detected-only --count 1 --timeout 90 > "$work/rclpy_echo.log" 2>&1 &
+echo_rclpy=$!
+"${py[@]}" "$here/tests/interop/cyclone_peer.py" echo-changepoints --ns $ns --detected-only --count 1 --timeout 90 > "$work/cyclone_echo.log" 2>&1 &
+echo_cyclone=$!
+"${py[@]}" "$here/tests/interop/cyclone_peer.py" echo-shifts --ns $ns --count 1 --timeout 90 > "$work/cyclone_shifts.log" 2>&1 &
+shifts_cyclone=$!
+
+ok() { echo "ok   $*"; passed=$((passed + 1)); }
+fail() { echo "FAIL $*"; failed=$((failed + 1)); }
+expect() { # expect CODE NAME COMMAND...
+  local want=$1 name=$2; shift 2
+  set +e; "$@" > "$work/$name.log" 2>&1; local got=$?; set -e
+  if [ "$got" = "$want" ]; then ok "$name (exit $got): $(tail -n 1 "$work/$name.log")"
+  else fail "$name: exit $got, expected $want"; cat "$work/$name.log"; fi
+}
+expect 0 rclpy_inject "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 180 --duration 20000 --id rclpy-rot --timeout 60
+expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 45 --id rclpy-bad --timeout 60
+expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
+expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
+for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone"; do
+  name=${pair%%:*}; pid=${pair#*:}
+  if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
+done
+if wait $run_pid; then ok "run: $(grep -E '^[0-9]+ steps' "$work/run.log")"; else fail "run"; cat "$work/run.log"; fi
+
+dir=$(ls -d "$work"/runs/*)
+for id in rclpy-rot cyclone-gw; do
+  if grep -q ",injected,$id\$" "$dir/shifts.csv"; then ok "$id applied: $(grep ",injected,$id\$" "$dir/shifts.csv" | head -n 1)"
+  else fail "$id is not in shifts.csv"; cat "$dir/shifts.csv"; fi
+done
+if grep -q '^rclpy-bad,rotation,0,0,0,0,.*rotation of 45 degrees' "$dir/commands.csv"; then ok "rclpy-bad refused and logged"
+else fail "rclpy-bad"; cat "$dir/commands.csv"; fi
+echo "interop: $passed passed, $failed failed"
+[ "$failed" = 0 ]
