@@ -1,5 +1,6 @@
-//! Transport for the lifelong nodes. Today: ROS 2 topics over RustDDS (through `ros2-client`),
-//! with the house rules built in:
+//! Transport for the lifelong nodes: typed links between nodes ([`link`]: in-memory channels,
+//! or iceoryx2 shared memory in [`shm`] for messages that implement [`wire::Wire`]), and ROS 2
+//! topics over RustDDS (through `ros2-client`) with the house rules built in:
 //!
 //! - every DDS participant is restricted to the configured interfaces, loopback by default, so
 //!   discovery never sprays multicast on a user's network;
@@ -19,8 +20,11 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod link;
 pub mod qos;
 mod ros;
+pub mod shm;
+pub mod wire;
 
 pub use ros::{BusError, RosContext, RosNode, RosPublisher, RosSubscription, domain_id};
 /// A ROS 2 QoS profile (ros2-client's).

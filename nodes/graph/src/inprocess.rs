@@ -1,11 +1,11 @@
 //! In-process mode: the five nodes as threads of one process, wired with in-memory links. The
 //! node loops are the same ones the multi-process graph runs.
 
-use crate::link::{Receiver, mem_link};
 use crate::nodes::*;
 use crate::run::{Live, NodeContext, NodeError, RunSpec};
 use crate::wire::{ActionMsg, ControlMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::RosContext;
+use lifelong_bus::link::{Receiver, mem_link};
 use lifelong_msgs::ShiftCommand;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -68,9 +68,9 @@ fn spawn<T: Send + 'static>(
 
 fn join<T>(h: JoinHandle<Result<T, NodeError>>) -> Result<T, NodeError> {
     h.join().unwrap_or_else(|_| {
-        Err(NodeError::Link(crate::link::LinkError::Disconnected(
-            "a node thread panicked".into(),
-        )))
+        Err(NodeError::Link(
+            lifelong_bus::link::LinkError::Disconnected("a node thread panicked".into()),
+        ))
     })
 }
 

@@ -8,15 +8,19 @@
 //! env --ShiftEvent, Progress (ROS)--> anyone;  curiosity --Changepoint (ROS)--> anyone
 //! ```
 //!
-//! Each node loop ([`nodes`]) sees its links only as [`link::Sender`] and [`link::Receiver`]
+//! Each node loop ([`nodes`]) sees its links only as [`lifelong_bus::link::Sender`] and [`lifelong_bus::link::Receiver`]
 //! traits, so one loop serves every mode; [`inprocess`] wires them with in-memory channels.
 #![warn(missing_docs)]
 
 pub mod inprocess;
-pub mod link;
+pub mod multiprocess;
 pub mod nodes;
 pub mod run;
 pub mod wire;
 
 pub use inprocess::{GraphReport, run_in_process};
-pub use run::{Live, NodeContext, NodeError, RunSpec, topics};
+pub use lifelong_bus::link;
+pub use multiprocess::{NodeName, run_node};
+pub use run::{
+    Launch, Live, NodeContext, NodeError, RunSpec, read_resolved, topics, write_resolved,
+};

@@ -1,9 +1,9 @@
 //! The five node loops. Each takes its links as traits and its ROS node from the context, so the
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
-use crate::link::{Receiver, Sender};
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{ActionMsg, ControlMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
 use lifelong_curiosity::stats::{CartPoleStats, JellyBeanStats, RolloutView};
@@ -29,7 +29,7 @@ fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T,
             return Ok(m);
         }
         if std::time::Instant::now() > deadline {
-            return Err(crate::link::LinkError::Timeout {
+            return Err(lifelong_bus::link::LinkError::Timeout {
                 link: link.into(),
                 seconds: ctx.spec.patience.as_secs(),
             }
@@ -151,7 +151,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         })?;
         let action = wait(ports.actions.as_mut(), ctx, "actions")?;
         if action.step != t {
-            return Err(crate::link::LinkError::Transport {
+            return Err(lifelong_bus::link::LinkError::Transport {
                 link: "actions".into(),
                 reason: format!("action for step {} arrived at step {t}", action.step),
             }

@@ -1,7 +1,7 @@
 //! What every node of a run shares: the resolved run, its directory, its ROS context, and the
 //! live counters the launcher shows.
 
-use crate::link::LinkError;
+use lifelong_bus::link::LinkError;
 use lifelong_bus::{BusError, QosProfile, RosContext, RosNode, RosPublisher};
 use lifelong_config::ExperimentConfig;
 use lifelong_msgs::RosMessage;
@@ -204,4 +204,87 @@ impl Csv {
             source,
         })
     }
+}
+
+/// How a run was launched, beside its config in `config.resolved.json`; a node process started on
+/// its own (`lifelong node NAME --run-dir DIR`) reads both from there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Launch {
+    /// `in_process` or `multi_process`.
+    pub mode: String,
+    /// The ROS domain, or `None` when ROS is off.
+    pub ros_domain_id: Option<u16>,
+    /// The iceoryx2 prefix of the run's shared memory (multi-process mode).
+    pub shm_prefix: Option<String>,
+}
+
+/// Writes `config.resolved.json`: the resolved config plus a `run` section.
+pub fn write_resolved(spec: &RunSpec, launch: &Launch) -> Result<(), NodeError> {
+    let mut json = spec.config.to_json();
+    json["run"] = serde_json::json!({
+        "seed": spec.seed,
+        "total_steps": spec.total_steps,
+        "namespace": spec.namespace,
+        "patience_s": spec.patience.as_secs(),
+        "mode": launch.mode,
+        "ros_domain_id": launch.ros_domain_id,
+        "shm_prefix": launch.shm_prefix,
+    });
+    let path = spec.run_dir.join("config.resolved.json");
+    let text = serde_json::to_string_pretty(&json).expect("JSON values serialise");
+    std::fs::write(&path, text).map_err(|source| NodeError::Io { path, source })
+}
+
+/// Reads what [`write_resolved`] wrote. Errors name the file and the field.
+pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
+    let path = run_dir.join("config.resolved.json");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    let run = json
+        .as_object_mut()
+        .and_then(|o| o.remove("run"))
+        .ok_or_else(|| format!("{}: no \"run\" section", path.display()))?;
+    let file = path.display().to_string();
+    let config = lifelong_config::load_str(
+        &json.to_string(),
+        &file,
+        "run",
+        &lifelong_config::Overrides::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let field = |key: &str| {
+        run.get(key)
+            .ok_or_else(|| format!("{file}: run.{key} is missing"))
+    };
+    let u64_field = |key: &str| {
+        field(key)?
+            .as_u64()
+            .ok_or_else(|| format!("{file}: run.{key} is not a whole number"))
+    };
+    let spec = RunSpec {
+        seed: u64_field("seed")?,
+        total_steps: u64_field("total_steps")?,
+        namespace: field("namespace")?
+            .as_str()
+            .ok_or_else(|| format!("{file}: run.namespace is not a string"))?
+            .to_string(),
+        patience: Duration::from_secs(u64_field("patience_s")?),
+        run_dir: run_dir.to_path_buf(),
+        config,
+    };
+    let launch = Launch {
+        mode: field("mode")?.as_str().unwrap_or_default().to_string(),
+        ros_domain_id: match field("ros_domain_id")? {
+            serde_json::Value::Null => None,
+            v => Some(
+                v.as_u64()
+                    .and_then(|d| u16::try_from(d).ok())
+                    .ok_or_else(|| format!("{file}: run.ros_domain_id is not a domain id"))?,
+            ),
+        },
+        shm_prefix: field("shm_prefix")?.as_str().map(String::from),
+    };
+    Ok((spec, launch))
 }

@@ -3,6 +3,7 @@
 mod bench;
 mod ros_tools;
 mod run;
+mod supervise;
 mod walk;
 
 use anyhow::{Context, Result, bail};
@@ -36,6 +37,15 @@ enum Command {
     Presets,
     /// Run one experiment with one seed: the five nodes, ROS 2 topics, a run directory.
     Run(run::RunArgs),
+    /// Run one node of a multi-process run (the launcher starts these; start one by hand to
+    /// place it yourself). Reads the run from DIR/config.resolved.json.
+    Node {
+        /// env, shift_scheduler, actor, learner or curiosity.
+        name: lifelong_graph::NodeName,
+        /// The run directory the launcher prepared.
+        #[arg(long)]
+        run_dir: PathBuf,
+    },
     /// Print a run's ROS 2 topic: changepoint, shifts, progress, schedule or results.
     Echo(ros_tools::EchoArgs),
     /// Inject a shift into a running run over ROS 2 and wait for the answer.
@@ -56,8 +66,10 @@ enum Command {
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+            // RustDDS reports every discovery step at info and warn: RUST_LOG=rustdds=info shows them.
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
+            }),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -78,6 +90,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Run(args) => run::run(&args).map(|_| ExitCode::SUCCESS),
+        Command::Node { name, run_dir } => node(name, &run_dir),
         Command::Echo(args) => ros_tools::echo(&args).map(|_| ExitCode::SUCCESS),
         Command::Inject(args) => ros_tools::inject(&args).map(|accepted| {
             if accepted {
@@ -193,6 +206,47 @@ fn list_presets() {
     println!("\nAlgorithms (launch_configs/algorithms/), for `algorithm: NAME` or `--algo NAME`:");
     for (name, text) in presets::ALGORITHMS {
         println!("  {name:<40} {}", first_comment_or_description(text));
+    }
+}
+
+fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
+    use std::sync::Arc;
+    let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
+    let prefix = launch.shm_prefix.ok_or_else(|| {
+        anyhow::anyhow!(
+            "{} is a {} run: its nodes are not separate processes",
+            run_dir.display(),
+            launch.mode
+        )
+    })?;
+    let ros = match launch.ros_domain_id {
+        Some(d) => Some(lifelong_bus::RosContext::new(d, &spec.config.ros.networks)?),
+        None => None,
+    };
+    let live = Arc::new(lifelong_graph::Live::default());
+    {
+        let live = live.clone();
+        let _ =
+            ctrlc::set_handler(move || live.stop.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
+    let ctx = lifelong_graph::NodeContext {
+        spec: Arc::new(spec),
+        ros,
+        live,
+    };
+    match lifelong_graph::run_node(name, &ctx, &prefix) {
+        Ok(summary) => {
+            tracing::info!("node {name} finished: {summary}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(lifelong_graph::NodeError::Stopped) => {
+            tracing::info!("node {name} stopped");
+            Ok(ExitCode::from(supervise::EXIT_STOPPED as u8))
+        }
+        Err(e) => {
+            tracing::error!("node {name} failed: {e}");
+            Ok(ExitCode::FAILURE)
+        }
     }
 }
 

@@ -4,7 +4,8 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lifelong_bus::RosContext;
 use lifelong_config::Overrides;
-use lifelong_graph::{Live, RunSpec, run_in_process};
+use lifelong_config::TransportMode;
+use lifelong_graph::{Launch, Live, RunSpec, run_in_process, write_resolved};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -15,8 +16,9 @@ use std::time::{Duration, Instant};
 pub struct RunArgs {
     /// Experiment config file, or the name of an experiment preset.
     pub config: String,
-    /// Run the five nodes as threads of this process (the only mode so far: see the README).
-    #[arg(long, default_value_t = true)]
+    /// Run the five nodes as threads of this process (default: as processes, per the config's
+    /// transport.mode).
+    #[arg(long)]
     pub in_process: bool,
     /// Use this algorithm preset instead of the config's.
     #[arg(long)]
@@ -87,25 +89,19 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     std::fs::create_dir_all(&run_dir)
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
 
-    let ros = if args.no_ros {
+    let in_process = args.in_process || config.transport == TransportMode::InProcess;
+    if !in_process && config.transport == TransportMode::Dds {
+        bail!(
+            "transport.mode dds (heavy data over DDS, for nodes on several hosts) is not implemented yet: use shm or in_process"
+        );
+    }
+    let domain = if args.no_ros {
         None
     } else {
-        let domain = lifelong_bus::domain_id(args.domain.or(config.ros.domain_id))?;
-        Some(RosContext::new(domain, &config.ros.networks)?)
+        Some(lifelong_bus::domain_id(
+            args.domain.or(config.ros.domain_id),
+        )?)
     };
-    let mut resolved = config.to_json();
-    resolved["run"] = serde_json::json!({
-        "seed": seed,
-        "total_steps": total_steps,
-        "namespace": namespace,
-        "ros_domain_id": ros.as_ref().map(|r| r.domain_id()),
-        "mode": "in_process",
-    });
-    std::fs::write(
-        run_dir.join("config.resolved.json"),
-        serde_json::to_string_pretty(&resolved)?,
-    )?;
-
     let spec = RunSpec {
         config: config.clone(),
         seed,
@@ -114,16 +110,42 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         run_dir: run_dir.clone(),
         patience: Duration::from_secs(args.patience),
     };
+    let shm_prefix = (!in_process).then(|| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        format!(
+            "lifelong_{:08x}_",
+            lifelong_env::rng::mix64(nanos ^ std::process::id() as u64) as u32
+        )
+    });
+    let launch = Launch {
+        mode: if in_process {
+            "in_process"
+        } else {
+            "multi_process"
+        }
+        .into(),
+        ros_domain_id: domain,
+        shm_prefix: shm_prefix.clone(),
+    };
+    write_resolved(&spec, &launch)?;
     let live = Arc::new(Live::default());
     {
         let live = live.clone();
         // First Ctrl-C (or SIGTERM) stops the nodes cleanly; their files are flushed.
         let _ = ctrlc::set_handler(move || live.stop.store(true, Ordering::Relaxed));
     }
+    let ros = match domain {
+        Some(d) => Some(RosContext::new(d, &config.ros.networks)?),
+        None => None,
+    };
     match &ros {
         Some(r) => println!(
-            "run {} (seed {seed}, {total_steps} steps) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
+            "run {} (seed {seed}, {total_steps} steps, {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
             config.name,
+            launch.mode,
             r.domain_id(),
             config
                 .ros
@@ -134,8 +156,8 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
                 .join(", ")
         ),
         None => println!(
-            "run {} (seed {seed}, {total_steps} steps), ROS off",
-            config.name
+            "run {} (seed {seed}, {total_steps} steps, {}), ROS off",
+            config.name, launch.mode
         ),
     }
 
@@ -146,26 +168,42 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let graph = {
-        let live = live.clone();
-        std::thread::spawn(move || run_in_process(spec, ros, live, None))
+    let outcome = if in_process {
+        let graph = {
+            let live = live.clone();
+            std::thread::spawn(move || run_in_process(spec, ros, live, None))
+        };
+        while !graph.is_finished() {
+            show(&bar, &live);
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let report = graph
+            .join()
+            .map_err(|_| anyhow::anyhow!("the node graph panicked"))?;
+        let summary = report.env.as_ref().ok().map(|env| {
+            format!(
+                "{} steps, mean reward {:.4}, {} shift event(s), {} changepoint(s)",
+                env.steps,
+                env.reward_sum / env.steps.max(1) as f64,
+                env.events,
+                report.curiosity.as_ref().copied().unwrap_or(0)
+            )
+        });
+        Outcome {
+            failures: report
+                .failures()
+                .into_iter()
+                .map(|(n, e)| (n.to_string(), e))
+                .collect(),
+            summary,
+        }
+    } else {
+        let prefix = shm_prefix.expect("multi-process runs have a prefix");
+        crate::supervise::run_processes(&run_dir, &prefix, ros.as_ref(), &namespace, &live, &bar)?
     };
-    while !graph.is_finished() {
-        bar.set_position(live.step.load(Ordering::Relaxed));
-        let reward = live.reward_milli.load(Ordering::Relaxed) as f64 / 1000.0;
-        let cp = live.last_changepoint.lock().expect("not poisoned").clone();
-        let cp = cp
-            .map(|(s, c)| format!("  last changepoint: {c} at {s}"))
-            .unwrap_or_default();
-        bar.set_message(format!("reward/step {reward:+.3}{cp}"));
-        std::thread::sleep(Duration::from_millis(100));
-    }
     bar.finish_and_clear();
-    let report = graph
-        .join()
-        .map_err(|_| anyhow::anyhow!("the node graph panicked"))?;
     let elapsed = started.elapsed().as_secs_f64();
-    let failures = report.failures();
+    let failures = &outcome.failures;
     let status = if failures.is_empty() {
         "finished"
     } else if live.stopped() && failures.iter().all(|(_, e)| e == "stopped") {
@@ -175,6 +213,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     };
     let run_json = serde_json::json!({
         "status": status,
+        "mode": launch.mode,
         "seconds": elapsed,
         "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": e})).collect::<Vec<_>>(),
     });
@@ -183,20 +222,38 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         serde_json::to_string_pretty(&run_json)?,
     )?;
     if status != "finished" {
-        for (node, error) in &failures {
+        for (node, error) in failures {
             eprintln!("node {node}: {error}");
         }
         bail!("run {status}; its files are in {}", run_dir.display());
     }
-    let env = report.env.as_ref().expect("finished");
     println!(
-        "{} steps in {elapsed:.1} s ({:.0} steps/s), mean reward {:.4}, {} shift event(s), {} changepoint(s)",
-        env.steps,
-        env.steps as f64 / elapsed,
-        env.reward_sum / env.steps.max(1) as f64,
-        env.events,
-        report.curiosity.as_ref().copied().unwrap_or(0)
+        "{total_steps} steps in {elapsed:.1} s ({:.0} steps/s){}",
+        total_steps as f64 / elapsed,
+        outcome
+            .summary
+            .map(|s| format!(": {s}"))
+            .unwrap_or_default()
     );
     println!("results: {}", run_dir.display());
     Ok(run_dir)
+}
+
+/// How the nodes of a run ended.
+pub struct Outcome {
+    /// Each failed node and why.
+    pub failures: Vec<(String, String)>,
+    /// A line about the run, when known.
+    pub summary: Option<String>,
+}
+
+/// Updates the progress bar from the live counters.
+pub fn show(bar: &ProgressBar, live: &Live) {
+    bar.set_position(live.step.load(Ordering::Relaxed));
+    let reward = live.reward_milli.load(Ordering::Relaxed) as f64 / 1000.0;
+    let cp = live.last_changepoint.lock().expect("not poisoned").clone();
+    let cp = cp
+        .map(|(s, c)| format!("  last changepoint: {c} at {s}"))
+        .unwrap_or_default();
+    bar.set_message(format!("reward/step {reward:+.3}{cp}"));
 }

@@ -105,6 +105,18 @@ impl<T: Clone + Send> Sender<T> for MemSender<T> {
 
 impl<T: Send> Receiver<T> for MemReceiver<T> {
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<T>, LinkError> {
+        // Lock-step peers answer within microseconds: poll briefly before parking the thread,
+        // which costs tens of microseconds to wake.
+        let spin_until = std::time::Instant::now() + timeout.min(Duration::from_micros(200));
+        while std::time::Instant::now() < spin_until {
+            match self.rx.try_recv() {
+                Ok(m) => return Ok(Some(m)),
+                Err(mpsc::TryRecvError::Empty) => std::thread::yield_now(),
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    return Err(LinkError::Disconnected(self.name.clone()));
+                }
+            }
+        }
         let got = if timeout.is_zero() {
             match self.rx.try_recv() {
                 Ok(m) => Ok(m),

@@ -1,0 +1,297 @@
+//! Links over iceoryx2 shared memory, between the processes of one run on one host. The sender
+//! loans a sample in shared memory, encodes the message straight into it and publishes it; the
+//! reader decodes from the same memory. Every run has its own iceoryx2 prefix, so parallel runs
+//! never see each other, and a run's leftovers after a crash are removed by [`remove_stale`].
+
+use crate::link::{LinkError, Receiver, Sender};
+use crate::wire::{Decoder, Encoder, Wire};
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::ipc_threadsafe;
+use iceoryx2::service::port_factory::PortFactory as _;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::marker::PhantomData;
+use std::time::{Duration, Instant};
+
+type Service = ipc_threadsafe::Service;
+
+/// Why a shared-memory port could not be made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("shared memory: {0}")]
+pub struct ShmError(pub String);
+
+fn err(what: &str, e: impl std::fmt::Debug) -> ShmError {
+    ShmError(format!("{what}: {e:?}"))
+}
+
+/// The iceoryx2 config of a run: its own prefix for every file in /dev/shm and /tmp/iceoryx2.
+pub fn config(prefix: &str) -> Result<Config, ShmError> {
+    let mut config = Config::default();
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| err(&format!("prefix {prefix:?}"), e))?;
+    Ok(config)
+}
+
+/// Removes the shared-memory resources of dead iceoryx2 nodes under `prefix` (a node killed
+/// before it could clean up). Returns how many dead nodes were cleaned.
+pub fn remove_stale(prefix: &str) -> Result<usize, ShmError> {
+    let config = config(prefix)?;
+    let mut removed = 0;
+    Node::<Service>::list(&config, |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            removed += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| err("listing nodes", e))?;
+    Ok(removed)
+}
+
+/// Removes everything of a finished run: dead nodes' resources, then, once no node is left under
+/// `prefix`, the files that outlive their nodes (iceoryx2's global management segment in
+/// /dev/shm, empty service and node entries under /tmp/iceoryx2). The prefix is unique to the
+/// run, so nothing of another run is touched. Returns the number of files removed.
+pub fn remove_run(prefix: &str) -> Result<usize, ShmError> {
+    remove_stale(prefix)?;
+    let left = nodes_left(prefix)?;
+    if left > 0 {
+        return Err(ShmError(format!(
+            "{left} iceoryx2 node(s) under {prefix} are still alive"
+        )));
+    }
+    let mut removed = 0;
+    let roots = [
+        std::path::PathBuf::from("/dev/shm"),
+        std::path::PathBuf::from("/tmp/iceoryx2/services"),
+        std::path::PathBuf::from("/tmp/iceoryx2/nodes"),
+    ];
+    for root in roots {
+        let Ok(entries) = std::fs::read_dir(&root) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            if !entry.file_name().to_string_lossy().starts_with(prefix) {
+                continue;
+            }
+            let path = entry.path();
+            let gone = if path.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else {
+                std::fs::remove_file(&path)
+            };
+            match gone {
+                Ok(()) => removed += 1,
+                Err(e) => return Err(ShmError(format!("cannot remove {}: {e}", path.display()))),
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// Whether any iceoryx2 node under `prefix` is still registered (alive or dead).
+pub fn nodes_left(prefix: &str) -> Result<usize, ShmError> {
+    let config = config(prefix)?;
+    let mut n = 0;
+    Node::<Service>::list(&config, |_| {
+        n += 1;
+        CallbackProgression::Continue
+    })
+    .map_err(|e| err("listing nodes", e))?;
+    Ok(n)
+}
+
+/// One process's iceoryx2 node.
+pub struct ShmNode {
+    node: Node<Service>,
+    prefix: String,
+}
+
+impl ShmNode {
+    /// A node named `name` under the run's `prefix`. Signal handling stays with the program.
+    pub fn new(prefix: &str, name: &str) -> Result<Self, ShmError> {
+        let config = config(prefix)?;
+        let node = NodeBuilder::new()
+            .name(&NodeName::new(name).map_err(|e| err(&format!("node name {name:?}"), e))?)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Service>()
+            .map_err(|e| err(&format!("node {name}"), e))?;
+        Ok(ShmNode {
+            node,
+            prefix: prefix.to_string(),
+        })
+    }
+
+    fn service(&self, name: &str) -> Result<PortFactory<Service, [u8], ()>, ShmError> {
+        // Every port of a link opens the service with the same settings, whoever comes first.
+        self.node
+            .service_builder(
+                &name
+                    .try_into()
+                    .map_err(|e| err(&format!("service name {name:?}"), e))?,
+            )
+            .publish_subscribe::<[u8]>()
+            .max_publishers(1)
+            .max_subscribers(4)
+            .subscriber_max_buffer_size(16)
+            .history_size(0)
+            // A full reader makes the writer wait; nothing is dropped or overwritten.
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| err(&format!("service {name} under {}", self.prefix), e))
+    }
+
+    /// The sending end of link `name`, which waits for `readers` readers before its first send
+    /// (a sample published before a reader exists would be lost).
+    pub fn sender<T: Wire>(
+        &self,
+        name: &str,
+        readers: usize,
+        patience: Duration,
+    ) -> Result<ShmSender<T>, ShmError> {
+        let service = self.service(name)?;
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| err(&format!("publisher on {name}"), e))?;
+        Ok(ShmSender {
+            name: name.to_string(),
+            service,
+            publisher,
+            readers,
+            connected: false,
+            patience,
+            _t: PhantomData,
+        })
+    }
+
+    /// The receiving end of link `name`.
+    pub fn receiver<T: Wire>(
+        &self,
+        name: &str,
+        waiting: Waiting,
+    ) -> Result<ShmReceiver<T>, ShmError> {
+        let service = self.service(name)?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err(&format!("subscriber on {name}"), e))?;
+        Ok(ShmReceiver {
+            name: name.to_string(),
+            _service: service,
+            subscriber,
+            waiting,
+            _t: PhantomData,
+        })
+    }
+}
+
+/// The sending end of a shared-memory link.
+pub struct ShmSender<T> {
+    name: String,
+    service: PortFactory<Service, [u8], ()>,
+    publisher: iceoryx2::port::publisher::Publisher<Service, [u8], ()>,
+    readers: usize,
+    connected: bool,
+    patience: Duration,
+    _t: PhantomData<fn(T)>,
+}
+
+/// The receiving end of a shared-memory link.
+pub struct ShmReceiver<T> {
+    name: String,
+    _service: PortFactory<Service, [u8], ()>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<Service, [u8], ()>,
+    waiting: Waiting,
+    _t: PhantomData<fn() -> T>,
+}
+
+/// How a receiver waits between polls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Waiting {
+    /// Yield the core between polls for up to 2 ms, then sleep: for lock-step links whose answer
+    /// comes within microseconds (observations, actions).
+    Eager,
+    /// Sleep 1 ms between polls: for links that are quiet most of the time (rollouts, policy,
+    /// control), so that their readers leave the cores to the lock-step pair.
+    Patient,
+}
+
+fn pause(waiting: Waiting, started: Instant) {
+    match waiting {
+        Waiting::Eager if started.elapsed() < Duration::from_millis(2) => std::thread::yield_now(),
+        Waiting::Eager => std::thread::sleep(Duration::from_micros(50)),
+        Waiting::Patient => std::thread::sleep(Duration::from_millis(1)),
+    }
+}
+
+impl<T: Wire> Sender<T> for ShmSender<T> {
+    fn send(&mut self, message: &T) -> Result<(), LinkError> {
+        if !self.connected {
+            let started = Instant::now();
+            while self.service.dynamic_config().number_of_subscribers() < self.readers {
+                if started.elapsed() > self.patience {
+                    return Err(LinkError::Timeout {
+                        link: self.name.clone(),
+                        seconds: self.patience.as_secs(),
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            // The publisher learns of new subscribers when it next updates its connections.
+            self.publisher
+                .update_connections()
+                .map_err(|e| LinkError::Transport {
+                    link: self.name.clone(),
+                    reason: format!("{e:?}"),
+                })?;
+            self.connected = true;
+        }
+        let transport = |e: &dyn std::fmt::Debug| LinkError::Transport {
+            link: self.name.clone(),
+            reason: format!("{e:?}"),
+        };
+        let mut sample = self
+            .publisher
+            .loan_slice(message.encoded_len())
+            .map_err(|e| transport(&e))?;
+        message.encode(&mut Encoder::new(sample.payload_mut()));
+        sample.send().map_err(|e| transport(&e))?;
+        Ok(())
+    }
+}
+
+impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<T>, LinkError> {
+        let started = Instant::now();
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    let mut d = Decoder::new(sample.payload());
+                    let m = T::decode(&mut d).map_err(|e| LinkError::Transport {
+                        link: self.name.clone(),
+                        reason: e.to_string(),
+                    })?;
+                    return Ok(Some(m));
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    return Err(LinkError::Transport {
+                        link: self.name.clone(),
+                        reason: format!("{e:?}"),
+                    });
+                }
+            }
+            if started.elapsed() >= timeout {
+                return Ok(None);
+            }
+            pause(self.waiting, started);
+        }
+    }
+}

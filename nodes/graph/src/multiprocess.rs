@@ -1,0 +1,135 @@
+//! Multi-process mode: each node a process of its own, links over iceoryx2 shared memory. The
+//! loops are the ones in-process mode runs; only the links differ.
+
+use crate::nodes::*;
+use crate::run::{NodeContext, NodeError};
+use crate::wire::{ActionMsg, ControlMsg, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_bus::shm::{ShmError, ShmNode, Waiting};
+use std::fmt;
+use std::str::FromStr;
+
+/// The five nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeName {
+    /// The world.
+    Env,
+    /// Schedules and injections.
+    ShiftScheduler,
+    /// Acting and rollouts.
+    Actor,
+    /// Learning.
+    Learner,
+    /// Curiosity and changepoints.
+    Curiosity,
+}
+
+impl NodeName {
+    /// All nodes, in start order (receivers of the first messages first).
+    pub const ALL: [NodeName; 5] = [
+        NodeName::ShiftScheduler,
+        NodeName::Learner,
+        NodeName::Curiosity,
+        NodeName::Actor,
+        NodeName::Env,
+    ];
+
+    /// The ROS node name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NodeName::Env => "env",
+            NodeName::ShiftScheduler => "shift_scheduler",
+            NodeName::Actor => "actor",
+            NodeName::Learner => "learner",
+            NodeName::Curiosity => "curiosity",
+        }
+    }
+}
+
+impl fmt::Display for NodeName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for NodeName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        NodeName::ALL
+            .into_iter()
+            .find(|n| n.as_str() == s)
+            .ok_or_else(|| format!("no node is named {s:?}: expected one of env, shift_scheduler, actor, learner, curiosity"))
+    }
+}
+
+/// Link names: one iceoryx2 service each, under the run's prefix.
+mod links {
+    pub const STEPS: &str = "steps";
+    pub const ACTIONS: &str = "actions";
+    pub const ROLLOUTS: &str = "rollouts";
+    pub const POLICY: &str = "policy";
+    pub const TO_ENV: &str = "control_to_env";
+    pub const TO_SCHEDULER: &str = "control_to_scheduler";
+}
+
+impl From<ShmError> for NodeError {
+    fn from(e: ShmError) -> Self {
+        NodeError::Link(lifelong_bus::link::LinkError::Transport {
+            link: "shared memory".into(),
+            reason: e.0,
+        })
+    }
+}
+
+/// Runs node `name` of the run in this process, its links over shared memory under `prefix`.
+/// Returns a one-line summary of what it did.
+pub fn run_node(name: NodeName, ctx: &NodeContext, prefix: &str) -> Result<String, NodeError> {
+    let shm = ShmNode::new(prefix, name.as_str())?;
+    let p = ctx.spec.patience;
+    match name {
+        NodeName::Env => {
+            let ports = EnvPorts {
+                actions: Box::new(shm.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?),
+                control_in: Box::new(shm.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?),
+                steps: Box::new(shm.sender::<StepMsg>(links::STEPS, 1, p)?),
+                control_out: Box::new(shm.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?),
+            };
+            let r = run_env(ctx, ports)?;
+            Ok(format!(
+                "{} steps, reward sum {}, {} shift events",
+                r.steps, r.reward_sum, r.events
+            ))
+        }
+        NodeName::Actor => {
+            let ports = ActorPorts {
+                steps: Box::new(shm.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?),
+                policy: Box::new(shm.receiver::<PolicyMsg>(links::POLICY, Waiting::Patient)?),
+                actions: Box::new(shm.sender::<ActionMsg>(links::ACTIONS, 1, p)?),
+                rollouts: Box::new(shm.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?),
+            };
+            Ok(format!("acted until step {}", run_actor(ctx, ports)?))
+        }
+        NodeName::Learner => {
+            let ports = LearnerPorts {
+                rollouts: Box::new(shm.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?),
+                policy: Box::new(shm.sender::<PolicyMsg>(links::POLICY, 1, p)?),
+            };
+            Ok(format!("last policy version {}", run_learner(ctx, ports)?))
+        }
+        NodeName::Curiosity => {
+            let ports = CuriosityPorts {
+                rollouts: Box::new(shm.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?),
+            };
+            Ok(format!("{} changepoints", run_curiosity(ctx, ports)?))
+        }
+        NodeName::ShiftScheduler => {
+            let ports = SchedulerPorts {
+                control_in: Box::new(
+                    shm.receiver::<ControlMsg>(links::TO_SCHEDULER, Waiting::Patient)?,
+                ),
+                control_out: Box::new(shm.sender::<ControlMsg>(links::TO_ENV, 1, p)?),
+                local_commands: None,
+            };
+            Ok(format!("{} commands handled", run_scheduler(ctx, ports)?))
+        }
+    }
+}

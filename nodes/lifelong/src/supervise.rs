@@ -1,0 +1,174 @@
+//! Multi-process runs: the launcher starts the five node processes, shows their progress (read
+//! from the run's ROS topics), and supervises them: when one dies it says which and why, stops the
+//! rest, and removes the run's shared memory.
+
+use crate::run::{Outcome, show};
+use anyhow::{Context, Result};
+use indicatif::ProgressBar;
+use lifelong_bus::{RosContext, qos};
+use lifelong_graph::{Live, NodeName, topics};
+use lifelong_msgs as msgs;
+use std::os::unix::process::ExitStatusExt;
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// Exit status of a node process that was told to stop (SIGINT/SIGTERM) and did.
+pub const EXIT_STOPPED: i32 = 130;
+
+struct Running {
+    name: NodeName,
+    child: Child,
+    exit: Option<ExitStatus>,
+}
+
+fn describe(status: ExitStatus, log: &Path) -> String {
+    if status.code() == Some(EXIT_STOPPED) {
+        return "stopped".into();
+    }
+    let last = std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .map(str::to_string)
+        })
+        .unwrap_or_default();
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with status {code}: {last}"),
+        (None, Some(sig)) => {
+            let name = match sig {
+                libc::SIGKILL => " (SIGKILL)",
+                libc::SIGTERM => " (SIGTERM)",
+                libc::SIGSEGV => " (SIGSEGV)",
+                libc::SIGABRT => " (SIGABRT)",
+                _ => "",
+            };
+            format!("killed by signal {sig}{name}")
+        }
+        _ => format!("ended with {status}"),
+    }
+}
+
+fn terminate(children: &[Running]) {
+    for c in children.iter().filter(|c| c.exit.is_none()) {
+        // SAFETY: kill(2) on a pid we spawned and have not reaped; the worst case is ESRCH.
+        unsafe {
+            libc::kill(c.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+    }
+}
+
+/// Starts the nodes of the run in `run_dir` and supervises them to the end.
+pub fn run_processes(
+    run_dir: &Path,
+    prefix: &str,
+    ros: Option<&RosContext>,
+    namespace: &str,
+    live: &Live,
+    bar: &ProgressBar,
+) -> Result<Outcome> {
+    let exe = std::env::current_exe().context("cannot find this program to start the nodes")?;
+    let logs = run_dir.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    let mut watch = match ros {
+        Some(r) => {
+            let mut node = r.node(namespace, "launcher")?;
+            let progress = node.subscription::<msgs::Progress>(topics::PROGRESS, qos::signal())?;
+            let changepoints =
+                node.subscription::<msgs::Changepoint>(topics::CHANGEPOINT, qos::signal())?;
+            Some((node, progress, changepoints))
+        }
+        None => None,
+    };
+    let mut children = Vec::new();
+    for name in NodeName::ALL {
+        let log_path = logs.join(format!("{name}.log"));
+        let log = std::fs::File::create(&log_path)
+            .with_context(|| format!("cannot create {}", log_path.display()))?;
+        let child = Command::new(&exe)
+            .args(["node", name.as_str(), "--run-dir"])
+            .arg(run_dir)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("cannot start node {name}"))?;
+        children.push(Running {
+            name,
+            child,
+            exit: None,
+        });
+    }
+    let mut first_failure: Option<String> = None;
+    let mut stopping_since: Option<Instant> = None;
+    loop {
+        if let Some((_, progress, changepoints)) = &mut watch {
+            while let Some(p) = progress.try_take() {
+                if p.node == "env" {
+                    live.step.store(p.step, Ordering::Relaxed);
+                    if let Some(m) = p.metrics.iter().find(|m| m.name == "rollout/reward_mean") {
+                        live.reward_milli
+                            .store((m.value * 1000.0).round() as i64, Ordering::Relaxed);
+                    }
+                }
+            }
+            while let Some(c) = changepoints.try_take() {
+                if c.detected {
+                    *live.last_changepoint.lock().expect("not poisoned") =
+                        Some((c.step, c.component));
+                }
+            }
+        }
+        show(bar, live);
+        for c in children.iter_mut().filter(|c| c.exit.is_none()) {
+            if let Some(status) = c.child.try_wait()? {
+                c.exit = Some(status);
+                if !status.success()
+                    && first_failure.is_none()
+                    && status.code() != Some(EXIT_STOPPED)
+                {
+                    let why = describe(status, &logs.join(format!("{}.log", c.name)));
+                    bar.suspend(|| eprintln!("node {} {why}: stopping the run", c.name));
+                    first_failure = Some(c.name.to_string());
+                }
+            }
+        }
+        if children.iter().all(|c| c.exit.is_some()) {
+            break;
+        }
+        if stopping_since.is_none() && (first_failure.is_some() || live.stopped()) {
+            terminate(&children);
+            stopping_since = Some(Instant::now());
+        }
+        if stopping_since.is_some_and(|t| t.elapsed() > Duration::from_secs(5)) {
+            for c in children.iter_mut().filter(|c| c.exit.is_none()) {
+                let _ = c.child.kill();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    drop(watch);
+    match lifelong_bus::shm::remove_run(prefix) {
+        Ok(n) => tracing::debug!("removed {n} shared-memory file(s) under {prefix}"),
+        Err(e) => bar.suspend(|| eprintln!("warning: {e}")),
+    }
+    let failures = children
+        .iter()
+        .filter_map(|c| {
+            let status = c.exit.expect("all exited");
+            (!status.success()).then(|| {
+                (
+                    c.name.to_string(),
+                    describe(status, &logs.join(format!("{}.log", c.name))),
+                )
+            })
+        })
+        .collect();
+    Ok(Outcome {
+        failures,
+        summary: None,
+    })
+}

@@ -1,0 +1,179 @@
+//! The five nodes as processes over shared memory: the same files as in-process mode, byte for
+//! byte, and a clear end when a node dies. ROS is off here (the interop scripts run it with ROS).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn lifelong() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lifelong"));
+    c.env("RUST_LOG", "warn");
+    c
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lifelong-mp-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const CONFIG: &str = "
+name: mp
+world: {kind: jellybean}
+shifts:
+  - kind: reward_inversion
+    schedule: {kind: toggle, period: 12288}
+  - kind: rotation
+    degrees: 90
+    schedule: {kind: toggle, period: 8192}
+algorithm: random
+";
+
+fn only_run_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+#[test]
+fn multi_process_files_equal_in_process_files() {
+    let dir = temp_dir("same");
+    let config = dir.join("mp.yaml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let mut runs = Vec::new();
+    for mode in ["multi", "in"] {
+        let out = dir.join(mode);
+        let mut cmd = lifelong();
+        cmd.arg("run")
+            .arg(&config)
+            .args(["--steps", "30000", "--no-ros", "--out"])
+            .arg(&out);
+        if mode == "in" {
+            cmd.arg("--in-process");
+        }
+        let o = cmd.output().unwrap();
+        assert!(
+            o.status.success(),
+            "{mode}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        runs.push(only_run_dir(&out));
+    }
+    let resolved: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(resolved["run"]["mode"], "multi_process");
+    for node in ["env", "actor", "learner", "curiosity", "shift_scheduler"] {
+        assert!(
+            runs[0].join("logs").join(format!("{node}.log")).exists(),
+            "no log of {node}"
+        );
+    }
+    for file in [
+        "metrics.csv",
+        "shifts.csv",
+        "train.csv",
+        "detector_signals.csv",
+        "changepoints.csv",
+        "commands.csv",
+    ] {
+        let a = std::fs::read(runs[0].join(file)).unwrap();
+        let b = std::fs::read(runs[1].join(file)).unwrap();
+        assert!(!a.is_empty(), "{file} is empty");
+        assert_eq!(a, b, "{file} differs between multi-process and in-process");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn pid_of(pattern: &str) -> Option<i32> {
+    for entry in std::fs::read_dir("/proc").ok()? {
+        let entry = entry.ok()?;
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) {
+            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+            if cmdline.contains(pattern) {
+                return Some(pid);
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() {
+    let dir = temp_dir("kill");
+    let config = dir.join("mp.yaml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let out = dir.join("runs");
+    let launcher = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(["--steps", "100000000", "--no-ros", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run is under way: the learner has written rollouts.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let run = loop {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(mut entries) = std::fs::read_dir(&out)
+            && let Some(Ok(e)) = entries.next()
+            && std::fs::read_to_string(e.path().join("train.csv"))
+                .map(|t| t.lines().count() > 3)
+                .unwrap_or(false)
+        {
+            break e.path();
+        }
+    };
+    let resolved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
+            .unwrap();
+    let prefix = resolved["run"]["shm_prefix"].as_str().unwrap().to_string();
+    let pattern = format!("node learner --run-dir {}", run.display());
+    let learner = pid_of(&pattern).expect("the learner process");
+    let shm_files = || -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&prefix))
+            .collect()
+    };
+    assert!(
+        !shm_files().is_empty(),
+        "the run should hold shared memory under {prefix}"
+    );
+    // SAFETY: kill(2) on the learner we just found.
+    assert_eq!(unsafe { libc::kill(learner, libc::SIGKILL) }, 0);
+    let o = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "the run must fail");
+    assert!(
+        stderr.contains("node learner killed by signal 9 (SIGKILL): stopping the run"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("run failed; its files are in"), "{stderr}");
+    let status: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(status["status"], "failed");
+    assert!(
+        pid_of(&format!("--run-dir {}", run.display())).is_none(),
+        "a node process is still alive"
+    );
+    assert_eq!(
+        shm_files(),
+        Vec::<String>::new(),
+        "shared memory left behind"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
