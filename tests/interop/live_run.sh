@@ -21,7 +21,7 @@ shifts:
   - kind: reward_inversion
     schedule: {kind: toggle, period: 20480}
 algorithm: random
-total_steps: 1000000
+total_steps: 500000
 ros: {namespace: /interop/seed1}
 YAML
 

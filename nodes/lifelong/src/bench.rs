@@ -18,9 +18,23 @@ const JBW_REFERENCE_STEPS_PER_S: (f64, f64) = (13_000.0, 18_000.0);
 /// Arguments of `lifelong bench`.
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum, default_value_t = Target::Env)]
+    pub target: Target,
     /// Steps per measurement.
     #[arg(long, default_value_t = 5_000_000)]
     pub steps: u64,
+}
+
+/// What `lifelong bench` measures.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Target {
+    /// Environment steps per second, and memory per explored patch.
+    Env,
+    /// Steps per second of the whole node graph, multi-process against in-process.
+    Graph,
+    /// Round trip of a 64 x 11 x 11 x 3 observation batch over iceoryx2 and over DDS.
+    Links,
 }
 
 fn rate(steps: u64, f: impl FnOnce()) -> f64 {
@@ -31,7 +45,217 @@ fn rate(steps: u64, f: impl FnOnce()) -> f64 {
 
 /// Prints the measurements.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let n = args.steps;
+    match args.target {
+        Target::Env => env(args.steps),
+        Target::Graph => graph(args.steps.min(1_000_000)),
+        Target::Links => links(),
+    }
+}
+
+fn graph(steps: u64) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let out = std::env::temp_dir().join(format!("lifelong-bench-graph-{}", std::process::id()));
+    println!(
+        "lifelong bench graph: jbw_reward_inversion_abrupt_1e5, random policy, {steps} steps, ROS on (loopback)"
+    );
+    let mut rates = Vec::new();
+    for mode in ["multi-process", "in-process"] {
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.args([
+            "run",
+            "jbw_reward_inversion_abrupt_1e5",
+            "--algo",
+            "random",
+            "--force",
+            "--steps",
+            &steps.to_string(),
+            "--out",
+        ])
+        .arg(&out);
+        if mode == "in-process" {
+            cmd.arg("--in-process");
+        }
+        let o = cmd.output()?;
+        let text = String::from_utf8_lossy(&o.stdout);
+        let rate: f64 = text
+            .lines()
+            .find_map(|l| {
+                l.split_once(" steps/s")
+                    .and_then(|(head, _)| head.rsplit('(').next()?.parse().ok())
+            })
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{mode} run failed: {text}{}",
+                    String::from_utf8_lossy(&o.stderr)
+                )
+            })?;
+        println!("  {mode:<14} {rate:>10.0} steps/s");
+        rates.push(rate);
+    }
+    println!(
+        "  multi-process / in-process: {:.2} (target 0.9)",
+        rates[0] / rates[1]
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
+}
+
+/// A float batch for the DDS leg of the link benchmark (not a lifelong_msgs message).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+struct FloatBatch {
+    data: Vec<f32>,
+}
+
+impl lifelong_msgs::RosMessage for FloatBatch {
+    const PACKAGE: &'static str = "lifelong_bench";
+    const NAME: &'static str = "FloatBatch";
+    fn fields() -> Vec<lifelong_msgs::FieldDesc> {
+        vec![lifelong_msgs::FieldDesc {
+            name: "data",
+            ros_type: "float32[]".into(),
+        }]
+    }
+    fn constants() -> Vec<lifelong_msgs::ConstantDesc> {
+        Vec::new()
+    }
+}
+
+impl lifelong_bus::wire::Wire for FloatBatch {
+    fn encoded_len(&self) -> usize {
+        lifelong_bus::wire::seq_len(self.data.len(), 4)
+    }
+    fn encode(&self, out: &mut lifelong_bus::wire::Encoder<'_>) {
+        out.f32s(&self.data);
+    }
+    fn decode(
+        d: &mut lifelong_bus::wire::Decoder<'_>,
+    ) -> Result<Self, lifelong_bus::wire::WireError> {
+        Ok(FloatBatch { data: d.f32s()? })
+    }
+}
+
+fn percentiles(mut us: Vec<f64>) -> (f64, f64) {
+    us.sort_by(|a, b| a.total_cmp(b));
+    (us[us.len() / 2], us[us.len() * 99 / 100])
+}
+
+fn links() -> Result<()> {
+    use lifelong_bus::link::{Receiver, Sender};
+    use lifelong_bus::shm::{ShmNode, Waiting};
+    use std::time::Duration;
+    let batch = FloatBatch {
+        data: vec![0.5; 64 * 11 * 11 * 3],
+    };
+    let rounds = 2000;
+    println!(
+        "lifelong bench links: round trip of a 64x11x11x3 f32 batch ({} KB), {rounds} rounds, two threads",
+        batch.data.len() * 4 / 1000
+    );
+
+    let prefix = format!("lifelong_bench_{}_", std::process::id());
+    let patience = Duration::from_secs(10);
+    let shm = {
+        let a = ShmNode::new(&prefix, "ping")?;
+        let mut tx = a.sender::<FloatBatch>("ping", 1, patience)?;
+        let mut rx = a.receiver::<FloatBatch>("pong", Waiting::Eager)?;
+        let p = prefix.clone();
+        let echo = std::thread::spawn(move || -> Result<()> {
+            let b = ShmNode::new(&p, "pong")?;
+            let mut rx = b.receiver::<FloatBatch>("ping", Waiting::Eager)?;
+            let mut tx = b.sender::<FloatBatch>("pong", 1, patience)?;
+            for _ in 0..rounds {
+                tx.send(&rx.recv(patience, "ping")?)?;
+            }
+            Ok(())
+        });
+        let mut us = Vec::with_capacity(rounds);
+        for _ in 0..rounds {
+            let t = Instant::now();
+            tx.send(&batch)?;
+            black_box(rx.recv(patience, "pong")?);
+            us.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        echo.join()
+            .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+        percentiles(us)
+    };
+    lifelong_bus::shm::remove_run(&prefix)?;
+
+    let dds = {
+        // Two participants, as two processes would have.
+        let domain = lifelong_bus::domain_id(None)?;
+        let ctx_a = lifelong_bus::RosContext::new(domain, &[std::net::Ipv4Addr::LOCALHOST])?;
+        let ctx_b = lifelong_bus::RosContext::new(domain, &[std::net::Ipv4Addr::LOCALHOST])?;
+        let ns = format!("/bench_links/p{}", std::process::id());
+        let mut a = ctx_a.node(&ns, "ping")?;
+        let mut b = ctx_b.node(&ns, "pong")?;
+        let ping_pub = a.publisher::<FloatBatch>("ping", lifelong_bus::qos::signal())?;
+        let pong_sub = a.subscription::<FloatBatch>("pong", lifelong_bus::qos::signal())?;
+        let ping_sub = b.subscription::<FloatBatch>("ping", lifelong_bus::qos::signal())?;
+        let pong_pub = b.publisher::<FloatBatch>("pong", lifelong_bus::qos::signal())?;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s = stop.clone();
+        let echo = std::thread::spawn(move || {
+            while !s.load(std::sync::atomic::Ordering::Relaxed) {
+                match ping_sub.try_take() {
+                    Some(m) => {
+                        let _ = pong_pub.publish(m);
+                    }
+                    None => std::thread::yield_now(),
+                }
+            }
+        });
+        // Discovery: publish until the first answer comes back.
+        let warm = Instant::now();
+        loop {
+            ping_pub.publish(batch.clone())?;
+            std::thread::sleep(Duration::from_millis(20));
+            if pong_sub.try_take().is_some() {
+                break;
+            }
+            anyhow::ensure!(
+                warm.elapsed() < Duration::from_secs(20),
+                "DDS peers did not discover each other"
+            );
+        }
+        while pong_sub.try_take().is_some() {}
+        let mut us = Vec::with_capacity(rounds / 4);
+        for _ in 0..rounds / 4 {
+            let t = Instant::now();
+            ping_pub.publish(batch.clone())?;
+            loop {
+                if let Some(m) = pong_sub.try_take() {
+                    black_box(m);
+                    break;
+                }
+                anyhow::ensure!(
+                    t.elapsed() < Duration::from_secs(5),
+                    "a DDS round trip was lost"
+                );
+                std::thread::yield_now();
+            }
+            us.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let _ = echo.join();
+        percentiles(us)
+    };
+    println!(
+        "  iceoryx2 shared memory  p50 {:>8.1} us   p99 {:>8.1} us",
+        shm.0, shm.1
+    );
+    println!(
+        "  DDS (RustDDS, loopback) p50 {:>8.1} us   p99 {:>8.1} us",
+        dds.0, dds.1
+    );
+    println!(
+        "  iceoryx2 is {:.1}x faster at p50 (target: at least 4x, and under 100 us)",
+        dds.0 / shm.0
+    );
+    Ok(())
+}
+
+fn env(n: u64) -> Result<()> {
     println!("lifelong bench: {n} steps per measurement, one thread");
 
     let mut world = JellyBean::new(JellyBeanConfig::default(), 1)?;

@@ -255,12 +255,35 @@ fn demo(out: &Path) -> Result<ExitCode> {
     if validate(&[], None, false)? != ExitCode::SUCCESS {
         bail!("a preset does not validate");
     }
-    let mut dirs = Vec::new();
+    println!(
+        "\n== 2. The node graph: five processes, ROS 2 on loopback, a random policy under reward inversions"
+    );
+    let run_dir = run::run(&run::RunArgs {
+        config: "jbw_reward_inversion_abrupt_1e5".into(),
+        in_process: false,
+        algo: Some("random".into()),
+        steps: Some(400_000),
+        seed: None,
+        out: Some(out.to_path_buf()),
+        ns: None,
+        domain: None,
+        force: true,
+        no_ros: false,
+        patience: 60,
+    })?;
+    let changepoints =
+        std::fs::read_to_string(run_dir.join("changepoints.csv")).unwrap_or_default();
+    println!("changepoints (step, detector, component):");
+    for line in changepoints.lines().skip(1).take(8) {
+        let f: Vec<&str> = line.split(',').collect();
+        println!("  {:>8}  {}  {}", f[0], f[1], f[2]);
+    }
+    let mut dirs = vec![run_dir];
     for (preset, steps) in [
         ("jbw_reward_inversion_gw_swap_rotation", 60_000),
         ("cartpole_inverted_dynamics", 30_000),
     ] {
-        println!("\n== 2. Walk: {preset}, schedules compressed 100x");
+        println!("\n== 3. Walk: {preset}, schedules compressed 100x, a scripted policy");
         let args = walk::WalkArgs {
             config: preset.to_string(),
             steps: Some(steps),
