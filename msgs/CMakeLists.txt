@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Changepoint.msg"
   "msg/Metric.msg"
   "msg/Progress.msg"
+  "msg/LinkFrame.msg"
   DEPENDENCIES builtin_interfaces
 )
 

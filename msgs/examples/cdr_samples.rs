@@ -124,6 +124,20 @@ fn samples() -> Vec<(String, serde_json::Value, Vec<u8>)> {
                 .collect(),
         },
     );
+    push(
+        &mut out,
+        LinkFrame {
+            sequence: 3,
+            data: vec![0, 1, 2, 254, 255],
+        },
+    );
+    push(
+        &mut out,
+        LinkFrame {
+            sequence: 0,
+            data: vec![],
+        },
+    );
     out
 }
 

@@ -417,6 +417,16 @@ ros_message! {
     }
 }
 
+ros_message! {
+    /// One message of a node-to-node link carried over DDS; see `msg/LinkFrame.msg`.
+    pub struct LinkFrame in "lifelong_msgs" {
+        /// Frame number on this link, from 0.
+        pub sequence: u64,
+        /// The link message's encoding.
+        pub data: Vec<u8>,
+    }
+}
+
 /// Calls `$visit!(Type)` for every message of `lifelong_msgs`, so tests and tools that must cover
 /// all of them cannot forget one.
 #[macro_export]
@@ -431,6 +441,7 @@ macro_rules! for_each_message {
         $visit!(Changepoint);
         $visit!(Metric);
         $visit!(Progress);
+        $visit!(LinkFrame);
     };
 }
 

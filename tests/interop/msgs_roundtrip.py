@@ -32,7 +32,10 @@ def build(cls, value):
         v = value[field]
         if ros_type.startswith("sequence<"):
             inner = ros_type[len("sequence<"):-1]
-            setattr(msg, field, [build(message_class(inner), item) for item in v])
+            if "/" in inner:
+                setattr(msg, field, [build(message_class(inner), item) for item in v])
+            else:
+                setattr(msg, field, v)
         elif "/" in ros_type:
             setattr(msg, field, build(message_class(ros_type), v))
         elif ros_type in ("double", "float"):
@@ -63,9 +66,14 @@ def padding(msg, offset=0, out=None):
     for field, ros_type in msg.get_fields_and_field_types().items():
         v = getattr(msg, field)
         if ros_type.startswith("sequence<"):
+            inner = ros_type[len("sequence<"):-1]
             offset = align(offset, 4) + 4
-            for item in v:
-                offset = padding(item, offset, out)[1]
+            if "/" in inner:
+                for item in v:
+                    offset = padding(item, offset, out)[1]
+            elif len(v):
+                size = PRIMITIVE_SIZES[inner]
+                offset = align(offset, size) + size * len(v)
         elif "/" in ros_type:
             offset = padding(v, offset, out)[1]
         elif ros_type == "string":
@@ -99,8 +107,10 @@ def to_plain(msg):
     out = {}
     for field, ros_type in msg.get_fields_and_field_types().items():
         v = getattr(msg, field)
-        if ros_type.startswith("sequence<"):
+        if ros_type.startswith("sequence<") and "/" in ros_type:
             out[field] = [to_plain(item) for item in v]
+        elif ros_type.startswith("sequence<"):
+            out[field] = list(v)
         elif "/" in ros_type:
             out[field] = to_plain(v)
         elif isinstance(v, float):

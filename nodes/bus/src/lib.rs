@@ -20,6 +20,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod dds_link;
 pub mod link;
 pub mod qos;
 mod ros;

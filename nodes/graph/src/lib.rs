@@ -20,7 +20,7 @@ pub mod wire;
 
 pub use inprocess::{GraphReport, run_in_process};
 pub use lifelong_bus::link;
-pub use multiprocess::{NodeName, run_node};
+pub use multiprocess::{LinkTransport, NodeName, run_node};
 pub use run::{
     Launch, Live, NodeContext, NodeError, RunSpec, read_resolved, topics, write_resolved,
 };

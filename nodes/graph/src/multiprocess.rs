@@ -80,18 +80,78 @@ impl From<ShmError> for NodeError {
     }
 }
 
-/// Runs node `name` of the run in this process, its links over shared memory under `prefix`.
-/// Returns a one-line summary of what it did.
-pub fn run_node(name: NodeName, ctx: &NodeContext, prefix: &str) -> Result<String, NodeError> {
-    let shm = ShmNode::new(prefix, name.as_str())?;
+/// How the links of a multi-process run travel.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LinkTransport {
+    /// iceoryx2 shared memory under this prefix (one host).
+    Shm(String),
+    /// ROS topics `<ns>/link/<name>` over DDS (nodes may be on several hosts).
+    Dds,
+}
+
+/// Makes the ports of one node, over shared memory or over DDS.
+enum Maker {
+    Shm(ShmNode),
+    Dds(std::sync::Arc<std::sync::Mutex<lifelong_bus::RosNode>>),
+}
+
+impl Maker {
+    fn sender<T: lifelong_bus::wire::Wire + 'static>(
+        &mut self,
+        name: &str,
+        readers: usize,
+        p: std::time::Duration,
+    ) -> Result<Box<dyn lifelong_bus::link::Sender<T>>, NodeError> {
+        Ok(match self {
+            Maker::Shm(s) => Box::new(s.sender::<T>(name, readers, p)?),
+            Maker::Dds(n) => Box::new(lifelong_bus::dds_link::sender::<T>(n, name, p)?),
+        })
+    }
+
+    fn receiver<T: lifelong_bus::wire::Wire + Send + 'static>(
+        &mut self,
+        name: &str,
+        waiting: Waiting,
+    ) -> Result<Box<dyn lifelong_bus::link::Receiver<T>>, NodeError> {
+        Ok(match self {
+            Maker::Shm(s) => Box::new(s.receiver::<T>(name, waiting)?),
+            Maker::Dds(n) => Box::new(lifelong_bus::dds_link::receiver::<T>(n, name)?),
+        })
+    }
+}
+
+/// Runs node `name` of the run in this process, its links over `transport`. Returns a one-line
+/// summary of what it did.
+pub fn run_node(
+    name: NodeName,
+    ctx: &NodeContext,
+    transport: &LinkTransport,
+) -> Result<String, NodeError> {
+    let mut m = match transport {
+        LinkTransport::Shm(prefix) => Maker::Shm(ShmNode::new(prefix, name.as_str())?),
+        LinkTransport::Dds => match ctx.ros_node(&format!("{name}_links"))? {
+            Some(mut node) => {
+                // The link writers learn their readers through the spinner (see DdsSender).
+                node.spin_in_background()?;
+                Maker::Dds(std::sync::Arc::new(std::sync::Mutex::new(node)))
+            }
+            None => {
+                return Err(lifelong_bus::link::LinkError::Transport {
+                    link: "dds".into(),
+                    reason: "transport dds needs ROS on".into(),
+                }
+                .into());
+            }
+        },
+    };
     let p = ctx.spec.patience;
     match name {
         NodeName::Env => {
             let ports = EnvPorts {
-                actions: Box::new(shm.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?),
-                control_in: Box::new(shm.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?),
-                steps: Box::new(shm.sender::<StepMsg>(links::STEPS, 1, p)?),
-                control_out: Box::new(shm.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?),
+                actions: m.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?,
+                control_in: m.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
+                steps: m.sender::<StepMsg>(links::STEPS, 1, p)?,
+                control_out: m.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
             };
             let r = run_env(ctx, ports)?;
             Ok(format!(
@@ -101,32 +161,30 @@ pub fn run_node(name: NodeName, ctx: &NodeContext, prefix: &str) -> Result<Strin
         }
         NodeName::Actor => {
             let ports = ActorPorts {
-                steps: Box::new(shm.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?),
-                policy: Box::new(shm.receiver::<PolicyMsg>(links::POLICY, Waiting::Patient)?),
-                actions: Box::new(shm.sender::<ActionMsg>(links::ACTIONS, 1, p)?),
-                rollouts: Box::new(shm.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?),
+                steps: m.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?,
+                policy: m.receiver::<PolicyMsg>(links::POLICY, Waiting::Patient)?,
+                actions: m.sender::<ActionMsg>(links::ACTIONS, 1, p)?,
+                rollouts: m.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
             };
             Ok(format!("acted until step {}", run_actor(ctx, ports)?))
         }
         NodeName::Learner => {
             let ports = LearnerPorts {
-                rollouts: Box::new(shm.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?),
-                policy: Box::new(shm.sender::<PolicyMsg>(links::POLICY, 1, p)?),
+                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?,
+                policy: m.sender::<PolicyMsg>(links::POLICY, 1, p)?,
             };
             Ok(format!("last policy version {}", run_learner(ctx, ports)?))
         }
         NodeName::Curiosity => {
             let ports = CuriosityPorts {
-                rollouts: Box::new(shm.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?),
+                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?,
             };
             Ok(format!("{} changepoints", run_curiosity(ctx, ports)?))
         }
         NodeName::ShiftScheduler => {
             let ports = SchedulerPorts {
-                control_in: Box::new(
-                    shm.receiver::<ControlMsg>(links::TO_SCHEDULER, Waiting::Patient)?,
-                ),
-                control_out: Box::new(shm.sender::<ControlMsg>(links::TO_ENV, 1, p)?),
+                control_in: m.receiver::<ControlMsg>(links::TO_SCHEDULER, Waiting::Patient)?,
+                control_out: m.sender::<ControlMsg>(links::TO_ENV, 1, p)?,
                 local_commands: None,
             };
             Ok(format!("{} commands handled", run_scheduler(ctx, ports)?))

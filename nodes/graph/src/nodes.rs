@@ -41,14 +41,15 @@ fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T,
 // ---------------------------------------------------------------------------------------------
 // Environment
 
-/// The environment node's links.
+/// The environment node's links. In every ports struct the receivers come first: fields drop
+/// in order, and a DDS sender waits for its readers to leave when dropped.
 pub struct EnvPorts {
-    /// Observations out, one per step.
-    pub steps: Box<dyn Sender<StepMsg>>,
     /// Actions in, one per step.
     pub actions: Box<dyn Receiver<ActionMsg>>,
     /// Injections in from the scheduler.
     pub control_in: Box<dyn Receiver<ControlMsg>>,
+    /// Observations out, one per step.
+    pub steps: Box<dyn Sender<StepMsg>>,
     /// Replies out to the scheduler.
     pub control_out: Box<dyn Sender<ControlMsg>>,
 }
@@ -230,12 +231,12 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
 pub struct ActorPorts {
     /// Observations in.
     pub steps: Box<dyn Receiver<StepMsg>>,
+    /// Policies in from the learner.
+    pub policy: Box<dyn Receiver<PolicyMsg>>,
     /// Actions out.
     pub actions: Box<dyn Sender<ActionMsg>>,
     /// Rollouts out (to the learner and the curiosity node).
     pub rollouts: Box<dyn Sender<RolloutMsg>>,
-    /// Policies in from the learner.
-    pub policy: Box<dyn Receiver<PolicyMsg>>,
 }
 
 enum Acting {
@@ -483,10 +484,10 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
 
 /// The shift scheduler's links.
 pub struct SchedulerPorts {
-    /// Injections out to the environment.
-    pub control_out: Box<dyn Sender<ControlMsg>>,
     /// Replies in from the environment.
     pub control_in: Box<dyn Receiver<ControlMsg>>,
+    /// Injections out to the environment.
+    pub control_out: Box<dyn Sender<ControlMsg>>,
     /// Commands from inside the process (tests, the launcher), besides the ROS topic.
     pub local_commands: Option<Box<dyn Receiver<msgs::ShiftCommand>>>,
 }

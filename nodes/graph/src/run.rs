@@ -214,8 +214,10 @@ pub struct Launch {
     pub mode: String,
     /// The ROS domain, or `None` when ROS is off.
     pub ros_domain_id: Option<u16>,
-    /// The iceoryx2 prefix of the run's shared memory (multi-process mode).
+    /// The iceoryx2 prefix of the run's shared memory (multi-process mode over shm).
     pub shm_prefix: Option<String>,
+    /// How the links travel: `memory` (threads), `shm` or `dds`.
+    pub links: String,
 }
 
 /// Writes `config.resolved.json`: the resolved config plus a `run` section.
@@ -229,6 +231,7 @@ pub fn write_resolved(spec: &RunSpec, launch: &Launch) -> Result<(), NodeError> 
         "mode": launch.mode,
         "ros_domain_id": launch.ros_domain_id,
         "shm_prefix": launch.shm_prefix,
+        "links": launch.links,
     });
     let path = spec.run_dir.join("config.resolved.json");
     let text = serde_json::to_string_pretty(&json).expect("JSON values serialise");
@@ -285,6 +288,7 @@ pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
             ),
         },
         shm_prefix: field("shm_prefix")?.as_str().map(String::from),
+        links: field("links")?.as_str().unwrap_or_default().to_string(),
     };
     Ok((spec, launch))
 }

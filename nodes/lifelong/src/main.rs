@@ -212,13 +212,15 @@ fn list_presets() {
 fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
     use std::sync::Arc;
     let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
-    let prefix = launch.shm_prefix.ok_or_else(|| {
-        anyhow::anyhow!(
-            "{} is a {} run: its nodes are not separate processes",
-            run_dir.display(),
-            launch.mode
-        )
-    })?;
+    let transport = match (launch.links.as_str(), launch.shm_prefix) {
+        ("shm", Some(prefix)) => lifelong_graph::LinkTransport::Shm(prefix),
+        ("dds", _) => lifelong_graph::LinkTransport::Dds,
+        (links, _) => bail!(
+            "{} is a run with {links} links: its nodes are not separate processes",
+            run_dir.display()
+        ),
+    };
+
     let ros = match launch.ros_domain_id {
         Some(d) => Some(lifelong_bus::RosContext::new(d, &spec.config.ros.networks)?),
         None => None,
@@ -234,7 +236,7 @@ fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
         ros,
         live,
     };
-    match lifelong_graph::run_node(name, &ctx, &prefix) {
+    match lifelong_graph::run_node(name, &ctx, &transport) {
         Ok(summary) => {
             tracing::info!("node {name} finished: {summary}");
             Ok(ExitCode::SUCCESS)

@@ -90,9 +90,10 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
 
     let in_process = args.in_process || config.transport == TransportMode::InProcess;
-    if !in_process && config.transport == TransportMode::Dds {
+    let dds_links = !in_process && config.transport == TransportMode::Dds;
+    if dds_links && args.no_ros {
         bail!(
-            "transport.mode dds (heavy data over DDS, for nodes on several hosts) is not implemented yet: use shm or in_process"
+            "transport.mode dds carries the links over ROS 2 topics: it cannot run with --no-ros"
         );
     }
     let domain = if args.no_ros {
@@ -110,7 +111,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         run_dir: run_dir.clone(),
         patience: Duration::from_secs(args.patience),
     };
-    let shm_prefix = (!in_process).then(|| {
+    let shm_prefix = (!in_process && !dds_links).then(|| {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
@@ -129,6 +130,14 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .into(),
         ros_domain_id: domain,
         shm_prefix: shm_prefix.clone(),
+        links: if in_process {
+            "memory"
+        } else if dds_links {
+            "dds"
+        } else {
+            "shm"
+        }
+        .into(),
     };
     write_resolved(&spec, &launch)?;
     let live = Arc::new(Live::default());
@@ -143,9 +152,10 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     };
     match &ros {
         Some(r) => println!(
-            "run {} (seed {seed}, {total_steps} steps, {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
+            "run {} (seed {seed}, {total_steps} steps, {} over {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
             config.name,
             launch.mode,
+            launch.links,
             r.domain_id(),
             config
                 .ros
@@ -198,8 +208,14 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
             summary,
         }
     } else {
-        let prefix = shm_prefix.expect("multi-process runs have a prefix");
-        crate::supervise::run_processes(&run_dir, &prefix, ros.as_ref(), &namespace, &live, &bar)?
+        crate::supervise::run_processes(
+            &run_dir,
+            shm_prefix.as_deref(),
+            ros.as_ref(),
+            &namespace,
+            &live,
+            &bar,
+        )?
     };
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();

@@ -64,7 +64,7 @@ fn terminate(children: &[Running]) {
 /// Starts the nodes of the run in `run_dir` and supervises them to the end.
 pub fn run_processes(
     run_dir: &Path,
-    prefix: &str,
+    prefix: Option<&str>,
     ros: Option<&RosContext>,
     namespace: &str,
     live: &Live,
@@ -151,9 +151,11 @@ pub fn run_processes(
         std::thread::sleep(Duration::from_millis(50));
     }
     drop(watch);
-    match lifelong_bus::shm::remove_run(prefix) {
-        Ok(n) => tracing::debug!("removed {n} shared-memory file(s) under {prefix}"),
-        Err(e) => bar.suspend(|| eprintln!("warning: {e}")),
+    if let Some(prefix) = prefix {
+        match lifelong_bus::shm::remove_run(prefix) {
+            Ok(n) => tracing::debug!("removed {n} shared-memory file(s) under {prefix}"),
+            Err(e) => bar.suspend(|| eprintln!("warning: {e}")),
+        }
     }
     let failures = children
         .iter()

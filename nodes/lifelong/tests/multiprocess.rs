@@ -177,3 +177,50 @@ fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() 
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn dds_links_give_the_same_files_as_in_process() {
+    // transport.mode dds: every link over ROS topics, as for nodes on several hosts. Slow (each
+    // step is a DDS round trip), so a short run; ROS is on, so this runs in the test namespace.
+    let dir = temp_dir("dds");
+    let config = dir.join("dds.yaml");
+    std::fs::write(&config, format!("{CONFIG}transport: {{mode: dds}}\n")).unwrap();
+    let mut runs = Vec::new();
+    for mode in ["dds", "in"] {
+        let out = dir.join(mode);
+        let mut cmd = lifelong();
+        cmd.arg("run")
+            .arg(&config)
+            .args(["--steps", "3000", "--domain", "71", "--out"])
+            .arg(&out);
+        if mode == "in" {
+            cmd.arg("--in-process");
+        }
+        let o = cmd.output().unwrap();
+        assert!(
+            o.status.success(),
+            "{mode}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        runs.push(only_run_dir(&out));
+    }
+    let resolved: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(resolved["run"]["links"], "dds");
+    for file in [
+        "metrics.csv",
+        "shifts.csv",
+        "train.csv",
+        "detector_signals.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(runs[0].join(file)).unwrap(),
+            std::fs::read(runs[1].join(file)).unwrap(),
+            "{file} differs"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
