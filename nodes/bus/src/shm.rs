@@ -203,6 +203,34 @@ pub struct ShmSender<T> {
     _t: PhantomData<fn(T)>,
 }
 
+/// A dropped sender waits for its readers to leave, for at most this long (or its patience).
+pub const LINGER: Duration = Duration::from_secs(10);
+
+impl<T> Drop for ShmSender<T> {
+    /// A sample lives in its publisher's memory: a publisher that went away at once would take its
+    /// last, unread samples (the "run is over" message, say) with it. So a sender that has sent
+    /// waits until its readers have left. Receivers must be dropped before senders, or two nodes
+    /// that read each other would wait for each other (the ports structs list receivers first).
+    fn drop(&mut self) {
+        if !self.connected {
+            return;
+        }
+        let started = Instant::now();
+        let bound = self.patience.min(LINGER);
+        while self.service.dynamic_config().number_of_subscribers() > 0 {
+            if started.elapsed() > bound {
+                tracing::debug!(
+                    "link {}: readers still there after {} s; leaving",
+                    self.name,
+                    bound.as_secs()
+                );
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
 /// The receiving end of a shared-memory link.
 pub struct ShmReceiver<T> {
     name: String,

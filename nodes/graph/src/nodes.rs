@@ -320,18 +320,20 @@ pub struct LearnerPorts {
     pub policy: Box<dyn Sender<PolicyMsg>>,
 }
 
-/// Serves the policy and learns from each rollout. Until PPO lands (issue 4) the policy is the
-/// paper's uniform-random baseline; the learner still versions it per rollout and writes
-/// `train.csv` with each rollout's statistics.
+/// Serves the policy and learns from each rollout. Until PPO and DQN land (issue 4) the only
+/// algorithm is the paper's uniform-random baseline (`random`); the learner still versions its
+/// policy per rollout and writes `train.csv` with each rollout's statistics. Any other algorithm
+/// is refused, never silently replaced.
 pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, NodeError> {
     let mut ros = ctx.ros_node("learner")?;
     let progress_out =
         MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
     if !matches!(ctx.spec.config.algorithm.config, AlgorithmConfig::Random) {
-        tracing::warn!(
-            "algorithm {} is not implemented yet: the learner serves the uniform-random policy",
-            ctx.spec.config.algorithm.label
-        );
+        return Err(NodeError::Unsupported(format!(
+            "algorithm {} ({}) is not implemented yet: only random runs today",
+            ctx.spec.config.algorithm.label,
+            ctx.spec.config.algorithm.config.kind()
+        )));
     }
     let seed = lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70);
     let mut version = 0;

@@ -93,6 +93,9 @@ pub enum NodeError {
     /// Told to stop (Ctrl-C, or another node failed).
     #[error("stopped")]
     Stopped,
+    /// The config asks for something this version cannot do.
+    #[error("{0}")]
+    Unsupported(String),
 }
 
 /// Counters the launcher reads to show progress, and the flag that stops every node.

@@ -5,6 +5,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// One run at a time: each run's lock-step pair of processes spins, and two runs on two cores
+/// would slow each other tenfold.
+static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn lifelong() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_lifelong"));
     c.env("RUST_LOG", "warn");
@@ -41,6 +49,7 @@ fn only_run_dir(out: &Path) -> PathBuf {
 
 #[test]
 fn multi_process_files_equal_in_process_files() {
+    let _one = serial();
     let dir = temp_dir("same");
     let config = dir.join("mp.yaml");
     std::fs::write(&config, CONFIG).unwrap();
@@ -109,6 +118,7 @@ fn pid_of(pattern: &str) -> Option<i32> {
 
 #[test]
 fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() {
+    let _one = serial();
     let dir = temp_dir("kill");
     let config = dir.join("mp.yaml");
     std::fs::write(&config, CONFIG).unwrap();
@@ -180,6 +190,7 @@ fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() 
 
 #[test]
 fn dds_links_give_the_same_files_as_in_process() {
+    let _one = serial();
     // transport.mode dds: every link over ROS topics, as for nodes on several hosts. Slow (each
     // step is a DDS round trip), so a short run; ROS is on, so this runs in the test namespace.
     let dir = temp_dir("dds");
