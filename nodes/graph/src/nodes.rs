@@ -261,16 +261,7 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
     let mut rollout: Option<RolloutMsg> = None;
     loop {
         let step = wait(ports.steps.as_mut(), ctx, "steps")?;
-        let r = rollout.get_or_insert_with(|| RolloutMsg {
-            first_step: step.step,
-            obs_len: step.obs.len(),
-            obs: step.obs.clone(),
-            actions: Vec::with_capacity(n_steps),
-            rewards: Vec::with_capacity(n_steps),
-            dones: Vec::with_capacity(n_steps),
-            policy_version: version,
-            last: false,
-        });
+        let r = rollout.get_or_insert_with(|| RolloutMsg::starting_at(&step, n_steps, version));
         if step.step > r.first_step {
             // The observation after the previous transition, and that transition's outcome.
             r.obs.extend_from_slice(&step.obs);
@@ -287,16 +278,7 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
             let next = wait(ports.policy.as_mut(), ctx, "policy")?;
             version = next.version;
             policy = adopt(&next);
-            rollout = Some(RolloutMsg {
-                first_step: step.step,
-                obs_len: step.obs.len(),
-                obs: step.obs.clone(),
-                actions: Vec::with_capacity(n_steps),
-                rewards: Vec::with_capacity(n_steps),
-                dones: Vec::with_capacity(n_steps),
-                policy_version: version,
-                last: false,
-            });
+            rollout = Some(RolloutMsg::starting_at(&step, n_steps, version));
         }
         let action = match &mut policy {
             Acting::Random(p) => p.act() as u32,

@@ -49,6 +49,20 @@ pub struct RolloutMsg {
 }
 
 impl RolloutMsg {
+    /// An empty rollout of up to `n_steps` transitions that starts from `step`'s observation.
+    pub fn starting_at(step: &StepMsg, n_steps: usize, policy_version: u64) -> Self {
+        RolloutMsg {
+            first_step: step.step,
+            obs_len: step.obs.len(),
+            obs: step.obs.clone(),
+            actions: Vec::with_capacity(n_steps),
+            rewards: Vec::with_capacity(n_steps),
+            dones: Vec::with_capacity(n_steps),
+            policy_version,
+            last: false,
+        }
+    }
+
     /// Transitions in the rollout.
     pub fn len(&self) -> usize {
         self.actions.len()

@@ -47,24 +47,21 @@ fn only_run_dir(out: &Path) -> PathBuf {
     dirs[0].clone()
 }
 
-#[test]
-fn multi_process_files_equal_in_process_files() {
-    let _one = serial();
-    let dir = temp_dir("same");
-    let config = dir.join("mp.yaml");
-    std::fs::write(&config, CONFIG).unwrap();
+/// Runs `config` twice, with `args` and with `--in-process` (plus `common` for both), and
+/// returns the two run directories.
+fn run_both(dir: &Path, config: &Path, args: &[&str], common: &[&str]) -> [PathBuf; 2] {
     let mut runs = Vec::new();
-    for mode in ["multi", "in"] {
+    for (mode, extra) in [("first", args), ("in", &["--in-process"][..])] {
         let out = dir.join(mode);
-        let mut cmd = lifelong();
-        cmd.arg("run")
-            .arg(&config)
-            .args(["--steps", "30000", "--no-ros", "--out"])
-            .arg(&out);
-        if mode == "in" {
-            cmd.arg("--in-process");
-        }
-        let o = cmd.output().unwrap();
+        let o = lifelong()
+            .arg("run")
+            .arg(config)
+            .args(common)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
         assert!(
             o.status.success(),
             "{mode}: {}{}",
@@ -73,6 +70,28 @@ fn multi_process_files_equal_in_process_files() {
         );
         runs.push(only_run_dir(&out));
     }
+    runs.try_into().unwrap()
+}
+
+fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
+    for file in files {
+        let a = std::fs::read(runs[0].join(file)).unwrap();
+        assert!(!a.is_empty(), "{file} is empty");
+        assert_eq!(
+            a,
+            std::fs::read(runs[1].join(file)).unwrap(),
+            "{file} differs from the in-process run's"
+        );
+    }
+}
+
+#[test]
+fn multi_process_files_equal_in_process_files() {
+    let _one = serial();
+    let dir = temp_dir("same");
+    let config = dir.join("mp.yaml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let runs = run_both(&dir, &config, &[], &["--steps", "30000", "--no-ros"]);
     let resolved: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
     )
@@ -84,19 +103,15 @@ fn multi_process_files_equal_in_process_files() {
             "no log of {node}"
         );
     }
-    for file in [
+    let files = [
         "metrics.csv",
         "shifts.csv",
         "train.csv",
         "detector_signals.csv",
         "changepoints.csv",
         "commands.csv",
-    ] {
-        let a = std::fs::read(runs[0].join(file)).unwrap();
-        let b = std::fs::read(runs[1].join(file)).unwrap();
-        assert!(!a.is_empty(), "{file} is empty");
-        assert_eq!(a, b, "{file} differs between multi-process and in-process");
-    }
+    ];
+    assert_same_files(&runs, &files);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -190,48 +205,26 @@ fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() 
 
 #[test]
 fn dds_links_give_the_same_files_as_in_process() {
-    let _one = serial();
     // transport.mode dds: every link over ROS topics, as for nodes on several hosts. Slow (each
     // step is a DDS round trip), so a short run; ROS is on, so this runs in the test namespace.
+    let _one = serial();
     let dir = temp_dir("dds");
     let config = dir.join("dds.yaml");
     std::fs::write(&config, format!("{CONFIG}transport: {{mode: dds}}\n")).unwrap();
-    let mut runs = Vec::new();
-    for mode in ["dds", "in"] {
-        let out = dir.join(mode);
-        let mut cmd = lifelong();
-        cmd.arg("run")
-            .arg(&config)
-            .args(["--steps", "3000", "--domain", "71", "--out"])
-            .arg(&out);
-        if mode == "in" {
-            cmd.arg("--in-process");
-        }
-        let o = cmd.output().unwrap();
-        assert!(
-            o.status.success(),
-            "{mode}: {}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        runs.push(only_run_dir(&out));
-    }
+    let runs = run_both(&dir, &config, &[], &["--steps", "3000", "--domain", "71"]);
     let resolved: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
     )
     .unwrap();
     assert_eq!(resolved["run"]["links"], "dds");
-    for file in [
-        "metrics.csv",
-        "shifts.csv",
-        "train.csv",
-        "detector_signals.csv",
-    ] {
-        assert_eq!(
-            std::fs::read(runs[0].join(file)).unwrap(),
-            std::fs::read(runs[1].join(file)).unwrap(),
-            "{file} differs"
-        );
-    }
+    assert_same_files(
+        &runs,
+        &[
+            "metrics.csv",
+            "shifts.csv",
+            "train.csv",
+            "detector_signals.csv",
+        ],
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
