@@ -202,6 +202,14 @@ impl Time {
 }
 
 ros_message! {
+    /// `rosgraph_msgs/msg/Clock`: simulation time, as ROS tools read it from `/clock`.
+    pub struct Clock in "rosgraph_msgs" {
+        /// The simulation time.
+        pub clock: Time,
+    }
+}
+
+ros_message! {
     /// What a shift changes in the world; see `msg/ShiftSpec.msg`.
     pub struct ShiftSpec in "lifelong_msgs" {
         constants {

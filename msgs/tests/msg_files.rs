@@ -136,6 +136,24 @@ fn every_msg_file_has_a_rust_type_and_a_cmake_entry() {
 }
 
 #[test]
+fn rosgraph_clock_matches_ros() {
+    // rosgraph_msgs/msg/Clock.msg: "builtin_interfaces/Time clock"
+    assert_eq!(Clock::type_name(), "rosgraph_msgs/msg/Clock");
+    assert_eq!(
+        Clock::fields(),
+        vec![FieldDesc {
+            name: "clock",
+            ros_type: "builtin_interfaces/Time".into()
+        }]
+    );
+    let bytes = to_cdr(&Clock {
+        clock: Time::from_step(7),
+    })
+    .unwrap();
+    assert_eq!(bytes, [0, 1, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0]);
+}
+
+#[test]
 fn builtin_time_matches_ros() {
     assert_eq!(Time::type_name(), "builtin_interfaces/msg/Time");
     assert_eq!(

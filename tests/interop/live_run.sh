@@ -48,6 +48,7 @@ expect 0 rclpy_inject "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns
 expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 45 --id rclpy-bad --timeout 60
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
+expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi

@@ -89,6 +89,13 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         MaybePublisher::<msgs::ShiftEvent>::new(&mut ros, topics::SHIFT_EVENTS, qos::signal())?;
     let progress_out =
         MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
+    // A node whose spinner runs (the DDS links' nodes) has made `/clock` with another type in this
+    // process: then there is no sim time rather than a failed run.
+    let clock_out = MaybePublisher::<msgs::Clock>::new(&mut ros, topics::CLOCK, qos::signal())
+        .unwrap_or_else(|e| {
+            tracing::warn!("no /clock: {e}");
+            MaybePublisher::none()
+        });
 
     let plan = ShiftPlan::new(config.world.kind(), config.shifts.clone())
         .expect("the config checked its shifts");
@@ -194,6 +201,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             ctx.live
                 .reward_milli
                 .store((mean * 1000.0).round() as i64, Ordering::Relaxed);
+            clock_out.publish(msgs::Clock {
+                clock: msgs::Time::from_step(done),
+            });
             progress_out.publish(msgs::Progress {
                 stamp: msgs::Time::from_step(done),
                 run: spec.namespace.clone(),

@@ -25,6 +25,9 @@ pub mod topics {
     pub const CHANGEPOINT: &str = "changepoint";
     /// Progress out (signal QoS).
     pub const PROGRESS: &str = "progress";
+    /// Simulation time (rosgraph_msgs/Clock, absolute: ROS tools read `/clock`), one second per
+    /// environment step.
+    pub const CLOCK: &str = "/clock";
 }
 
 /// One run: one experiment config with one seed.
@@ -158,6 +161,11 @@ impl<M: RosMessage> MaybePublisher<M> {
             Some(n) => Some(n.publisher::<M>(topic, qos)?),
             None => None,
         }))
+    }
+
+    /// A publisher that publishes nothing.
+    pub fn none() -> Self {
+        MaybePublisher(None)
     }
 
     /// Publishes, logging (not failing) on error: a signal lost must not stop the run.
