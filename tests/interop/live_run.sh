@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A live run watched and steered by two independent DDS implementations: real rclpy (ROS 2 Jazzy,
 # Fast DDS) and Eclipse Cyclone DDS. Each sees the run's changepoints and shift events, and a
-# shift each injects is applied at a logged step; a bad command is refused with its reason.
+# shift each injects is applied at a logged step; a bad command is refused with its reason;
+# rclpy also reads the run's /clock (sim time = step) and its nodes' lines on /rosout.
 # Run inside a private network namespace with the ROS venv and lifelong_msgs sourced
 # (scripts/test.sh does all three).   usage: live_run.sh LIFELONG_BINARY
 set -euo pipefail
@@ -49,6 +50,7 @@ expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
+expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" env "shift reward_inversion"
 for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi

@@ -24,6 +24,7 @@ pub mod dds_link;
 pub mod link;
 pub mod qos;
 mod ros;
+pub mod rosout;
 pub mod shm;
 pub mod wire;
 

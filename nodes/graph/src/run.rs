@@ -133,10 +133,15 @@ pub struct NodeContext {
 }
 
 impl NodeContext {
-    /// This node's ROS node, if ROS is on.
+    /// This node's ROS node, if ROS is on. The calling thread's log lines go to its `/rosout`
+    /// from now on.
     pub fn ros_node(&self, name: &str) -> Result<Option<RosNode>, NodeError> {
         match &self.ros {
-            Some(ros) => Ok(Some(ros.node(&self.spec.namespace, name)?)),
+            Some(ros) => {
+                let node = ros.node(&self.spec.namespace, name)?;
+                lifelong_bus::rosout::attach(&node);
+                Ok(Some(node))
+            }
             None => Ok(None),
         }
     }

@@ -64,14 +64,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            // RustDDS reports every discovery step at info and warn: RUST_LOG=rustdds=info shows them.
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-                tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
-            }),
-        )
-        .with_writer(std::io::stderr)
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    // RustDDS reports every discovery step at info and warn: RUST_LOG=rustdds=info shows them.
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
+    });
+    tracing_subscriber::registry()
+        .with(filter)
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(lifelong_bus::rosout::RosoutLayer)
         .init();
     match run(Cli::parse()) {
         Ok(code) => code,
