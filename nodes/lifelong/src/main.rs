@@ -64,16 +64,26 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    use tracing_subscriber::Layer;
+    use tracing_subscriber::filter::{LevelFilter, filter_fn};
     use tracing_subscriber::layer::SubscriberExt;
     use tracing_subscriber::util::SubscriberInitExt;
     // RustDDS reports every discovery step at info and warn: RUST_LOG=rustdds=info shows them.
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
     });
+    // RUST_LOG chooses what the terminal and logs/ show; /rosout always gets this program's info
+    // lines and above, whatever RUST_LOG says.
+    let rosout = lifelong_bus::rosout::RosoutLayer
+        .with_filter(LevelFilter::INFO)
+        .with_filter(filter_fn(|meta| meta.target().starts_with("lifelong")));
     tracing_subscriber::registry()
-        .with(filter)
-        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
-        .with(lifelong_bus::rosout::RosoutLayer)
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_filter(filter),
+        )
+        .with(rosout)
         .init();
     match run(Cli::parse()) {
         Ok(code) => code,
