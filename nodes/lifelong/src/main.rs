@@ -52,10 +52,10 @@ enum Command {
     Inject(ros_tools::InjectArgs),
     /// Step a world under an experiment's shifts with a scripted policy and write what it saw.
     Walk(walk::WalkArgs),
-    /// Measure environment steps per second and memory per explored patch.
+    /// Measure the worlds (env), the node graph (graph) or the links (links).
     Bench(bench::BenchArgs),
-    /// The main job for now: validate every preset, then walk JellyBean under stacked shifts and
-    /// CartPole under inverted dynamics, and print where the results are.
+    /// The main job: validate every preset, run the node graph under reward inversions, walk both
+    /// worlds under their shifts, and print where the results are.
     Demo {
         /// Directory for the run directories.
         #[arg(long, default_value = "runs")]
