@@ -130,11 +130,9 @@ pub fn run_node(
     let mut m = match transport {
         LinkTransport::Shm(prefix) => Maker::Shm(ShmNode::new(prefix, name.as_str())?),
         LinkTransport::Dds => match ctx.ros_node(&format!("{name}_links"))? {
-            Some(mut node) => {
-                // The link writers learn their readers through the spinner (see DdsSender).
-                node.spin_in_background()?;
-                Maker::Dds(std::sync::Arc::new(std::sync::Mutex::new(node)))
-            }
+            // Its spinner runs (ros_node starts it): the link writers learn their readers
+            // through it (see DdsSender).
+            Some(node) => Maker::Dds(std::sync::Arc::new(std::sync::Mutex::new(node))),
             None => {
                 return Err(lifelong_bus::link::LinkError::Transport {
                     link: "dds".into(),

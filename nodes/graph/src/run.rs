@@ -133,12 +133,15 @@ pub struct NodeContext {
 }
 
 impl NodeContext {
-    /// This node's ROS node, if ROS is on. The calling thread's log lines go to its `/rosout`
-    /// from now on.
+    /// This node's ROS node, if ROS is on, with its spinner running. The calling thread's log
+    /// lines go to its `/rosout` from now on.
     pub fn ros_node(&self, name: &str) -> Result<Option<RosNode>, NodeError> {
         match &self.ros {
             Some(ros) => {
-                let node = ros.node(&self.spec.namespace, name)?;
+                let mut node = ros.node(&self.spec.namespace, name)?;
+                // The spinner publishes the node on the ROS graph (ros_discovery_info), so
+                // `ros2 node list` and rclpy's graph queries see it.
+                node.spin_in_background()?;
                 lifelong_bus::rosout::attach(&node);
                 Ok(Some(node))
             }
