@@ -7,7 +7,7 @@ use crate::ros::{RosNode, RosPublisher, RosSubscription};
 use crate::wire::Wire;
 use crate::{BusError, QosProfile};
 use lifelong_msgs::LinkFrame;
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::qos::Durability;
 use std::marker::PhantomData;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -15,12 +15,7 @@ use std::time::{Duration, Instant};
 /// The QoS of a link: reliable, transient-local, keep-last 64 (a lock-step link has one or two
 /// frames in flight; the depth covers a reader that joins after the first ones).
 pub fn link_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_secs(1)),
-        })
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 64 })
+    crate::qos::reliable(Durability::TransientLocal, 64, Duration::from_secs(1))
 }
 
 /// The sending end of a DDS link. Dropped, it lingers until its readers have left, at most

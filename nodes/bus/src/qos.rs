@@ -8,35 +8,32 @@ use ros2_client::QosProfile;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use std::time::Duration;
 
+/// Reliable (a full writer waits up to `wait`), with `durability` and keep-last `depth`.
+pub fn reliable(durability: Durability, depth: usize, wait: Duration) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(wait),
+        })
+        .durability(durability)
+        .history(History::KeepLast { depth })
+}
+
+const WAIT: Duration = Duration::from_millis(100);
+
 /// State-like topics (the shift schedule): reliable, transient-local, keep-last 1, so a node or a
 /// `ros2 topic echo` that joins late still gets the current value.
 pub fn state() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_millis(100)),
-        })
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 })
+    reliable(Durability::TransientLocal, 1, WAIT)
 }
 
 /// Commands and their answers (ShiftCommand, CommandResult): reliable, transient-local,
 /// keep-last 32, so a command sent just before discovery completes is not lost.
 pub fn control() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_millis(100)),
-        })
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 32 })
+    reliable(Durability::TransientLocal, 32, WAIT)
 }
 
 /// Signals (changepoints, shift events, progress, clock): reliable, volatile, keep-last 10, as
 /// rclpy's default profile, which `ros2 topic echo` requests.
 pub fn signal() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_millis(100)),
-        })
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+    reliable(Durability::Volatile, 10, WAIT)
 }

@@ -11,7 +11,7 @@ use lifelong_curiosity::{PageHinkley, PageHinkleyConfig};
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
 use lifelong_msgs as msgs;
-use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv, Source};
+use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
@@ -65,20 +65,6 @@ pub struct EnvReport {
     pub events: usize,
 }
 
-fn shift_row(e: &ShiftEvent) -> String {
-    let (source, id) = match &e.source {
-        Source::Schedule => ("schedule", ""),
-        Source::Injected { request_id } => ("injected", request_id.as_str()),
-    };
-    format!(
-        "{},{},{},{},{source},{id}",
-        e.step,
-        e.name,
-        e.kind.name(),
-        e.intensity
-    )
-}
-
 /// Steps the world in lock-step with the actor, applies shifts at their exact steps, answers
 /// injections, and writes `metrics.csv` and `shifts.csv`.
 pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, NodeError> {
@@ -113,7 +99,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             "step,reward_sum,reward_mean,pole_resets,cart_mass,pole_half_length,force_mag"
         },
     )?;
-    let mut shifts = ctx.csv("shifts.csv", "step,name,kind,intensity,source,request_id")?;
+    let mut shifts = ctx.csv("shifts.csv", ShiftEvent::CSV_HEADER)?;
     let mut logged = 0;
     let total_steps = spec.total_steps;
     let mut log_events =
@@ -121,7 +107,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             // A state computed for the step after the last one never acts: it is not an event.
             for e in events.drain(..).filter(|e| e.step < total_steps) {
                 logged += 1;
-                shifts.row(&shift_row(&e))?;
+                shifts.row(&e.csv_row())?;
                 tracing::info!(
                     step = e.step,
                     "shift {} {} (intensity {})",

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use lifelong_config::Overrides;
 use lifelong_env::scripted::{GreenSeeker, PoleBalancer, RandomPolicy};
 use lifelong_env::{Env, WorldConfig};
-use lifelong_shift::{ScheduledShift, ShiftEvent, ShiftPlan, ShiftedEnv, Source};
+use lifelong_shift::{ScheduledShift, ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -132,7 +132,7 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         )?;
     }
     let mut shifts_csv = csv(&dir, "shifts.csv")?;
-    writeln!(shifts_csv, "step,name,kind,intensity,source,request_id")?;
+    writeln!(shifts_csv, "{}", ShiftEvent::CSV_HEADER)?;
     let mut views = String::new();
 
     let mut obs = vec![0.0f32; world.env().obs_len()];
@@ -308,18 +308,7 @@ fn log_events(
         return Ok(());
     }
     for e in events {
-        let (source, id) = match &e.source {
-            Source::Schedule => ("schedule", ""),
-            Source::Injected { request_id } => ("injected", request_id.as_str()),
-        };
-        writeln!(
-            out,
-            "{},{},{},{},{source},{id}",
-            e.step,
-            e.name,
-            e.kind.name(),
-            e.intensity
-        )?;
+        writeln!(out, "{}", e.csv_row())?;
     }
     let label = describe(events);
     if !quiet {

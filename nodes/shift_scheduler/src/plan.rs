@@ -45,6 +45,24 @@ pub struct ShiftEvent {
 }
 
 impl ShiftEvent {
+    /// The header of `shifts.csv`, the columns of [`ShiftEvent::csv_row`].
+    pub const CSV_HEADER: &'static str = "step,name,kind,intensity,source,request_id";
+
+    /// The event as a row of `shifts.csv`.
+    pub fn csv_row(&self) -> String {
+        let (source, id) = match &self.source {
+            Source::Schedule => ("schedule", ""),
+            Source::Injected { request_id } => ("injected", request_id.as_str()),
+        };
+        format!(
+            "{},{},{},{},{source},{id}",
+            self.step,
+            self.name,
+            self.kind.name(),
+            self.intensity
+        )
+    }
+
     /// The event as the ROS message `lifelong_msgs/msg/ShiftEvent`.
     pub fn to_msg(&self) -> msgs::ShiftEvent {
         let (source, request_id) = match &self.source {
