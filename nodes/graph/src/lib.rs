@@ -12,6 +12,7 @@
 //! traits, so one loop serves every mode; [`inprocess`] wires them with in-memory channels.
 #![warn(missing_docs)]
 
+pub mod agents;
 pub mod inprocess;
 pub mod multiprocess;
 pub mod nodes;

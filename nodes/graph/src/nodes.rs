@@ -1,6 +1,7 @@
 //! The five node loops. Each takes its links as traits and its ROS node from the context, so the
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
+use crate::agents;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{ActionMsg, ControlMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::link::{Receiver, Sender};
@@ -8,8 +9,11 @@ use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
 use lifelong_curiosity::stats::{CartPoleStats, JellyBeanStats, RolloutView};
 use lifelong_curiosity::{PageHinkley, PageHinkleyConfig};
+use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
+use lifelong_learner::replay::ObsStorage;
+use lifelong_learner::{Dqn, Params, Policy, Ppo, Rollout, Selection};
 use lifelong_msgs as msgs;
 use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::sync::atomic::Ordering;
@@ -237,6 +241,7 @@ pub struct ActorPorts {
 
 enum Acting {
     Random(RandomPolicy),
+    Net(Box<Policy>),
 }
 
 /// Acts with the learner's current policy, collects rollouts of n_steps and hands them on; in
@@ -248,12 +253,27 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
         WorldConfig::JellyBean(_) => 3,
         WorldConfig::CartPole(_) => 2,
     };
-    let adopt = |p: &PolicyMsg| match p.kind {
+    let adopt = |p: PolicyMsg| match p.kind {
         PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),
+        PolicyKind::Net {
+            net,
+            selection,
+            params,
+        } => Acting::Net(Box::new(Policy::new(
+            net,
+            &Params {
+                layout: net.layout(),
+                values: params,
+            },
+            selection,
+        ))),
     };
+    // The actor's own draws (sampling, epsilon coins): one stream for the whole run.
+    let mut rng =
+        Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC7));
     let first = wait(ports.policy.as_mut(), ctx, "policy")?;
     let mut version = first.version;
-    let mut policy = adopt(&first);
+    let mut policy = adopt(first);
     let mut rollout: Option<RolloutMsg> = None;
     loop {
         let step = wait(ports.steps.as_mut(), ctx, "steps")?;
@@ -272,12 +292,23 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
                 return Ok(step.step);
             }
             let next = wait(ports.policy.as_mut(), ctx, "policy")?;
+            if next.version != version + 1 {
+                return Err(lifelong_bus::link::LinkError::Transport {
+                    link: "policy".into(),
+                    reason: format!(
+                        "policy version {} arrived after version {version}",
+                        next.version
+                    ),
+                }
+                .into());
+            }
             version = next.version;
-            policy = adopt(&next);
+            policy = adopt(next);
             rollout = Some(RolloutMsg::starting_at(&step, n_steps, version));
         }
         let action = match &mut policy {
             Acting::Random(p) => p.act() as u32,
+            Acting::Net(p) => p.act(&step.obs, step.step, &mut rng),
         };
         rollout.as_mut().expect("open rollout").actions.push(action);
         ports.actions.send(&ActionMsg {
@@ -298,22 +329,81 @@ pub struct LearnerPorts {
     pub policy: Box<dyn Sender<PolicyMsg>>,
 }
 
-/// Serves the policy and learns from each rollout. Until PPO and DQN land (issue 4) the only
-/// algorithm is the paper's uniform-random baseline (`random`); the learner still versions its
-/// policy per rollout and writes `train.csv` with each rollout's statistics. Any other algorithm
-/// is refused, never silently replaced.
-pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, NodeError> {
+/// Serves the policy and learns from each rollout: the uniform-random baseline (`random`), PPO
+/// (one update per rollout) or DQN (rollouts of `train_freq` steps into the replay buffer).
+/// Each update is a new policy version for the actor. Writes `train.csv`. What is not built yet
+/// (curiosity, LSTM, prioritised replay) is refused by name, never silently replaced.
+pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
     let mut ros = ctx.ros_node("learner")?;
-    let progress_out =
+    let progress =
         MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
-    if !matches!(ctx.spec.config.algorithm.config, AlgorithmConfig::Random) {
-        return Err(NodeError::Unsupported(format!(
-            "algorithm {} ({}) is not implemented yet: only random runs today",
-            ctx.spec.config.algorithm.label,
-            ctx.spec.config.algorithm.config.kind()
-        )));
+    if let Some(reason) = agents::unsupported(&ctx.spec.config) {
+        return Err(NodeError::Unsupported(reason));
     }
-    let seed = lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70);
+    // Adam's moments decay into subnormal floats, which x86 computes many times slower.
+    lifelong_learner::adam::flush_subnormals();
+    match &ctx.spec.config.algorithm.config {
+        AlgorithmConfig::Random => learn_random(ctx, ports, &progress),
+        AlgorithmConfig::Ppo(p) => learn_ppo(ctx, ports, &progress, p.clone()),
+        AlgorithmConfig::Dqn(d) => learn_dqn(ctx, ports, &progress, d.clone()),
+    }
+}
+
+fn publish_progress(
+    ctx: &NodeContext,
+    out: &MaybePublisher<msgs::Progress>,
+    step: u64,
+    metrics: &[(&str, f64)],
+) {
+    out.publish(msgs::Progress {
+        stamp: msgs::Time::from_step(step),
+        run: ctx.spec.namespace.clone(),
+        node: "learner".into(),
+        step,
+        metrics: metrics
+            .iter()
+            .map(|(name, value)| msgs::Metric {
+                name: (*name).into(),
+                value: *value,
+            })
+            .collect(),
+    });
+}
+
+fn mean_reward(r: &RolloutMsg) -> f64 {
+    r.rewards.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64
+}
+
+/// The next rollout, which must come from the policy version the learner last sent.
+fn next_rollout(
+    ports: &mut LearnerPorts,
+    ctx: &NodeContext,
+    version: u64,
+) -> Result<RolloutMsg, NodeError> {
+    let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+    if r.policy_version != version {
+        return Err(lifelong_bus::link::LinkError::Transport {
+            link: "rollouts".into(),
+            reason: format!(
+                "rollout acted by policy version {} while the current one is {version}",
+                r.policy_version
+            ),
+        }
+        .into());
+    }
+    Ok(r)
+}
+
+fn learner_seed(ctx: &NodeContext) -> u64 {
+    lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
+}
+
+fn learn_random(
+    ctx: &NodeContext,
+    mut ports: LearnerPorts,
+    progress: &MaybePublisher<msgs::Progress>,
+) -> Result<u64, NodeError> {
+    let seed = learner_seed(ctx);
     let mut version = 0;
     ports.policy.send(&PolicyMsg {
         version,
@@ -324,8 +414,8 @@ pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, No
         "policy_version,first_step,steps,reward_mean,horizon_ends",
     )?;
     loop {
-        let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
-        let mean = r.rewards.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64;
+        let r = next_rollout(&mut ports, ctx, version)?;
+        let mean = mean_reward(&r);
         let ends = r.dones.iter().filter(|&&d| d == 1).count();
         train.row(&format!(
             "{},{},{},{mean},{ends}",
@@ -333,22 +423,15 @@ pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, No
             r.first_step,
             r.len()
         ))?;
-        progress_out.publish(msgs::Progress {
-            stamp: msgs::Time::from_step(r.end_step()),
-            run: ctx.spec.namespace.clone(),
-            node: "learner".into(),
-            step: r.end_step(),
-            metrics: vec![
-                msgs::Metric {
-                    name: "rollout/reward_mean".into(),
-                    value: mean,
-                },
-                msgs::Metric {
-                    name: "train/policy_version".into(),
-                    value: version as f64,
-                },
+        publish_progress(
+            ctx,
+            progress,
+            r.end_step(),
+            &[
+                ("rollout/reward_mean", mean),
+                ("train/policy_version", version as f64),
             ],
-        });
+        );
         if r.last {
             train.flush()?;
             return Ok(version);
@@ -360,6 +443,158 @@ pub fn run_learner(ctx: &NodeContext, mut ports: LearnerPorts) -> Result<u64, No
                 seed: lifelong_env::rng::mix64(seed ^ version),
             },
         })?;
+    }
+}
+
+fn learn_ppo(
+    ctx: &NodeContext,
+    mut ports: LearnerPorts,
+    progress: &MaybePublisher<msgs::Progress>,
+    config: lifelong_config::algorithm::PpoConfig,
+) -> Result<u64, NodeError> {
+    let net = agents::net_for(&ctx.spec.config);
+    let mut ppo = Ppo::new(config, net, learner_seed(ctx));
+    let policy = |version: u64, ppo: &Ppo| PolicyMsg {
+        version,
+        kind: PolicyKind::Net {
+            net,
+            selection: Selection::Sample,
+            params: ppo.params.values.clone(),
+        },
+    };
+    let mut version = 0;
+    ports.policy.send(&policy(version, &ppo))?;
+    let mut train = ctx.csv(
+        "train.csv",
+        "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps,update_seconds",
+    )?;
+    loop {
+        let r = next_rollout(&mut ports, ctx, version)?;
+        let mean = mean_reward(&r);
+        // The last rollout of a run is not learned from: no policy would act on the result.
+        if r.last {
+            train.flush()?;
+            return Ok(version);
+        }
+        let started = std::time::Instant::now();
+        let s = ppo.learn(&Rollout {
+            obs: &r.obs,
+            actions: &r.actions,
+            rewards: &r.rewards,
+            dones: &r.dones,
+        });
+        let seconds = started.elapsed().as_secs_f64();
+        train.row(&format!(
+            "{},{},{},{mean},{},{},{},{},{},{},{},{},{seconds:.4}",
+            r.policy_version,
+            r.first_step,
+            r.len(),
+            s.policy_loss,
+            s.value_loss,
+            s.entropy_loss,
+            s.approx_kl,
+            s.clip_fraction,
+            s.grad_norm,
+            s.explained_variance,
+            s.gradient_steps
+        ))?;
+        publish_progress(
+            ctx,
+            progress,
+            r.end_step(),
+            &[
+                ("rollout/reward_mean", mean),
+                ("train/policy_version", (version + 1) as f64),
+                ("train/value_loss", s.value_loss),
+                ("train/approx_kl", s.approx_kl),
+            ],
+        );
+        version += 1;
+        ports.policy.send(&policy(version, &ppo))?;
+    }
+}
+
+fn learn_dqn(
+    ctx: &NodeContext,
+    mut ports: LearnerPorts,
+    progress: &MaybePublisher<msgs::Progress>,
+    config: lifelong_config::algorithm::DqnConfig,
+) -> Result<u64, NodeError> {
+    let spec = &ctx.spec;
+    let net = agents::net_for(&spec.config);
+    let selection = agents::dqn_selection(&config, &spec.config, spec.total_steps);
+    let storage = match spec.config.world {
+        WorldConfig::JellyBean(_) => ObsStorage::U8,
+        WorldConfig::CartPole(_) => ObsStorage::F32,
+    };
+    let mut dqn = Dqn::new(config, net, storage, learner_seed(ctx));
+    let policy = |version: u64, dqn: &Dqn| PolicyMsg {
+        version,
+        kind: PolicyKind::Net {
+            net,
+            selection,
+            params: dqn.params.values.clone(),
+        },
+    };
+    let mut version = 0;
+    ports.policy.send(&policy(version, &dqn))?;
+    let mut train = ctx.csv(
+        "train.csv",
+        "step,gradient_steps,loss,q_mean,grad_norm,epsilon,replay_size",
+    )?;
+    let interval = spec.config.metrics_interval.max(1);
+    let obs_len = net.obs_len();
+    let (mut loss, mut q, mut norm, mut n) = (0.0, 0.0, 0.0, 0u64);
+    let epsilon = |t: u64| match selection {
+        Selection::EpsilonGreedy { epsilon, .. } => epsilon.at(t),
+        _ => f64::NAN,
+    };
+    loop {
+        let r = next_rollout(&mut ports, ctx, version)?;
+        if dqn.replay.transitions_seen() == 0 && dqn.steps == 0 {
+            dqn.start(&r.obs[..obs_len]);
+        }
+        let mut trained = false;
+        for i in 0..r.len() {
+            let next = &r.obs[(i + 1) * obs_len..(i + 2) * obs_len];
+            if let Some(s) = dqn.observe(r.actions[i], r.rewards[i], r.dones[i] == 1, next) {
+                (loss, q, norm, n) = (loss + s.loss, q + s.q_mean, norm + s.grad_norm, n + 1);
+                trained = true;
+            }
+            if dqn.steps % interval == 0 {
+                let k = n.max(1) as f64;
+                train.row(&format!(
+                    "{},{},{},{},{},{},{}",
+                    dqn.steps,
+                    dqn.updates,
+                    loss / k,
+                    q / k,
+                    norm / k,
+                    epsilon(dqn.steps),
+                    dqn.replay.len()
+                ))?;
+                publish_progress(
+                    ctx,
+                    progress,
+                    dqn.steps,
+                    &[
+                        ("train/loss", loss / k),
+                        ("train/q_mean", q / k),
+                        ("rollout/exploration_rate", epsilon(dqn.steps)),
+                    ],
+                );
+                (loss, q, norm, n) = (0.0, 0.0, 0.0, 0);
+            }
+        }
+        if r.last {
+            train.flush()?;
+            return Ok(version);
+        }
+        version += 1;
+        // Before learning starts the weights do not change; the actor still gets each version
+        // so it never wonders whether it is behind.
+        let _ = trained;
+        ports.policy.send(&policy(version, &dqn))?;
     }
 }
 
@@ -406,8 +641,29 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         "step,detector,component,value,score,threshold",
     )?;
     let mut detections = 0;
+    // Statistics are taken over windows of at least this many steps, whatever the rollout
+    // length (DQN hands over 4 steps at a time).
+    const WINDOW: usize = 2048;
+    let mut window: Option<RolloutMsg> = None;
     loop {
-        let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        let r = match window.take() {
+            None => next,
+            Some(mut w) => {
+                // `next` starts from the observation `w` ends with.
+                w.obs
+                    .extend_from_slice(&next.obs[next.obs_len.min(next.obs.len())..]);
+                w.actions.extend_from_slice(&next.actions);
+                w.rewards.extend_from_slice(&next.rewards);
+                w.dones.extend_from_slice(&next.dones);
+                w.last = next.last;
+                w
+            }
+        };
+        if r.len() < WINDOW && !r.last {
+            window = Some(r);
+            continue;
+        }
         if !r.is_empty() {
             let view = RolloutView {
                 obs: &r.obs,

@@ -63,11 +63,13 @@ impl RunSpec {
         format!("/{}/seed{seed}", clean.trim_end_matches('_'))
     }
 
-    /// Steps per rollout: the learner's n_steps (2048 for algorithms without rollouts).
+    /// Steps per rollout: PPO's n_steps, DQN's train_freq (the actor hands its transitions
+    /// over and waits for the weights after each gradient step), 2048 for the random policy.
     pub fn rollout_steps(&self) -> usize {
         match &self.config.algorithm.config {
             lifelong_config::AlgorithmConfig::Ppo(p) => p.n_steps as usize,
-            _ => 2048,
+            lifelong_config::AlgorithmConfig::Dqn(d) => d.train_freq.max(1) as usize,
+            lifelong_config::AlgorithmConfig::Random => 2048,
         }
     }
 }

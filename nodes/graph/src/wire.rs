@@ -1,6 +1,7 @@
 //! The messages that travel between the nodes of a run (not ROS topics: these are the per-step
 //! and per-rollout data that go over shared memory or in-memory channels).
 
+use lifelong_learner::{Body, Epsilon, Head, NetSpec, Selection};
 use lifelong_msgs::ShiftCommand;
 
 /// Environment to actor, once per step: the observation to act on.
@@ -86,6 +87,15 @@ pub enum PolicyKind {
     Random {
         /// Seed of the actor's sampling.
         seed: u64,
+    },
+    /// A network, its parameters and the rule that turns its outputs into actions (PPO, DQN).
+    Net {
+        /// The network (the parameter layout follows from it).
+        net: NetSpec,
+        /// How actions are chosen.
+        selection: Selection,
+        /// The parameters, flat, in the network's layout.
+        params: Vec<f32>,
     },
 }
 
@@ -203,27 +213,200 @@ impl Wire for RolloutMsg {
 
 impl Wire for PolicyMsg {
     fn encoded_len(&self) -> usize {
-        8 + 4 + 8
+        8 + 4
+            + match &self.kind {
+                PolicyKind::Random { .. } => 8,
+                PolicyKind::Net {
+                    selection, params, ..
+                } => NET_LEN + selection_len(selection) + seq_len(params.len(), 4),
+            }
     }
     fn encode(&self, out: &mut Encoder<'_>) {
         out.u64(self.version);
-        match self.kind {
+        match &self.kind {
             PolicyKind::Random { seed } => {
                 out.u32(0);
-                out.u64(seed);
+                out.u64(*seed);
+            }
+            PolicyKind::Net {
+                net,
+                selection,
+                params,
+            } => {
+                out.u32(1);
+                encode_net(net, out);
+                encode_selection(selection, out);
+                out.f32s(params);
             }
         }
     }
     fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
         let version = d.u64()?;
-        match d.u32()? {
-            0 => Ok(PolicyMsg {
-                version,
-                kind: PolicyKind::Random { seed: d.u64()? },
-            }),
-            k => Err(WireError(format!("policy kind {k}"))),
+        let kind = match d.u32()? {
+            0 => PolicyKind::Random { seed: d.u64()? },
+            1 => {
+                let net = decode_net(d)?;
+                let selection = decode_selection(d)?;
+                let params = d.f32s()?;
+                let want: usize = net.layout().iter().map(|p| p.len()).sum();
+                if params.len() != want {
+                    return Err(WireError(format!(
+                        "policy of {} parameters for a network of {want}",
+                        params.len()
+                    )));
+                }
+                PolicyKind::Net {
+                    net,
+                    selection,
+                    params,
+                }
+            }
+            k => return Err(WireError(format!("policy kind {k}"))),
+        };
+        Ok(PolicyMsg { version, kind })
+    }
+}
+
+/// Body tag and size, head tag, actions.
+const NET_LEN: usize = 4 + 8 + 4 + 4;
+
+fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
+    match net.body {
+        Body::Cnn { side } => {
+            out.u32(0);
+            out.u64(side as u64);
+        }
+        Body::Mlp { obs_len } => {
+            out.u32(1);
+            out.u64(obs_len as u64);
         }
     }
+    out.u32(match net.head {
+        Head::ActorCritic => 0,
+        Head::Q => 1,
+    });
+    out.u32(net.n_actions as u32);
+}
+
+fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
+    let (tag, size) = (d.u32()?, d.u64()? as usize);
+    let body = match (tag, size) {
+        (0, 3..=1023) => Body::Cnn { side: size },
+        (1, 1..=1_000_000) => Body::Mlp { obs_len: size },
+        _ => return Err(WireError(format!("network body {tag} of size {size}"))),
+    };
+    let head = match d.u32()? {
+        0 => Head::ActorCritic,
+        1 => Head::Q,
+        k => return Err(WireError(format!("network head {k}"))),
+    };
+    let n_actions = d.u32()? as usize;
+    if !(1..=1024).contains(&n_actions) {
+        return Err(WireError(format!("{n_actions} actions")));
+    }
+    Ok(NetSpec {
+        body,
+        head,
+        n_actions,
+    })
+}
+
+fn selection_len(s: &Selection) -> usize {
+    4 + match s {
+        Selection::Sample => 0,
+        Selection::EpsilonGreedy { epsilon, .. } => {
+            8 + match epsilon {
+                Epsilon::Linear { .. } => 4 + 8 * 4,
+                Epsilon::Informed { .. } => 4 + 8 * 2,
+            }
+        }
+        Selection::Softmax { .. } => 16,
+    }
+}
+
+fn encode_selection(s: &Selection, out: &mut Encoder<'_>) {
+    match *s {
+        Selection::Sample => out.u32(0),
+        Selection::EpsilonGreedy {
+            epsilon,
+            learning_starts,
+        } => {
+            out.u32(1);
+            out.u64(learning_starts);
+            match epsilon {
+                Epsilon::Linear {
+                    initial,
+                    last,
+                    fraction,
+                    total_steps,
+                } => {
+                    out.u32(0);
+                    out.u64(initial.to_bits());
+                    out.u64(last.to_bits());
+                    out.u64(fraction.to_bits());
+                    out.u64(total_steps);
+                }
+                Epsilon::Informed { period, last } => {
+                    out.u32(1);
+                    out.u64(period);
+                    out.u64(last.to_bits());
+                }
+            }
+        }
+        Selection::Softmax {
+            temperature,
+            learning_starts,
+        } => {
+            out.u32(2);
+            out.u64(temperature.to_bits());
+            out.u64(learning_starts);
+        }
+    }
+}
+
+fn decode_selection(d: &mut Decoder<'_>) -> Result<Selection, WireError> {
+    let f = |d: &mut Decoder<'_>, what: &str| -> Result<f64, WireError> {
+        let v = f64::from_bits(d.u64()?);
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(WireError(format!("{what} is {v}")))
+        }
+    };
+    Ok(match d.u32()? {
+        0 => Selection::Sample,
+        1 => {
+            let learning_starts = d.u64()?;
+            let epsilon = match d.u32()? {
+                0 => Epsilon::Linear {
+                    initial: f(d, "initial epsilon")?,
+                    last: f(d, "final epsilon")?,
+                    fraction: f(d, "exploration fraction")?,
+                    total_steps: d.u64()?,
+                },
+                1 => Epsilon::Informed {
+                    period: d.u64()?,
+                    last: f(d, "final epsilon")?,
+                },
+                k => return Err(WireError(format!("epsilon schedule {k}"))),
+            };
+            Selection::EpsilonGreedy {
+                epsilon,
+                learning_starts,
+            }
+        }
+        2 => {
+            let temperature = f(d, "temperature")?;
+            if temperature <= 0.0 {
+                return Err(WireError(format!("temperature {temperature}")));
+            }
+            Selection::Softmax {
+                temperature,
+                learning_starts: d.u64()?,
+            }
+        }
+        k => return Err(WireError(format!("action selection {k}"))),
+    })
 }
 
 impl ControlMsg {
@@ -333,6 +516,44 @@ mod tests {
             version: 4,
             kind: PolicyKind::Random { seed: 99 },
         });
+        let net = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::Q,
+            n_actions: 2,
+        };
+        let n: usize = net.layout().iter().map(|p| p.len()).sum();
+        for selection in [
+            Selection::Sample,
+            Selection::EpsilonGreedy {
+                epsilon: Epsilon::Linear {
+                    initial: 1.0,
+                    last: 0.05,
+                    fraction: 0.1,
+                    total_steps: 1000,
+                },
+                learning_starts: 50,
+            },
+            Selection::EpsilonGreedy {
+                epsilon: Epsilon::Informed {
+                    period: 500,
+                    last: 0.05,
+                },
+                learning_starts: 0,
+            },
+            Selection::Softmax {
+                temperature: 0.1,
+                learning_starts: 7,
+            },
+        ] {
+            round_trip(PolicyMsg {
+                version: 5,
+                kind: PolicyKind::Net {
+                    net,
+                    selection,
+                    params: (0..n).map(|i| i as f32).collect(),
+                },
+            });
+        }
         round_trip(ControlMsg::Inject(ShiftCommand {
             request_id: "x".into(),
             shift: lifelong_msgs::ShiftSpec::rotation(90),
@@ -347,6 +568,27 @@ mod tests {
             result: Err("no".into()),
         });
         round_trip(ControlMsg::Finished);
+    }
+
+    #[test]
+    fn policy_of_the_wrong_size_is_refused() {
+        let net = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::ActorCritic,
+            n_actions: 2,
+        };
+        let m = PolicyMsg {
+            version: 1,
+            kind: PolicyKind::Net {
+                net,
+                selection: Selection::Sample,
+                params: vec![0.0; 10],
+            },
+        };
+        let e = PolicyMsg::from_bytes(&m.to_bytes())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("10 parameters"), "{e}");
     }
 
     #[test]

@@ -55,15 +55,8 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         algorithm_preset: args.algo.clone(),
     };
     let config = crate::load_experiment(&args.config, &overrides)?;
-    if !matches!(
-        config.algorithm.config,
-        lifelong_config::AlgorithmConfig::Random
-    ) {
-        bail!(
-            "algorithm {} ({}) is not implemented yet: only random runs today (PPO and DQN are next); pass --algo random",
-            config.algorithm.label,
-            config.algorithm.config.kind()
-        );
+    if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
+        bail!("{reason}");
     }
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let total_steps = args.steps.unwrap_or(config.total_steps);

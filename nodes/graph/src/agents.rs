@@ -1,0 +1,89 @@
+//! From an experiment config to the learner's algorithm and the actor's way of acting: which
+//! network the world needs, which selection rule the algorithm uses, and what is not built yet.
+
+use lifelong_config::algorithm::{ActionSelection, DqnConfig, Exploration};
+use lifelong_config::{AlgorithmConfig, ExperimentConfig};
+use lifelong_env::WorldConfig;
+use lifelong_learner::{Body, Epsilon, Head, NetSpec, Selection};
+use lifelong_shift::Schedule;
+
+/// The network a world and algorithm need.
+pub fn net_for(config: &ExperimentConfig) -> NetSpec {
+    let head = match config.algorithm.config {
+        AlgorithmConfig::Dqn(_) => Head::Q,
+        _ => Head::ActorCritic,
+    };
+    match &config.world {
+        WorldConfig::JellyBean(w) => NetSpec {
+            body: Body::Cnn {
+                side: w.view_side(),
+            },
+            head,
+            n_actions: 3,
+        },
+        WorldConfig::CartPole(_) => NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head,
+            n_actions: 2,
+        },
+    }
+}
+
+/// Why this config cannot run yet, if it cannot: the parts of the paper that land in later
+/// issues are refused by name rather than silently replaced by something else.
+pub fn unsupported(config: &ExperimentConfig) -> Option<String> {
+    let label = &config.algorithm.label;
+    match &config.algorithm.config {
+        AlgorithmConfig::Random => None,
+        AlgorithmConfig::Ppo(p) if p.curiosity.is_some() => Some(format!(
+            "algorithm {label}: intrinsic rewards (curiosity) are not implemented yet; PPO without them runs (--algo ppo)"
+        )),
+        AlgorithmConfig::Ppo(p) if p.lstm.is_some() => Some(format!(
+            "algorithm {label}: PPO-LSTM is not implemented yet; PPO without the LSTM runs (--algo ppo)"
+        )),
+        AlgorithmConfig::Ppo(_) => None,
+        AlgorithmConfig::Dqn(d) if d.prioritized_replay.is_some() => Some(format!(
+            "algorithm {label}: prioritised replay is not implemented yet; DQN with uniform replay runs (--algo dqn)"
+        )),
+        AlgorithmConfig::Dqn(_) => None,
+    }
+}
+
+/// The period of the first periodic shift (what the informed epsilon restarts with).
+pub fn shift_period(config: &ExperimentConfig) -> Option<u64> {
+    config.shifts.iter().find_map(|s| match s.schedule {
+        Schedule::Toggle { period } | Schedule::Gradual { period } => Some(period),
+        _ => None,
+    })
+}
+
+/// How the actor chooses DQN's actions.
+pub fn dqn_selection(d: &DqnConfig, config: &ExperimentConfig, total_steps: u64) -> Selection {
+    let epsilon = match d.exploration {
+        Exploration::Linear => Epsilon::Linear {
+            initial: d.exploration_initial_eps,
+            last: d.exploration_final_eps,
+            fraction: d.exploration_fraction,
+            total_steps,
+        },
+        Exploration::Informed => Epsilon::Informed {
+            // The config refuses informed exploration without a periodic shift.
+            period: shift_period(config).unwrap_or(total_steps.max(1)),
+            last: d.exploration_final_eps,
+        },
+    };
+    match (d.soft_q.as_ref(), d.action_selection) {
+        (Some(soft), _) => Selection::Softmax {
+            temperature: soft.temperature,
+            learning_starts: d.learning_starts,
+        },
+        (None, ActionSelection::Softmax) => Selection::Softmax {
+            temperature: 1.0,
+            learning_starts: d.learning_starts,
+        },
+        (None, ActionSelection::EpsilonGreedy) => Selection::EpsilonGreedy {
+            epsilon,
+            learning_starts: d.learning_starts,
+        },
+    }
+}

@@ -1,0 +1,133 @@
+//! Times one PPO update (10 epochs x 32 minibatches of 64) on random rollouts, CNN and MLP,
+//! and DQN gradient steps. `cargo run --release -p lifelong-learner --example update_speed`.
+
+use lifelong_config::algorithm::{DqnConfig, PpoConfig};
+use lifelong_learner::replay::ObsStorage;
+use lifelong_learner::{Body, Dqn, Head, NetSpec, Ppo, Rollout};
+use std::time::Instant;
+
+fn main() {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    if std::env::var("PARTS").is_ok() {
+        return parts();
+    }
+    if std::env::var("POOL").is_ok() {
+        pool.install(run)
+    } else {
+        run()
+    }
+}
+
+fn run() {
+    lifelong_learner::adam::flush_subnormals();
+    for (name, body, n_actions) in [
+        ("cnn", Body::Cnn { side: 11 }, 3),
+        ("mlp", Body::Mlp { obs_len: 4 }, 2),
+    ] {
+        let net = NetSpec {
+            body,
+            head: Head::ActorCritic,
+            n_actions,
+        };
+        let n = 2048;
+        let len = net.obs_len();
+        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
+        let obs: Vec<f32> = (0..(n + 1) * len).map(|_| rng.below(2) as f32).collect();
+        let actions: Vec<u32> = (0..n).map(|_| rng.below(n_actions as u64) as u32).collect();
+        let rewards: Vec<f32> = (0..n).map(|_| rng.below(3) as f32 - 1.0).collect();
+        let dones = vec![0u8; n];
+        let mut ppo = Ppo::new(PpoConfig::default(), net, 1);
+        let r = Rollout {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+            dones: &dones,
+        };
+        for round in 0..3 {
+            let t = Instant::now();
+            let s = ppo.learn(&r);
+            let dt = t.elapsed().as_secs_f64();
+            println!(
+                "ppo {name} update {round}: {dt:.3} s ({:.3} ms per minibatch), value loss {:.3}",
+                dt * 1e3 / s.gradient_steps as f64,
+                s.value_loss
+            );
+        }
+        let qnet = NetSpec {
+            head: Head::Q,
+            ..net
+        };
+        let cfg = DqnConfig {
+            buffer_size: 10_000,
+            learning_starts: 0,
+            ..Default::default()
+        };
+        let mut dqn = Dqn::new(cfg, qnet, ObsStorage::U8, 1);
+        dqn.start(&obs[..len]);
+        for i in 0..n {
+            dqn.replay.push(
+                actions[i],
+                rewards[i],
+                false,
+                &obs[(i + 1) * len..(i + 2) * len],
+            );
+        }
+        let t = Instant::now();
+        for _ in 0..500 {
+            dqn.train_step();
+        }
+        println!(
+            "dqn {name}: {:.3} ms per gradient step",
+            t.elapsed().as_secs_f64() * 1e3 / 500.0
+        );
+    }
+}
+
+#[allow(dead_code)]
+pub fn parts() {
+    use burn::tensor::Device;
+    use lifelong_learner::burn;
+    use lifelong_learner::nets::batch;
+    use lifelong_learner::params::flat_grads;
+    let net = NetSpec {
+        body: Body::Cnn { side: 11 },
+        head: Head::ActorCritic,
+        n_actions: 3,
+    };
+    let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
+    let mut params = net.init(&mut rng);
+    let d = Device::flex().autodiff();
+    let ix = net.im2col(&d);
+    let x: Vec<f32> = (0..64 * 363).map(|_| rng.below(2) as f32).collect();
+    let mut adam = lifelong_learner::adam::Adam::new(params.len(), 3e-4, 1e-5);
+    let mut t = [0.0f64; 5];
+    for _ in 0..200 {
+        let s = Instant::now();
+        let p = params.to_tensors(&d, true);
+        t[0] += s.elapsed().as_secs_f64();
+        let s = Instant::now();
+        let out = net.forward(&p, batch(x.clone(), 363, &d), ix.as_ref());
+        let l = out.actions.sum() + out.value.unwrap().sum();
+        t[1] += s.elapsed().as_secs_f64();
+        let s = Instant::now();
+        let g = l.backward();
+        t[2] += s.elapsed().as_secs_f64();
+        let s = Instant::now();
+        let fg = flat_grads(&p, &params.layout, &g);
+        t[3] += s.elapsed().as_secs_f64();
+        let s = Instant::now();
+        adam.step(&mut params.values, &fg);
+        t[4] += s.elapsed().as_secs_f64();
+    }
+    println!(
+        "ms per call: to_tensors {:.3} forward {:.3} backward {:.3} grads {:.3} adam {:.3}",
+        t[0] * 5.0,
+        t[1] * 5.0,
+        t[2] * 5.0,
+        t[3] * 5.0,
+        t[4] * 5.0
+    );
+}

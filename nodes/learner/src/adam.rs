@@ -1,0 +1,133 @@
+//! Adam exactly as `torch.optim.Adam` (no weight decay, no amsgrad) and
+//! `torch.nn.utils.clip_grad_norm_` over all parameters at once, the way SB3 clips.
+
+/// Scales `grads` so their global L2 norm is at most `max_norm`, as PyTorch does
+/// (`coef = max_norm / (norm + 1e-6)`, applied only when below 1). Returns the norm before.
+pub fn clip_global_norm(grads: &mut [f32], max_norm: f64) -> f64 {
+    let norm = grads
+        .iter()
+        .map(|&g| (g as f64) * (g as f64))
+        .sum::<f64>()
+        .sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        let c = coef as f32;
+        grads.iter_mut().for_each(|g| *g *= c);
+    }
+    norm
+}
+
+/// Adam's state for one flat parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adam {
+    /// Step size.
+    pub lr: f64,
+    /// First-moment decay. PyTorch: 0.9.
+    pub beta1: f64,
+    /// Second-moment decay. PyTorch: 0.999.
+    pub beta2: f64,
+    /// Added to the root of the second moment. PyTorch: 1e-8; SB3's PPO: 1e-5.
+    pub eps: f64,
+    /// Updates taken.
+    pub steps: u64,
+    /// First moments.
+    pub m: Vec<f32>,
+    /// Second moments.
+    pub v: Vec<f32>,
+}
+
+impl Adam {
+    /// Fresh state for `n` parameters.
+    pub fn new(n: usize, lr: f64, eps: f64) -> Self {
+        Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps,
+            steps: 0,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+        }
+    }
+
+    /// One update of `params` with `grads`, PyTorch's formula:
+    /// `p -= lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+        assert_eq!(params.len(), self.m.len(), "parameter count changed");
+        assert_eq!(grads.len(), self.m.len(), "gradient count differs");
+        self.steps += 1;
+        let t = self.steps as i32;
+        let step_size = (self.lr / (1.0 - self.beta1.powi(t))) as f32;
+        let bias2_sqrt = (1.0 - self.beta2.powi(t)).sqrt() as f32;
+        let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
+        for (((p, &g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
+        }
+    }
+}
+
+/// Sets the CPU's flush-to-zero and denormals-are-zero flags for the calling thread.
+///
+/// Adam's second moments decay towards subnormal floats after about a thousand updates, and
+/// subnormal arithmetic is many times slower on x86 (measured: Adam 0.17 -> 0.68 ms per step,
+/// DEPENDENCIES.md). Values that small change nothing a float32 network computes.
+pub fn flush_subnormals() {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: reading and writing MXCSR only changes how this thread rounds tiny floats.
+    unsafe {
+        #[allow(deprecated)]
+        use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
+        const FTZ: u32 = 1 << 15;
+        const DAZ: u32 = 1 << 6;
+        #[allow(deprecated)]
+        _mm_setcsr(_mm_getcsr() | FTZ | DAZ);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn global_norm_clip_scales_all_tensors_together() {
+        // Norm of (3, 4, 0, 12) is 13; clipped to 6.5 everything halves (up to PyTorch's 1e-6).
+        let mut g = vec![3.0, 4.0, 0.0, 12.0];
+        let norm = clip_global_norm(&mut g, 6.5);
+        assert_eq!(norm, 13.0);
+        let c = 6.5 / (13.0 + 1e-6);
+        for (a, b) in g.iter().zip([3.0, 4.0, 0.0, 12.0]) {
+            assert!((*a as f64 - b * c).abs() < 1e-6);
+        }
+        // Below the limit nothing changes.
+        let mut small = vec![0.3, 0.4];
+        clip_global_norm(&mut small, 0.5 + 1e-3);
+        assert_eq!(small, vec![0.3, 0.4]);
+    }
+
+    #[test]
+    fn adam_first_steps_match_hand_values() {
+        // Step 1: m = 0.1 g, v = 0.001 g^2, bias-corrected m/sqrt(v) = sign(g): p -= lr * g/(|g| + eps').
+        let mut p = vec![1.0f32, -2.0];
+        let mut adam = Adam::new(2, 0.1, 1e-8);
+        adam.step(&mut p, &[0.5, -4.0]);
+        assert!((p[0] - 0.9).abs() < 1e-6, "{p:?}");
+        assert!((p[1] + 1.9).abs() < 1e-6, "{p:?}");
+        // Step 2 with the same gradient: still lr per step.
+        adam.step(&mut p, &[0.5, -4.0]);
+        assert!((p[0] - 0.8).abs() < 1e-5, "{p:?}");
+        // Step 3 with gradient 0 on the first: m = 0.9*0.19*... computed by hand below.
+        let (b1, b2) = (0.9f64, 0.999f64);
+        let m = (1.0 - b1) * 0.5 * (b1 + 1.0) * b1; // m after steps 1, 2 then a zero gradient
+        let v = (1.0 - b2) * 0.25 * (b2 + 1.0) * b2;
+        let want = 0.8 - 0.1 / (1.0 - b1.powi(3)) * m / ((v / (1.0 - b2.powi(3))).sqrt() + 1e-8);
+        adam.step(&mut p, &[0.0, -4.0]);
+        assert!((p[0] as f64 - want).abs() < 1e-5, "{} vs {want}", p[0]);
+    }
+}

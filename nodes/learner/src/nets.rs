@@ -1,0 +1,399 @@
+//! The paper's networks as functions of a flat parameter list (see `params`).
+//!
+//! - JellyBean CNN: Conv(3->32, k3, s2) ReLU, Conv(32->64, k3, s2) ReLU, flatten (256),
+//!   Linear(256->128) ReLU. The convolutions run as im2col: one index `select` gathers every
+//!   3x3 patch, one matmul applies the kernel (DEPENDENCIES.md: about 3x faster than burn's
+//!   `Conv2d` at these sizes, and it never enters rayon). The flatten order is (position, channel)
+//!   where PyTorch's is (channel, position): a fixed permutation of the Linear layer's inputs, so
+//!   the function class and the initial distribution are the same.
+//! - CartPole: SB3's MlpPolicy, separate 64-64 tanh bodies for policy and value.
+//! - DQN: the same bodies (ReLU MLP 64-64 for vectors) and a linear Q head.
+//!
+//! Weights are stored `[in, out]` (so a layer is `x.matmul(w) + b`); initialisation happens in
+//! PyTorch's `[out, in]` order and is transposed, so a PyTorch seed-for-seed comparison is only a
+//! transpose away.
+
+use crate::init::{fan_in_uniform, orthogonal};
+use crate::params::{ParamSpec, Params};
+use burn::tensor::activation::{relu, tanh};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use lifelong_env::rng::Xoshiro256PlusPlus;
+
+/// What the network reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Body {
+    /// A `side x side x 3` image, channel last (JellyBean's view), through the CNN.
+    Cnn {
+        /// Image side (11 for JellyBean-Base).
+        side: usize,
+    },
+    /// A vector (CartPole's state) through 64-64 MLPs.
+    Mlp {
+        /// Vector length.
+        obs_len: usize,
+    },
+}
+
+/// What the network outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Head {
+    /// Action logits and a state value (PPO).
+    ActorCritic,
+    /// One Q-value per action (DQN).
+    Q,
+}
+
+/// A network: body, head and action count. Its layout and forward pass follow from these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NetSpec {
+    /// Input processing.
+    pub body: Body,
+    /// Outputs.
+    pub head: Head,
+    /// Discrete actions.
+    pub n_actions: usize,
+}
+
+const CONV1: usize = 32;
+const CONV2: usize = 64;
+const FEATURES: usize = 128;
+const HIDDEN: usize = 64;
+
+fn conv_out(side: usize) -> usize {
+    (side - 3) / 2 + 1
+}
+
+fn spec(name: &str, rows: usize, cols: usize) -> ParamSpec {
+    ParamSpec {
+        name: name.to_string(),
+        shape: [rows, cols],
+    }
+}
+
+/// A linear layer `name` of `inputs -> outputs`: weight `[in, out]` and bias `[1, out]`.
+fn linear(out: &mut Vec<ParamSpec>, name: &str, inputs: usize, outputs: usize) {
+    out.push(spec(&format!("{name}.weight"), inputs, outputs));
+    out.push(spec(&format!("{name}.bias"), 1, outputs));
+}
+
+impl NetSpec {
+    /// Floats per observation.
+    pub fn obs_len(&self) -> usize {
+        match self.body {
+            Body::Cnn { side } => side * side * 3,
+            Body::Mlp { obs_len } => obs_len,
+        }
+    }
+
+    /// The parameter tensors, in order.
+    pub fn layout(&self) -> Vec<ParamSpec> {
+        let mut l = Vec::new();
+        let a = self.n_actions;
+        match (self.body, self.head) {
+            (Body::Cnn { side }, head) => {
+                let s1 = conv_out(side);
+                let s2 = conv_out(s1);
+                linear(&mut l, "conv1", 3 * 9, CONV1);
+                linear(&mut l, "conv2", CONV1 * 9, CONV2);
+                linear(&mut l, "fc", CONV2 * s2 * s2, FEATURES);
+                match head {
+                    Head::ActorCritic => {
+                        linear(&mut l, "action", FEATURES, a);
+                        linear(&mut l, "value", FEATURES, 1);
+                    }
+                    Head::Q => linear(&mut l, "q", FEATURES, a),
+                }
+            }
+            (Body::Mlp { obs_len }, Head::ActorCritic) => {
+                linear(&mut l, "pi1", obs_len, HIDDEN);
+                linear(&mut l, "pi2", HIDDEN, HIDDEN);
+                linear(&mut l, "vf1", obs_len, HIDDEN);
+                linear(&mut l, "vf2", HIDDEN, HIDDEN);
+                linear(&mut l, "action", HIDDEN, a);
+                linear(&mut l, "value", HIDDEN, 1);
+            }
+            (Body::Mlp { obs_len }, Head::Q) => {
+                linear(&mut l, "q1", obs_len, HIDDEN);
+                linear(&mut l, "q2", HIDDEN, HIDDEN);
+                linear(&mut l, "q", HIDDEN, a);
+            }
+        }
+        l
+    }
+
+    /// Initial parameters. Actor-critic nets: SB3's `ortho_init` (orthogonal, gain sqrt(2) in
+    /// the bodies, 0.01 for the action head, 1 for the value head, zero biases). Q-nets: PyTorch's
+    /// default layer initialisation, which SB3's DQN keeps.
+    pub fn init(&self, rng: &mut Xoshiro256PlusPlus) -> Params {
+        let mut p = Params::zeros(self.layout());
+        for i in (0..p.layout.len()).step_by(2) {
+            let [inputs, outputs] = p.layout[i].shape;
+            let name = p.layout[i].name.clone();
+            let w = match self.head {
+                Head::ActorCritic => {
+                    let gain = match name.as_str() {
+                        "action.weight" => 0.01,
+                        "value.weight" => 1.0,
+                        _ => 2f64.sqrt(),
+                    };
+                    orthogonal(outputs, inputs, gain, rng)
+                }
+                Head::Q => fan_in_uniform(outputs * inputs, inputs, rng),
+            };
+            // `w` is PyTorch's [out, in]; ours is [in, out].
+            let dst = p.slice_mut(i);
+            for o in 0..outputs {
+                for k in 0..inputs {
+                    dst[k * outputs + o] = w[o * inputs + k];
+                }
+            }
+            if self.head == Head::Q {
+                let b = fan_in_uniform(outputs, inputs, rng);
+                p.slice_mut(i + 1).copy_from_slice(&b);
+            }
+        }
+        p
+    }
+}
+
+/// The gather indices of the two convolutions, built once per device.
+#[derive(Debug, Clone)]
+pub struct Im2col {
+    layer1: Tensor<1, Int>,
+    layer2: Tensor<1, Int>,
+    s1: usize,
+    s2: usize,
+}
+
+impl Im2col {
+    /// Indices for a `side x side x 3` input on `device`.
+    pub fn new(side: usize, device: &Device) -> Self {
+        let s1 = conv_out(side);
+        let s2 = conv_out(s1);
+        // Output position (oh, ow) x patch entry (c, kh, kw) -> flat input index, with the input
+        // `[h][w][c]` (channel last) and the patch in PyTorch's kernel order (c, kh, kw).
+        let gather = |out_side: usize, in_side: usize, channels: usize| -> Vec<i64> {
+            let mut idx = Vec::with_capacity(out_side * out_side * channels * 9);
+            for oh in 0..out_side {
+                for ow in 0..out_side {
+                    for c in 0..channels {
+                        for kh in 0..3 {
+                            for kw in 0..3 {
+                                let (h, w) = (2 * oh + kh, 2 * ow + kw);
+                                idx.push(((h * in_side + w) * channels + c) as i64);
+                            }
+                        }
+                    }
+                }
+            }
+            idx
+        };
+        let l1 = gather(s1, side, 3);
+        let l2 = gather(s2, s1, CONV1);
+        let n1 = l1.len();
+        let n2 = l2.len();
+        Im2col {
+            layer1: Tensor::from_data(TensorData::new(l1, [n1]), device),
+            layer2: Tensor::from_data(TensorData::new(l2, [n2]), device),
+            s1,
+            s2,
+        }
+    }
+}
+
+/// What a forward pass gives.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// Action logits (`ActorCritic`) or Q-values (`Q`): `[batch, n_actions]`.
+    pub actions: Tensor<2>,
+    /// State values `[batch, 1]` (`ActorCritic` only).
+    pub value: Option<Tensor<2>>,
+}
+
+fn layer(x: Tensor<2>, p: &[Tensor<2>], i: usize) -> Tensor<2> {
+    x.matmul(p[i].clone()) + p[i + 1].clone()
+}
+
+impl NetSpec {
+    /// The network on a batch `x` of `[batch, obs_len]`, with parameters `p` (from
+    /// [`Params::to_tensors`] on the same device as `x` and `im2col`).
+    pub fn forward(&self, p: &[Tensor<2>], x: Tensor<2>, im2col: Option<&Im2col>) -> Output {
+        let batch = x.dims()[0];
+        match self.body {
+            Body::Cnn { .. } => {
+                let ix = im2col.expect("a CNN needs its im2col indices");
+                let (n1, n2) = (ix.s1 * ix.s1, ix.s2 * ix.s2);
+                let h = x.select(1, ix.layer1.clone()).reshape([batch * n1, 27]);
+                let h = relu(layer(h, p, 0)).reshape([batch, n1 * CONV1]);
+                let h = h
+                    .select(1, ix.layer2.clone())
+                    .reshape([batch * n2, CONV1 * 9]);
+                let h = relu(layer(h, p, 2)).reshape([batch, n2 * CONV2]);
+                let features = relu(layer(h, p, 4));
+                match self.head {
+                    Head::ActorCritic => Output {
+                        actions: layer(features.clone(), p, 6),
+                        value: Some(layer(features, p, 8)),
+                    },
+                    Head::Q => Output {
+                        actions: layer(features, p, 6),
+                        value: None,
+                    },
+                }
+            }
+            Body::Mlp { .. } => match self.head {
+                Head::ActorCritic => {
+                    let pi = tanh(layer(tanh(layer(x.clone(), p, 0)), p, 2));
+                    let vf = tanh(layer(tanh(layer(x, p, 4)), p, 6));
+                    Output {
+                        actions: layer(pi, p, 8),
+                        value: Some(layer(vf, p, 10)),
+                    }
+                }
+                Head::Q => {
+                    let h = relu(layer(relu(layer(x, p, 0)), p, 2));
+                    Output {
+                        actions: layer(h, p, 4),
+                        value: None,
+                    }
+                }
+            },
+        }
+    }
+
+    /// The im2col indices this net needs on `device`, if any.
+    pub fn im2col(&self, device: &Device) -> Option<Im2col> {
+        match self.body {
+            Body::Cnn { side } => Some(Im2col::new(side, device)),
+            Body::Mlp { .. } => None,
+        }
+    }
+}
+
+/// A batch of observations as a tensor.
+pub fn batch(obs: Vec<f32>, obs_len: usize, device: &Device) -> Tensor<2> {
+    let n = obs.len() / obs_len;
+    Tensor::from_data(TensorData::new(obs, [n, obs_len]), device)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::to_vec;
+
+    fn cnn() -> NetSpec {
+        NetSpec {
+            body: Body::Cnn { side: 11 },
+            head: Head::ActorCritic,
+            n_actions: 3,
+        }
+    }
+
+    #[test]
+    fn cnn_layout_matches_the_paper() {
+        let l = cnn().layout();
+        let shapes: Vec<[usize; 2]> = l.iter().map(|p| p.shape).collect();
+        assert_eq!(
+            shapes,
+            vec![
+                [27, 32],
+                [1, 32],
+                [288, 64],
+                [1, 64],
+                [256, 128],
+                [1, 128],
+                [128, 3],
+                [1, 3],
+                [128, 1],
+                [1, 1]
+            ]
+        );
+        // 896 + 18,496 + 32,896 + 387 + 129 parameters, as the PyTorch model has.
+        assert_eq!(l.iter().map(ParamSpec::len).sum::<usize>(), 52_804);
+    }
+
+    /// A direct convolution, written out, to check the im2col path against.
+    fn conv_direct(
+        x: &[f32],
+        side: usize,
+        cin: usize,
+        w: &[f32],
+        b: &[f32],
+        cout: usize,
+    ) -> Vec<f32> {
+        let s = conv_out(side);
+        let mut y = vec![0.0f32; s * s * cout];
+        for oh in 0..s {
+            for ow in 0..s {
+                for o in 0..cout {
+                    let mut acc = b[o];
+                    for c in 0..cin {
+                        for kh in 0..3 {
+                            for kw in 0..3 {
+                                let xi = ((2 * oh + kh) * side + 2 * ow + kw) * cin + c;
+                                let wi = (c * 9 + kh * 3 + kw) * cout + o;
+                                acc += x[xi] * w[wi];
+                            }
+                        }
+                    }
+                    y[(oh * s + ow) * cout + o] = acc.max(0.0);
+                }
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn im2col_cnn_equals_a_direct_convolution() {
+        let net = cnn();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut params = net.init(&mut rng);
+        // Non-zero biases so their placement is checked too.
+        for i in [1, 3, 5] {
+            for v in params.slice_mut(i) {
+                *v = rng.uniform(-0.5, 0.5) as f32;
+            }
+        }
+        let x: Vec<f32> = (0..363).map(|_| (rng.below(2)) as f32).collect();
+        let h1 = conv_direct(&x, 11, 3, params.slice(0), params.slice(1), 32);
+        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
+        let (fw, fb) = (params.slice(4), params.slice(5));
+        let features: Vec<f32> = (0..128)
+            .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
+            .collect();
+        let (vw, vb) = (params.slice(8), params.slice(9));
+        let value = vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>();
+
+        let device = Device::flex();
+        let out = net.forward(
+            &params.to_tensors(&device, false),
+            batch(x, 363, &device),
+            net.im2col(&device).as_ref(),
+        );
+        let got = to_vec(out.value.unwrap())[0];
+        assert!((got - value).abs() < 1e-4, "{got} vs {value}");
+        assert_eq!(out.actions.dims(), [1, 3]);
+    }
+
+    #[test]
+    fn heads_are_initialised_as_sb3() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let p = cnn().init(&mut rng);
+        // The action head's rows are orthogonal with gain 0.01: each output column has norm 0.01.
+        let w = p.slice(6);
+        for o in 0..3 {
+            let n: f32 = (0..128).map(|k| w[k * 3 + o].powi(2)).sum::<f32>().sqrt();
+            assert!((n - 0.01).abs() < 1e-5, "{n}");
+        }
+        assert!(p.slice(7).iter().all(|&b| b == 0.0));
+        // Q heads: PyTorch's default, within 1/sqrt(fan_in).
+        let q = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::Q,
+            n_actions: 2,
+        };
+        let p = q.init(&mut rng);
+        assert!(p.slice(0).iter().all(|w| w.abs() <= 0.5));
+        assert!(p.slice(1).iter().any(|&b| b != 0.0));
+    }
+}

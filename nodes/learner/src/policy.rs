@@ -1,0 +1,145 @@
+//! Acting: the actor's side of a network. The same forward pass as the learner's, on the
+//! plain (non-autodiff) device, at batch 1.
+
+use crate::dqn::Epsilon;
+use crate::nets::{Im2col, NetSpec, batch};
+use crate::params::{Params, to_vec};
+use burn::tensor::{Device, Tensor};
+use lifelong_env::rng::Xoshiro256PlusPlus;
+
+/// How an action is chosen from the network's outputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Selection {
+    /// Sampled from `softmax(logits)` (PPO; SB3's Categorical).
+    Sample,
+    /// Uniform before `learning_starts`, then epsilon-greedy on Q (SB3's DQN).
+    EpsilonGreedy {
+        /// Epsilon per step.
+        epsilon: Epsilon,
+        /// Steps of uniformly random actions first.
+        learning_starts: u64,
+    },
+    /// Uniform before `learning_starts`, then sampled from `softmax(Q / temperature)` (the
+    /// paper's DQN-stochastic with temperature 1, and Soft Q-learning's policy).
+    Softmax {
+        /// Temperature.
+        temperature: f64,
+        /// Steps of uniformly random actions first.
+        learning_starts: u64,
+    },
+}
+
+/// A network ready to act.
+#[derive(Debug)]
+pub struct Policy {
+    net: NetSpec,
+    tensors: Vec<Tensor<2>>,
+    im2col: Option<Im2col>,
+    device: Device,
+    selection: Selection,
+    logits: Vec<f32>,
+}
+
+impl Policy {
+    /// A policy from a network and its parameters.
+    pub fn new(net: NetSpec, params: &Params, selection: Selection) -> Self {
+        let device = Device::flex();
+        Policy {
+            tensors: params.to_tensors(&device, false),
+            im2col: net.im2col(&device),
+            net,
+            device,
+            selection,
+            logits: Vec::new(),
+        }
+    }
+
+    /// The network's outputs (logits or Q-values) for one observation.
+    pub fn outputs(&mut self, obs: &[f32]) -> &[f32] {
+        let out = self.net.forward(
+            &self.tensors,
+            batch(obs.to_vec(), obs.len(), &self.device),
+            self.im2col.as_ref(),
+        );
+        self.logits = to_vec(out.actions);
+        &self.logits
+    }
+
+    /// The action for the observation of environment step `step`, drawing from `rng`.
+    pub fn act(&mut self, obs: &[f32], step: u64, rng: &mut Xoshiro256PlusPlus) -> u32 {
+        let n = self.net.n_actions as u64;
+        match self.selection {
+            Selection::Sample => sample_softmax(self.outputs(obs), 1.0, rng),
+            Selection::EpsilonGreedy {
+                epsilon,
+                learning_starts,
+            } => {
+                // SB3 draws the coin before computing Q; so do we, and skip the net when random.
+                if step < learning_starts || rng.next_f64() < epsilon.at(step) {
+                    rng.below(n) as u32
+                } else {
+                    argmax(self.outputs(obs))
+                }
+            }
+            Selection::Softmax {
+                temperature,
+                learning_starts,
+            } => {
+                if step < learning_starts {
+                    rng.below(n) as u32
+                } else {
+                    sample_softmax(self.outputs(obs), temperature, rng)
+                }
+            }
+        }
+    }
+}
+
+/// The first index of the largest value (PyTorch's argmax on ties).
+pub fn argmax(v: &[f32]) -> u32 {
+    let mut best = 0;
+    for (i, &x) in v.iter().enumerate() {
+        if x > v[best] {
+            best = i;
+        }
+    }
+    best as u32
+}
+
+/// A draw from `softmax(v / temperature)` by inverse CDF.
+pub fn sample_softmax(v: &[f32], temperature: f64, rng: &mut Xoshiro256PlusPlus) -> u32 {
+    let m = v.iter().cloned().fold(f32::NEG_INFINITY, f32::max) as f64;
+    let w: Vec<f64> = v
+        .iter()
+        .map(|&x| ((x as f64 - m) / temperature).exp())
+        .collect();
+    let total: f64 = w.iter().sum();
+    let mut u = rng.next_f64() * total;
+    for (i, x) in w.iter().enumerate() {
+        if u < *x {
+            return i as u32;
+        }
+        u -= x;
+    }
+    (v.len() - 1) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn softmax_sampling_follows_the_probabilities() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        // ln 1, ln 2, ln 7: probabilities 0.1, 0.2, 0.7.
+        let logits = [0.0f32, 2f32.ln(), 7f32.ln()];
+        let mut counts = [0usize; 3];
+        for _ in 0..100_000 {
+            counts[sample_softmax(&logits, 1.0, &mut rng) as usize] += 1;
+        }
+        for (c, p) in counts.iter().zip([0.1, 0.2, 0.7]) {
+            assert!((*c as f64 / 1e5 - p).abs() < 0.01, "{counts:?}");
+        }
+        assert_eq!(argmax(&[1.0, 3.0, 3.0]), 1);
+    }
+}
