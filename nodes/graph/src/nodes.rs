@@ -466,7 +466,7 @@ fn learn_ppo(
     ports.policy.send(&policy(version, &ppo))?;
     let mut train = ctx.csv(
         "train.csv",
-        "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps,update_seconds",
+        "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps",
     )?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
@@ -485,7 +485,7 @@ fn learn_ppo(
         });
         let seconds = started.elapsed().as_secs_f64();
         train.row(&format!(
-            "{},{},{},{mean},{},{},{},{},{},{},{},{},{seconds:.4}",
+            "{},{},{},{mean},{},{},{},{},{},{},{},{}",
             r.policy_version,
             r.first_step,
             r.len(),
@@ -507,6 +507,8 @@ fn learn_ppo(
                 ("train/policy_version", (version + 1) as f64),
                 ("train/value_loss", s.value_loss),
                 ("train/approx_kl", s.approx_kl),
+                // Wall time stays out of train.csv, which is a pure function of config and seed.
+                ("time/update_seconds", seconds),
             ],
         );
         version += 1;

@@ -83,7 +83,10 @@ algorithm:
 fn ppo_balances_lifelong_cartpole_far_better_than_random() {
     // 20 PPO updates. Reward per step is 1 upright and centred, about -111 with the pole down.
     let steps = 40_960;
-    let random = tail_mean(&run("cp-random", CARTPOLE, Some("random"), steps, 1), 10_000);
+    let random = tail_mean(
+        &run("cp-random", CARTPOLE, Some("random"), steps, 1),
+        10_000,
+    );
     let ppo = tail_mean(&run("cp-ppo", CARTPOLE, None, steps, 1), 10_000);
     println!("cartpole, last 10,000 of {steps} steps: random {random:.2}, ppo {ppo:.2}");
     assert!(random < -12.0, "the random baseline moved: {random}");
@@ -98,7 +101,10 @@ fn ppo_collects_green_items_on_jellybean() {
     // A random walk collects as many red items as green (mean reward about 0); PPO with the CNN
     // learns to steer for green within 20 updates.
     let steps = 40_960;
-    let random = tail_mean(&run("jbw-random", JELLYBEAN, Some("random"), steps, 1), 10_000);
+    let random = tail_mean(
+        &run("jbw-random", JELLYBEAN, Some("random"), steps, 1),
+        10_000,
+    );
     let ppo = tail_mean(&run("jbw-ppo", JELLYBEAN, None, steps, 1), 10_000);
     println!("jellybean, last 10,000 of {steps} steps: random {random:.3}, ppo {ppo:.3}");
     assert!(random.abs() < 0.03, "the random baseline moved: {random}");
@@ -111,7 +117,10 @@ fn ppo_collects_green_items_on_jellybean() {
 #[test]
 fn dqn_learns_lifelong_cartpole() {
     let steps = 60_000;
-    let random = tail_mean(&run("cp-dqn-random", CARTPOLE_DQN, Some("random"), steps, 2), 10_000);
+    let random = tail_mean(
+        &run("cp-dqn-random", CARTPOLE_DQN, Some("random"), steps, 2),
+        10_000,
+    );
     let dqn = tail_mean(&run("cp-dqn", CARTPOLE_DQN, None, steps, 2), 10_000);
     println!("cartpole, last 10,000 of {steps} steps: random {random:.2}, dqn {dqn:.2}");
     assert!(

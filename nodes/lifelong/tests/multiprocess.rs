@@ -75,11 +75,11 @@ fn run_both(dir: &Path, config: &Path, args: &[&str], common: &[&str]) -> [PathB
 
 fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
     for file in files {
-        let a = std::fs::read(runs[0].join(file)).unwrap();
+        let a = std::fs::read_to_string(runs[0].join(file)).unwrap();
         assert!(!a.is_empty(), "{file} is empty");
         assert_eq!(
             a,
-            std::fs::read(runs[1].join(file)).unwrap(),
+            std::fs::read_to_string(runs[1].join(file)).unwrap(),
             "{file} differs from the in-process run's"
         );
     }
@@ -226,5 +226,59 @@ fn dds_links_give_the_same_files_as_in_process() {
             "detector_signals.csv",
         ],
     );
+    // PPO's weights (52,804 floats, 211 KB per version) cross DDS too.
+    let ppo = run_both(
+        &dir.join("ppo"),
+        &config,
+        &[],
+        &["--steps", "4096", "--domain", "72", "--algo", "ppo"],
+    );
+    assert_same_files(&ppo, &["metrics.csv", "train.csv"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn ppo_and_dqn_multi_process_equal_in_process() {
+    // The learner's weights cross shared memory to the actor after every update; the actor must
+    // act on exactly the version the in-process run acts on, so the files match byte for byte.
+    let _one = serial();
+    let dir = temp_dir("learners");
+    let config = dir.join("mp.yaml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let ppo = run_both(
+        &dir.join("ppo"),
+        &config,
+        &[],
+        &["--steps", "6144", "--no-ros", "--algo", "ppo"],
+    );
+    assert_same_files(&ppo, &["metrics.csv", "train.csv", "detector_signals.csv"]);
+    let train = std::fs::read_to_string(ppo[0].join("train.csv")).unwrap();
+    assert_eq!(
+        train.lines().count(),
+        1 + 2,
+        "two updates (the last rollout is not learned from)"
+    );
+
+    // DQN hands over 4 steps at a time and gets new weights after each gradient step.
+    let cartpole = dir.join("dqn.yaml");
+    std::fs::write(
+        &cartpole,
+        "name: dqn\nworld: {kind: cartpole}\nalgorithm: {preset: dqn, learning_starts: 500, target_update_interval: 500}\n",
+    )
+    .unwrap();
+    let dqn = run_both(
+        &dir.join("dqn"),
+        &cartpole,
+        &[],
+        &["--steps", "3000", "--no-ros"],
+    );
+    assert_same_files(&dqn, &["metrics.csv", "train.csv"]);
+    let rows: Vec<String> = std::fs::read_to_string(dqn[0].join("train.csv"))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    // step 3000: (3000 - 500) / 4 = 625 gradient steps.
+    assert!(rows[3].starts_with("3000,625,"), "{rows:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
