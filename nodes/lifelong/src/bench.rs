@@ -35,6 +35,9 @@ pub enum Target {
     Graph,
     /// Round trip of a 64 x 11 x 11 x 3 observation batch over iceoryx2 and over DDS.
     Links,
+    /// PPO and DQN end to end in the multi-process graph, against Stable-Baselines3's measured
+    /// speed, with each node's peak memory; and a full million-transition replay buffer.
+    Agents,
 }
 
 fn rate(steps: u64, f: impl FnOnce()) -> f64 {
@@ -49,7 +52,161 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         Target::Env => env(args.steps),
         Target::Graph => graph(args.steps.min(1_000_000)),
         Target::Links => links(),
+        Target::Agents => agents(),
     }
+}
+
+/// One `lifelong run` as a child process; returns its steps/s and its run directory.
+fn run_child(args: &[&str], out: &std::path::Path) -> Result<(f64, std::path::PathBuf)> {
+    let exe = std::env::current_exe()?;
+    let o = std::process::Command::new(exe)
+        .arg("run")
+        .args(args)
+        .arg("--force")
+        .arg("--out")
+        .arg(out)
+        .output()?;
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rate: Option<f64> = text.lines().find_map(|l| {
+        l.split_once(" steps/s")
+            .and_then(|(head, _)| head.rsplit('(').next()?.parse().ok())
+    });
+    let dir = text
+        .lines()
+        .find_map(|l| l.strip_prefix("results: "))
+        .map(std::path::PathBuf::from);
+    match (rate, dir) {
+        (Some(rate), Some(dir)) if o.status.success() => Ok((rate, dir)),
+        _ => anyhow::bail!(
+            "lifelong run {} failed: {text}{}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+    }
+}
+
+/// Stable-Baselines3 2.9.2 (torch 2.15, CPU, one env, default hyperparameters) on this machine
+/// (issue 4): env steps/s.
+const SB3: [(&str, f64); 4] = [
+    ("PPO, CNN, JellyBean (SB3 on the original JBW)", 840.0),
+    ("PPO, MLP, CartPole", 1_717.0),
+    ("DQN, MLP, CartPole", 2_061.0),
+    ("DQN, CNN, JellyBean (SB3 on the original JBW)", 800.0),
+];
+
+fn agents() -> Result<()> {
+    let out = std::env::temp_dir().join(format!("lifelong-bench-agents-{}", std::process::id()));
+    std::fs::create_dir_all(&out)?;
+    // DQN measured while it trains (SB3 waits 50,000 steps before its first gradient step; the
+    // waiting phase runs at the random policy's speed and says nothing about the learner).
+    let dqn_cartpole = out.join("dqn_cartpole.yaml");
+    std::fs::write(
+        &dqn_cartpole,
+        "name: bench_dqn_cartpole\nworld: {kind: cartpole}\nalgorithm: {preset: dqn, learning_starts: 1000}\n",
+    )?;
+    let dqn_jbw = out.join("dqn_jbw.yaml");
+    std::fs::write(
+        &dqn_jbw,
+        "name: bench_dqn_jbw\nworld: {kind: jellybean}\nalgorithm: {preset: dqn, learning_starts: 1000}\n",
+    )?;
+    let cases: [(&str, Vec<String>, f64); 4] = [
+        (
+            SB3[0].0,
+            ["jbw_stationary", "--algo", "ppo", "--steps", "30720"]
+                .map(String::from)
+                .to_vec(),
+            4.0,
+        ),
+        (
+            SB3[1].0,
+            ["cartpole_stationary", "--algo", "ppo", "--steps", "61440"]
+                .map(String::from)
+                .to_vec(),
+            3.0,
+        ),
+        (
+            SB3[2].0,
+            vec![
+                dqn_cartpole.display().to_string(),
+                "--steps".into(),
+                "60000".into(),
+            ],
+            3.0,
+        ),
+        (
+            SB3[3].0,
+            vec![
+                dqn_jbw.display().to_string(),
+                "--steps".into(),
+                "20000".into(),
+            ],
+            0.0,
+        ),
+    ];
+    println!(
+        "lifelong bench agents: multi-process graph, ROS on (loopback), against SB3 on this machine"
+    );
+    for ((name, args, target), (_, sb3)) in cases.iter().zip(SB3) {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (rate, dir) = run_child(&a, &out)?;
+        let goal = if *target > 0.0 {
+            format!(", target {target:.0}x = {:.0}", target * sb3)
+        } else {
+            String::new()
+        };
+        println!(
+            "  {name:<48} {rate:>7.0} steps/s  {:.1}x SB3's {sb3:.0}{goal}",
+            rate / sb3
+        );
+        let usage = std::fs::read_to_string(dir.join("resources.csv")).unwrap_or_default();
+        let mut total = 0.0;
+        let mut parts = Vec::new();
+        for line in usage.lines() {
+            let f: Vec<&str> = line.split(',').collect();
+            if let [node, mib, _cpu] = f[..] {
+                total += mib.parse::<f64>().unwrap_or(0.0);
+                parts.push(format!("{node} {mib}"));
+            }
+        }
+        println!(
+            "      peak MiB per node: {} (sum {total:.0})",
+            parts.join(", ")
+        );
+    }
+    // A full replay buffer, filled for real (untouched pages would not count).
+    let rss = || -> f64 {
+        std::fs::read_to_string("/proc/self/status")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find_map(|l| l.strip_prefix("VmRSS:"))
+                    .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+            })
+            .unwrap_or(0.0)
+            / 1024.0
+    };
+    let before = rss();
+    let mut replay = lifelong_learner::replay::Replay::new(
+        1_000_000,
+        363,
+        lifelong_learner::replay::ObsStorage::U8,
+    );
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let mut obs = vec![0.0f32; 363];
+    replay.start(&obs);
+    for _ in 0..1_000_000 {
+        for o in obs.iter_mut().step_by(7) {
+            *o = rng.below(2) as f32;
+        }
+        replay.push(rng.below(3) as u32, 0.0, false, &obs);
+    }
+    println!(
+        "  DQN replay, 1,000,000 JellyBean transitions, full: {:.0} MiB resident ({} MiB computed; two f32 copies would be 2,769)",
+        rss() - before,
+        replay.bytes() / (1 << 20)
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
 }
 
 fn graph(steps: u64) -> Result<()> {

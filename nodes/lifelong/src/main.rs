@@ -251,6 +251,13 @@ fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
     match lifelong_graph::run_node(name, &ctx, &transport) {
         Ok(summary) => {
             tracing::info!("node {name} finished: {summary}");
+            let usage = ResourceUsage::of_this_process();
+            tracing::info!(
+                "node {name}: peak memory {:.1} MiB, CPU {:.2} s",
+                usage.peak_rss_mib,
+                usage.cpu_seconds
+            );
+            usage.append(run_dir, name.as_str())?;
             Ok(ExitCode::SUCCESS)
         }
         Err(lifelong_graph::NodeError::Stopped) => {
@@ -314,4 +321,42 @@ fn demo(out: &Path) -> Result<ExitCode> {
         println!("  {}", d.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What a node process used, from `getrusage`.
+pub struct ResourceUsage {
+    /// Peak resident set size.
+    pub peak_rss_mib: f64,
+    /// User plus system CPU time.
+    pub cpu_seconds: f64,
+}
+
+impl ResourceUsage {
+    /// This process's usage so far.
+    pub fn of_this_process() -> Self {
+        // SAFETY: getrusage fills the struct it is given and reads nothing else.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+        let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        ResourceUsage {
+            // Linux reports ru_maxrss in KiB.
+            peak_rss_mib: u.ru_maxrss as f64 / 1024.0,
+            cpu_seconds: secs(u.ru_utime) + secs(u.ru_stime),
+        }
+    }
+
+    /// Appends `node,peak_rss_mib,cpu_seconds` to `<run_dir>/resources.csv` (one short append
+    /// per process, so the nodes of a run can write it side by side).
+    pub fn append(&self, run_dir: &Path, node: &str) -> Result<()> {
+        use std::io::Write;
+        let path = run_dir.join("resources.csv");
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        let line = format!("{node},{:.1},{:.3}\n", self.peak_rss_mib, self.cpu_seconds);
+        f.write_all(line.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
+    }
 }
