@@ -43,6 +43,11 @@ impl Xoshiro256PlusPlus {
         Xoshiro256PlusPlus { s }
     }
 
+    /// The raw state (for checkpoints: `from_state(g.state())` continues the same stream).
+    pub fn state(&self) -> [u64; 4] {
+        self.s
+    }
+
     /// A generator whose state is four SplitMix64 outputs of `seed` (the authors' advice).
     pub fn seed_from_u64(seed: u64) -> Self {
         let mut sm = SplitMix64::new(seed);

@@ -143,6 +143,13 @@ pub fn run_node(
         },
     };
     let p = ctx.spec.patience;
+    // Short rollouts (DQN's 4 steps) put the rollout and policy links on the lock-step path:
+    // their readers must answer within microseconds, not after a 1 ms nap.
+    let handover = if ctx.spec.rollout_steps() < 512 {
+        Waiting::Eager
+    } else {
+        Waiting::Patient
+    };
     match name {
         NodeName::Env => {
             let ports = EnvPorts {
@@ -160,7 +167,7 @@ pub fn run_node(
         NodeName::Actor => {
             let ports = ActorPorts {
                 steps: m.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?,
-                policy: m.receiver::<PolicyMsg>(links::POLICY, Waiting::Patient)?,
+                policy: m.receiver::<PolicyMsg>(links::POLICY, handover)?,
                 actions: m.sender::<ActionMsg>(links::ACTIONS, 1, p)?,
                 rollouts: m.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
             };
@@ -168,7 +175,7 @@ pub fn run_node(
         }
         NodeName::Learner => {
             let ports = LearnerPorts {
-                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?,
+                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, handover)?,
                 policy: m.sender::<PolicyMsg>(links::POLICY, 1, p)?,
             };
             Ok(format!("last policy version {}", run_learner(ctx, ports)?))

@@ -12,6 +12,7 @@ use lifelong_curiosity::{PageHinkley, PageHinkleyConfig};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
+use lifelong_learner::checkpoint;
 use lifelong_learner::replay::ObsStorage;
 use lifelong_learner::{Dqn, Params, Policy, Ppo, Rollout, Selection};
 use lifelong_msgs as msgs;
@@ -394,6 +395,25 @@ fn next_rollout(
     Ok(r)
 }
 
+/// Environment steps between learner checkpoints (one is also written at the end).
+pub const CHECKPOINT_INTERVAL: u64 = 100_000;
+
+/// Writes `<run>/checkpoints/learner.ckpt` atomically (a reader never sees half a file).
+fn save_checkpoint(ctx: &NodeContext, bytes: &[u8], step: u64) -> Result<(), NodeError> {
+    let dir = ctx.spec.run_dir.join("checkpoints");
+    let io = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| NodeError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let tmp = dir.join("learner.ckpt.tmp");
+    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+    let path = dir.join("learner.ckpt");
+    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    tracing::debug!(step, "checkpoint written: {}", path.display());
+    Ok(())
+}
+
 fn learner_seed(ctx: &NodeContext) -> u64 {
     lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
 }
@@ -474,6 +494,7 @@ fn learn_ppo(
         // The last rollout of a run is not learned from: no policy would act on the result.
         if r.last {
             train.flush()?;
+            save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
             return Ok(version);
         }
         let started = std::time::Instant::now();
@@ -511,6 +532,9 @@ fn learn_ppo(
                 ("time/update_seconds", seconds),
             ],
         );
+        if r.end_step() / CHECKPOINT_INTERVAL > r.first_step / CHECKPOINT_INTERVAL {
+            save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
+        }
         version += 1;
         ports.policy.send(&policy(version, &ppo))?;
     }
@@ -563,6 +587,9 @@ fn learn_dqn(
                 (loss, q, norm, n) = (loss + s.loss, q + s.q_mean, norm + s.grad_norm, n + 1);
                 trained = true;
             }
+            if dqn.steps % CHECKPOINT_INTERVAL == 0 {
+                save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
+            }
             if dqn.steps % interval == 0 {
                 let k = n.max(1) as f64;
                 train.row(&format!(
@@ -590,6 +617,7 @@ fn learn_dqn(
         }
         if r.last {
             train.flush()?;
+            save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
             return Ok(version);
         }
         version += 1;

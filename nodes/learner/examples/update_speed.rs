@@ -90,7 +90,6 @@ fn run() {
 pub fn parts() {
     use burn::tensor::Device;
     use lifelong_learner::burn;
-    use lifelong_learner::nets::batch;
     use lifelong_learner::params::flat_grads;
     let net = NetSpec {
         body: Body::Cnn { side: 11 },
@@ -100,7 +99,6 @@ pub fn parts() {
     let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
     let mut params = net.init(&mut rng);
     let d = Device::flex().autodiff();
-    let ix = net.im2col(&d);
     let x: Vec<f32> = (0..64 * 363).map(|_| rng.below(2) as f32).collect();
     let mut adam = lifelong_learner::adam::Adam::new(params.len(), 3e-4, 1e-5);
     let mut t = [0.0f64; 5];
@@ -109,7 +107,7 @@ pub fn parts() {
         let p = params.to_tensors(&d, true);
         t[0] += s.elapsed().as_secs_f64();
         let s = Instant::now();
-        let out = net.forward(&p, batch(x.clone(), 363, &d), ix.as_ref());
+        let out = net.forward(&p, &x, &d);
         let l = out.actions.sum() + out.value.unwrap().sum();
         t[1] += s.elapsed().as_secs_f64();
         let s = Instant::now();

@@ -2,7 +2,7 @@
 //! change the learner: soft Q-learning targets. (Action selection lives in `policy`.)
 
 use crate::adam::{Adam, clip_global_norm};
-use crate::nets::{Im2col, NetSpec, batch};
+use crate::nets::NetSpec;
 use crate::params::{Params, flat_grads, to_vec};
 use crate::replay::{ObsStorage, Replay};
 use burn::tensor::{Device, Int, Tensor, TensorData};
@@ -101,8 +101,6 @@ pub struct Dqn {
     pub updates: u64,
     train: Device,
     infer: Device,
-    im2col_train: Option<Im2col>,
-    im2col_infer: Option<Im2col>,
 }
 
 impl Dqn {
@@ -117,8 +115,6 @@ impl Dqn {
             target: params.clone(),
             replay: Replay::new(config.buffer_size as usize, net.obs_len(), storage),
             rng: Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(seed ^ 0xD0)),
-            im2col_train: net.im2col(&train),
-            im2col_infer: net.im2col(&infer),
             params,
             config,
             net,
@@ -178,17 +174,12 @@ impl Dqn {
     pub fn train_step(&mut self) -> DqnStats {
         let b = self.config.batch_size as usize;
         let s = self.replay.sample(b, &mut self.rng);
-        let obs_len = self.net.obs_len();
         let gamma = self.config.gamma as f32;
         // Targets without gradient, from the target network.
         let target_params = self.target.to_tensors(&self.infer, false);
         let next_q = to_vec(
             self.net
-                .forward(
-                    &target_params,
-                    batch(s.next_obs, obs_len, &self.infer),
-                    self.im2col_infer.as_ref(),
-                )
+                .forward(&target_params, &s.next_obs, &self.infer)
                 .actions,
         );
         let a = self.net.n_actions;
@@ -204,10 +195,7 @@ impl Dqn {
             .collect();
         let d = &self.train;
         let p = self.params.to_tensors(d, true);
-        let q = self
-            .net
-            .forward(&p, batch(s.obs, obs_len, d), self.im2col_train.as_ref())
-            .actions;
+        let q = self.net.forward(&p, &s.obs, d).actions;
         let acts: Vec<i64> = s.actions.iter().map(|&x| x as i64).collect();
         let taken = q
             .gather(

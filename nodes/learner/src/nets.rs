@@ -1,11 +1,13 @@
 //! The paper's networks as functions of a flat parameter list (see `params`).
 //!
 //! - JellyBean CNN: Conv(3->32, k3, s2) ReLU, Conv(32->64, k3, s2) ReLU, flatten (256),
-//!   Linear(256->128) ReLU. The convolutions run as im2col: one index `select` gathers every
-//!   3x3 patch, one matmul applies the kernel (DEPENDENCIES.md: about 3x faster than burn's
-//!   `Conv2d` at these sizes, and it never enters rayon). The flatten order is (position, channel)
-//!   where PyTorch's is (channel, position): a fixed permutation of the Linear layer's inputs, so
-//!   the function class and the initial distribution are the same.
+//!   Linear(256->128) ReLU. The convolutions run as im2col, one matmul per layer (DEPENDENCIES.md:
+//!   about 3x faster than burn's `Conv2d` at these sizes, and it never enters rayon). Layer 1's
+//!   patches are gathered in plain Rust, since the observation needs no gradient; layer 2's are
+//!   four 3x3 slices of layer 1's output, concatenated. Kernels are ordered (kh, kw, channel)
+//!   and the flatten (position, channel), where PyTorch uses (channel, kh, kw) and (channel,
+//!   position): fixed permutations of the weights' rows, so the function class and the initial
+//!   distribution are PyTorch's.
 //! - CartPole: SB3's MlpPolicy, separate 64-64 tanh bodies for policy and value.
 //! - DQN: the same bodies (ReLU MLP 64-64 for vectors) and a linear Q head.
 //!
@@ -16,7 +18,7 @@
 use crate::init::{fan_in_uniform, orthogonal};
 use crate::params::{ParamSpec, Params};
 use burn::tensor::activation::{relu, tanh};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 
 /// What the network reads.
@@ -156,49 +158,26 @@ impl NetSpec {
     }
 }
 
-/// The gather indices of the two convolutions, built once per device.
-#[derive(Debug, Clone)]
-pub struct Im2col {
-    layer1: Tensor<1, Int>,
-    layer2: Tensor<1, Int>,
-    s1: usize,
-    s2: usize,
-}
-
-impl Im2col {
-    /// Indices for a `side x side x 3` input on `device`.
-    pub fn new(side: usize, device: &Device) -> Self {
-        let s1 = conv_out(side);
-        let s2 = conv_out(s1);
-        // Output position (oh, ow) x patch entry (c, kh, kw) -> flat input index, with the input
-        // `[h][w][c]` (channel last) and the patch in PyTorch's kernel order (c, kh, kw).
-        let gather = |out_side: usize, in_side: usize, channels: usize| -> Vec<i64> {
-            let mut idx = Vec::with_capacity(out_side * out_side * channels * 9);
-            for oh in 0..out_side {
-                for ow in 0..out_side {
-                    for c in 0..channels {
-                        for kh in 0..3 {
-                            for kw in 0..3 {
-                                let (h, w) = (2 * oh + kh, 2 * ow + kw);
-                                idx.push(((h * in_side + w) * channels + c) as i64);
-                            }
-                        }
-                    }
+/// Layer 1's im2col, from the observations themselves: for each image, each output position
+/// (oh, ow) of the `s1 x s1` grid, the 3x3x3 patch in (kh, kw, channel) order. Returns
+/// `[batch * s1 * s1, 27]` values, row-major.
+pub fn patches(obs: &[f32], side: usize) -> Vec<f32> {
+    let s1 = conv_out(side);
+    let len = side * side * 3;
+    let batch = obs.len() / len;
+    let mut out = Vec::with_capacity(batch * s1 * s1 * 27);
+    for image in obs.chunks_exact(len) {
+        for oh in 0..s1 {
+            for ow in 0..s1 {
+                for kh in 0..3 {
+                    // (kw, channel) is contiguous in a channel-last image row.
+                    let at = ((2 * oh + kh) * side + 2 * ow) * 3;
+                    out.extend_from_slice(&image[at..at + 9]);
                 }
             }
-            idx
-        };
-        let l1 = gather(s1, side, 3);
-        let l2 = gather(s2, s1, CONV1);
-        let n1 = l1.len();
-        let n2 = l2.len();
-        Im2col {
-            layer1: Tensor::from_data(TensorData::new(l1, [n1]), device),
-            layer2: Tensor::from_data(TensorData::new(l2, [n2]), device),
-            s1,
-            s2,
         }
     }
+    out
 }
 
 /// What a forward pass gives.
@@ -215,20 +194,33 @@ fn layer(x: Tensor<2>, p: &[Tensor<2>], i: usize) -> Tensor<2> {
 }
 
 impl NetSpec {
-    /// The network on a batch `x` of `[batch, obs_len]`, with parameters `p` (from
-    /// [`Params::to_tensors`] on the same device as `x` and `im2col`).
-    pub fn forward(&self, p: &[Tensor<2>], x: Tensor<2>, im2col: Option<&Im2col>) -> Output {
-        let batch = x.dims()[0];
+    /// The network on a batch of observations (`[batch, obs_len]` flat), with parameters `p`
+    /// from [`Params::to_tensors`] on `device`.
+    pub fn forward(&self, p: &[Tensor<2>], obs: &[f32], device: &Device) -> Output {
+        let obs_len = self.obs_len();
+        let b = obs.len() / obs_len;
         match self.body {
-            Body::Cnn { .. } => {
-                let ix = im2col.expect("a CNN needs its im2col indices");
-                let (n1, n2) = (ix.s1 * ix.s1, ix.s2 * ix.s2);
-                let h = x.select(1, ix.layer1.clone()).reshape([batch * n1, 27]);
-                let h = relu(layer(h, p, 0)).reshape([batch, n1 * CONV1]);
-                let h = h
-                    .select(1, ix.layer2.clone())
-                    .reshape([batch * n2, CONV1 * 9]);
-                let h = relu(layer(h, p, 2)).reshape([batch, n2 * CONV2]);
+            Body::Cnn { side } => {
+                let (s1, s2) = (conv_out(side), conv_out(conv_out(side)));
+                let x: Tensor<2> = Tensor::from_data(
+                    TensorData::new(patches(obs, side), [b * s1 * s1, 27]),
+                    device,
+                );
+                let h: Tensor<4> = relu(layer(x, p, 0)).reshape([b, s1, s1, CONV1]);
+                let mut windows = Vec::with_capacity(s2 * s2);
+                for oh in 0..s2 {
+                    for ow in 0..s2 {
+                        let w = h.clone().slice([
+                            0..b,
+                            2 * oh..2 * oh + 3,
+                            2 * ow..2 * ow + 3,
+                            0..CONV1,
+                        ]);
+                        windows.push(w.reshape([b, 9 * CONV1]));
+                    }
+                }
+                let h = Tensor::cat(windows, 1).reshape([b * s2 * s2, 9 * CONV1]);
+                let h = relu(layer(h, p, 2)).reshape([b, s2 * s2 * CONV2]);
                 let features = relu(layer(h, p, 4));
                 match self.head {
                     Head::ActorCritic => Output {
@@ -241,31 +233,26 @@ impl NetSpec {
                     },
                 }
             }
-            Body::Mlp { .. } => match self.head {
-                Head::ActorCritic => {
-                    let pi = tanh(layer(tanh(layer(x.clone(), p, 0)), p, 2));
-                    let vf = tanh(layer(tanh(layer(x, p, 4)), p, 6));
-                    Output {
-                        actions: layer(pi, p, 8),
-                        value: Some(layer(vf, p, 10)),
+            Body::Mlp { .. } => {
+                let x = batch(obs.to_vec(), obs_len, device);
+                match self.head {
+                    Head::ActorCritic => {
+                        let pi = tanh(layer(tanh(layer(x.clone(), p, 0)), p, 2));
+                        let vf = tanh(layer(tanh(layer(x, p, 4)), p, 6));
+                        Output {
+                            actions: layer(pi, p, 8),
+                            value: Some(layer(vf, p, 10)),
+                        }
+                    }
+                    Head::Q => {
+                        let h = relu(layer(relu(layer(x, p, 0)), p, 2));
+                        Output {
+                            actions: layer(h, p, 4),
+                            value: None,
+                        }
                     }
                 }
-                Head::Q => {
-                    let h = relu(layer(relu(layer(x, p, 0)), p, 2));
-                    Output {
-                        actions: layer(h, p, 4),
-                        value: None,
-                    }
-                }
-            },
-        }
-    }
-
-    /// The im2col indices this net needs on `device`, if any.
-    pub fn im2col(&self, device: &Device) -> Option<Im2col> {
-        match self.body {
-            Body::Cnn { side } => Some(Im2col::new(side, device)),
-            Body::Mlp { .. } => None,
+            }
         }
     }
 }
@@ -331,7 +318,7 @@ mod tests {
                         for kh in 0..3 {
                             for kw in 0..3 {
                                 let xi = ((2 * oh + kh) * side + 2 * ow + kw) * cin + c;
-                                let wi = (c * 9 + kh * 3 + kw) * cout + o;
+                                let wi = ((kh * 3 + kw) * cin + c) * cout + o;
                                 acc += x[xi] * w[wi];
                             }
                         }
@@ -365,11 +352,7 @@ mod tests {
         let value = vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>();
 
         let device = Device::flex();
-        let out = net.forward(
-            &params.to_tensors(&device, false),
-            batch(x, 363, &device),
-            net.im2col(&device).as_ref(),
-        );
+        let out = net.forward(&params.to_tensors(&device, false), &x, &device);
         let got = to_vec(out.value.unwrap())[0];
         assert!((got - value).abs() < 1e-4, "{got} vs {value}");
         assert_eq!(out.actions.dims(), [1, 3]);

@@ -2,7 +2,7 @@
 //! plain (non-autodiff) device, at batch 1.
 
 use crate::dqn::Epsilon;
-use crate::nets::{Im2col, NetSpec, batch};
+use crate::nets::NetSpec;
 use crate::params::{Params, to_vec};
 use burn::tensor::{Device, Tensor};
 use lifelong_env::rng::Xoshiro256PlusPlus;
@@ -34,7 +34,6 @@ pub enum Selection {
 pub struct Policy {
     net: NetSpec,
     tensors: Vec<Tensor<2>>,
-    im2col: Option<Im2col>,
     device: Device,
     selection: Selection,
     logits: Vec<f32>,
@@ -46,7 +45,6 @@ impl Policy {
         let device = Device::flex();
         Policy {
             tensors: params.to_tensors(&device, false),
-            im2col: net.im2col(&device),
             net,
             device,
             selection,
@@ -56,11 +54,7 @@ impl Policy {
 
     /// The network's outputs (logits or Q-values) for one observation.
     pub fn outputs(&mut self, obs: &[f32]) -> &[f32] {
-        let out = self.net.forward(
-            &self.tensors,
-            batch(obs.to_vec(), obs.len(), &self.device),
-            self.im2col.as_ref(),
-        );
+        let out = self.net.forward(&self.tensors, obs, &self.device);
         self.logits = to_vec(out.actions);
         &self.logits
     }

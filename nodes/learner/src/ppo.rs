@@ -3,7 +3,7 @@
 //! surrogate, an unclipped MSE value loss, the entropy bonus, and Adam after a global-norm clip.
 
 use crate::adam::{Adam, clip_global_norm};
-use crate::nets::{Im2col, NetSpec, batch};
+use crate::nets::NetSpec;
 use crate::params::{Params, flat_grads, to_vec};
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
@@ -159,8 +159,6 @@ pub struct Ppo {
     pub updates: u64,
     train: Device,
     infer: Device,
-    im2col_train: Option<Im2col>,
-    im2col_infer: Option<Im2col>,
 }
 
 impl Ppo {
@@ -191,8 +189,6 @@ impl Ppo {
         let infer = Device::flex();
         let train = infer.clone().autodiff();
         Ppo {
-            im2col_train: net.im2col(&train),
-            im2col_infer: net.im2col(&infer),
             config,
             net,
             params,
@@ -207,13 +203,8 @@ impl Ppo {
     /// Values and action log-probabilities of every observation under the current parameters,
     /// without gradients (what SB3 records while collecting).
     pub fn evaluate(&self, obs: &[f32], actions: &[u32]) -> (Vec<f32>, Vec<f32>) {
-        let obs_len = self.net.obs_len();
         let p = self.params.to_tensors(&self.infer, false);
-        let out = self.net.forward(
-            &p,
-            batch(obs.to_vec(), obs_len, &self.infer),
-            self.im2col_infer.as_ref(),
-        );
+        let out = self.net.forward(&p, obs, &self.infer);
         let values = to_vec(out.value.expect("actor-critic"));
         let logits = to_vec(out.actions);
         let a = self.net.n_actions;
@@ -266,9 +257,7 @@ impl Ppo {
                 let acts: Vec<i64> = chunk.iter().map(|&i| r.actions[i] as i64).collect();
                 let d = &self.train;
                 let p = self.params.to_tensors(d, true);
-                let out = self
-                    .net
-                    .forward(&p, batch(x, obs_len, d), self.im2col_train.as_ref());
+                let out = self.net.forward(&p, &x, d);
                 let l = loss(
                     out.actions,
                     out.value.expect("actor-critic"),
