@@ -92,6 +92,9 @@ pub struct ExperimentConfig {
     pub soft_horizon: u64,
     /// Steps per row of metrics.csv (the paper averages rewards every 1000 steps).
     pub metrics_interval: u64,
+    /// Environment steps between learner checkpoints (`lifelong run --resume` continues from the
+    /// last one). Default: 100,000.
+    pub checkpoint_interval: u64,
     /// Where run directories go.
     pub output_dir: PathBuf,
     /// How nodes talk.
@@ -147,6 +150,7 @@ impl ExperimentConfig {
             "total_steps": self.total_steps,
             "soft_horizon": self.soft_horizon,
             "metrics_interval": self.metrics_interval,
+            "checkpoint_interval": self.checkpoint_interval,
             "output_dir": self.output_dir.display().to_string(),
             "transport": { "mode": self.transport.name() },
             "ros": ros,
@@ -305,6 +309,8 @@ fn read_experiment(
     m.u64_into(ctx, "soft_horizon", &mut soft_horizon, 1);
     let mut metrics_interval = 1000;
     m.u64_into(ctx, "metrics_interval", &mut metrics_interval, 1);
+    let mut checkpoint_interval = 100_000;
+    m.u64_into(ctx, "checkpoint_interval", &mut checkpoint_interval, 1);
     let output_dir = m
         .take("output_dir")
         .and_then(|n| n.str(ctx))
@@ -346,6 +352,7 @@ fn read_experiment(
         total_steps,
         soft_horizon,
         metrics_interval,
+        checkpoint_interval,
         output_dir,
         transport,
         ros,

@@ -126,6 +126,32 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         };
     log_events(&mut events, &mut shifts)?;
 
+    // The action log (one byte per step) is what a resumed run replays its first steps from.
+    let log_path = spec.run_dir.join("actions.u8");
+    let replay: Vec<u8> = match spec.resume_step {
+        Some(t) => {
+            let mut log = std::fs::read(&log_path).map_err(|source| NodeError::Io {
+                path: log_path.clone(),
+                source,
+            })?;
+            if (log.len() as u64) < t {
+                return Err(NodeError::Unsupported(format!(
+                    "{} holds {} actions: resuming at step {t} needs that many",
+                    log_path.display(),
+                    log.len()
+                )));
+            }
+            log.truncate(t as usize);
+            log
+        }
+        None => Vec::new(),
+    };
+    let log_io = |source| NodeError::Io {
+        path: log_path.clone(),
+        source,
+    };
+    let mut action_log = std::io::BufWriter::new(std::fs::File::create(&log_path).map_err(log_io)?);
+
     let mut obs = vec![0.0f32; world.env().obs_len()];
     world.observe(&mut obs);
     let (mut reward, mut horizon_end) = (0.0f32, false);
@@ -141,21 +167,29 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
                 })?;
             }
         }
+        let replay_action = replay.get(t as usize).map(|&a| a as u32);
         ports.steps.send(&StepMsg {
             step: t,
             obs: obs.clone(),
             reward,
             horizon_end,
             last: false,
+            replay_action,
         })?;
         let action = wait(ports.actions.as_mut(), ctx, "actions")?;
-        if action.step != t {
+        if action.step != t || replay_action.is_some_and(|a| a != action.action) {
             return Err(lifelong_bus::link::LinkError::Transport {
                 link: "actions".into(),
-                reason: format!("action for step {} arrived at step {t}", action.step),
+                reason: format!(
+                    "action {} for step {} arrived at step {t} (replaying {replay_action:?})",
+                    action.action, action.step
+                ),
             }
             .into());
         }
+        // Actions are indices below 256 (3 for JellyBean, 2 for CartPole; the world checks).
+        std::io::Write::write_all(&mut action_log, &[action.action.min(255) as u8])
+            .map_err(log_io)?;
         let tr = world.step(action.action as usize, &mut obs, &mut events)?;
         reward = tr.outcome.reward as f32;
         horizon_end = tr.horizon_end;
@@ -168,6 +202,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         }
         let done = t + 1;
         ctx.live.step.store(done, Ordering::Relaxed);
+        if spec.is_checkpoint_boundary(done) {
+            std::io::Write::flush(&mut action_log).map_err(log_io)?;
+        }
         if done % config.metrics_interval == 0 || done == spec.total_steps {
             let n = (done - 1) % config.metrics_interval + 1;
             let (sum, b, o) = window;
@@ -208,12 +245,14 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             window = (0.0, 0, 0);
         }
     }
+    std::io::Write::flush(&mut action_log).map_err(log_io)?;
     ports.steps.send(&StepMsg {
         step: spec.total_steps,
         obs,
         reward,
         horizon_end,
         last: true,
+        replay_action: None,
     })?;
     ports.control_out.send(&ControlMsg::Finished)?;
     metrics.flush()?;
@@ -241,6 +280,7 @@ pub struct ActorPorts {
 }
 
 enum Acting {
+    Replay,
     Random(RandomPolicy),
     Net(Box<Policy>),
 }
@@ -255,6 +295,7 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
         WorldConfig::CartPole(_) => 2,
     };
     let adopt = |p: PolicyMsg| match p.kind {
+        PolicyKind::Replay => Acting::Replay,
         PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),
         PolicyKind::Net {
             net,
@@ -269,9 +310,14 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
             selection,
         ))),
     };
-    // The actor's own draws (sampling, epsilon coins): one stream for the whole run.
-    let mut rng =
-        Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC7));
+    // The actor's own draws (sampling, epsilon coins): a stream per rollout, seeded by the run's
+    // seed and the rollout's first step, so a resumed run draws what the original drew.
+    let rollout_rng = |first_step: u64| {
+        Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(
+            ctx.spec.seed ^ 0xAC7 ^ first_step.rotate_left(24),
+        ))
+    };
+    let mut rng = rollout_rng(0);
     let first = wait(ports.policy.as_mut(), ctx, "policy")?;
     let mut version = first.version;
     let mut policy = adopt(first);
@@ -306,10 +352,19 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
             version = next.version;
             policy = adopt(next);
             rollout = Some(RolloutMsg::starting_at(&step, n_steps, version));
+            rng = rollout_rng(step.step);
         }
-        let action = match &mut policy {
-            Acting::Random(p) => p.act() as u32,
-            Acting::Net(p) => p.act(&step.obs, step.step, &mut rng),
+        let action = match (&mut policy, step.replay_action) {
+            (Acting::Replay, Some(a)) => a,
+            (Acting::Replay, None) => {
+                return Err(lifelong_bus::link::LinkError::Transport {
+                    link: "steps".into(),
+                    reason: format!("step {} has no logged action to replay", step.step),
+                }
+                .into());
+            }
+            (Acting::Random(p), _) => p.act() as u32,
+            (Acting::Net(p), _) => p.act(&step.obs, step.step, &mut rng),
         };
         rollout.as_mut().expect("open rollout").actions.push(action);
         ports.actions.send(&ActionMsg {
@@ -395,10 +450,32 @@ fn next_rollout(
     Ok(r)
 }
 
-/// Environment steps between learner checkpoints (one is also written at the end).
-pub const CHECKPOINT_INTERVAL: u64 = 100_000;
+/// The checkpoint of the learner at `step`: `<run>/checkpoints/learner-<step>.ckpt`.
+pub fn checkpoint_path(run_dir: &std::path::Path, step: u64) -> std::path::PathBuf {
+    run_dir
+        .join("checkpoints")
+        .join(format!("learner-{step}.ckpt"))
+}
 
-/// Writes `<run>/checkpoints/learner.ckpt` atomically (a reader never sees half a file).
+/// The steps of the learner checkpoints in a run directory, oldest first.
+pub fn checkpoint_steps(run_dir: &std::path::Path) -> Vec<u64> {
+    let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join("checkpoints"))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            name.strip_prefix("learner-")?
+                .strip_suffix(".ckpt")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    steps
+}
+
+/// Writes the checkpoint at `step` atomically (a reader never sees half a file) and keeps the
+/// one before it, in case the action log of the newest is not complete.
 fn save_checkpoint(ctx: &NodeContext, bytes: &[u8], step: u64) -> Result<(), NodeError> {
     let dir = ctx.spec.run_dir.join("checkpoints");
     let io = |path: &std::path::Path| {
@@ -408,14 +485,76 @@ fn save_checkpoint(ctx: &NodeContext, bytes: &[u8], step: u64) -> Result<(), Nod
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let tmp = dir.join("learner.ckpt.tmp");
     std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    let path = dir.join("learner.ckpt");
+    let path = checkpoint_path(&ctx.spec.run_dir, step);
     std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    let steps = checkpoint_steps(&ctx.spec.run_dir);
+    for old in &steps[..steps.len().saturating_sub(2)] {
+        let _ = std::fs::remove_file(checkpoint_path(&ctx.spec.run_dir, *old));
+    }
     tracing::debug!(step, "checkpoint written: {}", path.display());
     Ok(())
 }
 
+/// The checkpoint a resumed run starts from.
+fn resume_checkpoint(ctx: &NodeContext) -> Result<Option<(u64, Vec<u8>)>, NodeError> {
+    let Some(step) = ctx.spec.resume_step else {
+        return Ok(None);
+    };
+    let path = checkpoint_path(&ctx.spec.run_dir, step);
+    let bytes = std::fs::read(&path).map_err(|source| NodeError::Io { path, source })?;
+    Ok(Some((step, bytes)))
+}
+
+fn checkpoint_error(ctx: &NodeContext, step: u64, e: checkpoint::CheckpointError) -> NodeError {
+    NodeError::Unsupported(format!(
+        "{}: {e}",
+        checkpoint_path(&ctx.spec.run_dir, step).display()
+    ))
+}
+
+/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (`keep`) and then
+/// new rows, so the file has every row once.
+fn train_csv(
+    ctx: &NodeContext,
+    header: &str,
+    keep: impl Fn(&[&str], u64) -> bool,
+) -> Result<Csv, NodeError> {
+    let old = match ctx.spec.resume_step {
+        Some(_) => std::fs::read_to_string(ctx.spec.run_dir.join("train.csv")).unwrap_or_default(),
+        None => String::new(),
+    };
+    let mut csv = ctx.csv("train.csv", header)?;
+    if let Some(t) = ctx.spec.resume_step {
+        for line in old.lines().skip(1) {
+            let fields: Vec<&str> = line.split(',').collect();
+            if keep(&fields, t) {
+                csv.row(line)?;
+            }
+        }
+    }
+    Ok(csv)
+}
+
+/// A column of a CSV row as a step number.
+fn step_field(fields: &[&str], i: usize) -> u64 {
+    fields
+        .get(i)
+        .and_then(|f| f.parse().ok())
+        .unwrap_or(u64::MAX)
+}
+
 fn learner_seed(ctx: &NodeContext) -> u64 {
     lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
+}
+
+/// Whether a rollout ending at `end_step` is one the resumed run replays.
+fn replayed(ctx: &NodeContext, end_step: u64) -> bool {
+    ctx.spec.resume_step.is_some_and(|t| end_step <= t)
+}
+
+/// The first policy message: a replay while a resumed run replays.
+fn replaying_from_start(ctx: &NodeContext) -> bool {
+    ctx.spec.resume_step.is_some_and(|t| t > 0)
 }
 
 fn learn_random(
@@ -424,45 +563,61 @@ fn learn_random(
     progress: &MaybePublisher<msgs::Progress>,
 ) -> Result<u64, NodeError> {
     let seed = learner_seed(ctx);
-    let mut version = 0;
-    ports.policy.send(&PolicyMsg {
+    let policy = |version: u64, replay: bool| PolicyMsg {
         version,
-        kind: PolicyKind::Random { seed },
-    })?;
-    let mut train = ctx.csv(
-        "train.csv",
+        kind: if replay {
+            PolicyKind::Replay
+        } else {
+            PolicyKind::Random {
+                seed: lifelong_env::rng::mix64(seed ^ version),
+            }
+        },
+    };
+    let mut version = 0;
+    ports
+        .policy
+        .send(&policy(version, replaying_from_start(ctx)))?;
+    let mut train = train_csv(
+        ctx,
         "policy_version,first_step,steps,reward_mean,horizon_ends",
+        |f, t| step_field(f, 1) < t,
     )?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
-        let mean = mean_reward(&r);
-        let ends = r.dones.iter().filter(|&&d| d == 1).count();
-        train.row(&format!(
-            "{},{},{},{mean},{ends}",
-            r.policy_version,
-            r.first_step,
-            r.len()
-        ))?;
-        publish_progress(
-            ctx,
-            progress,
-            r.end_step(),
-            &[
-                ("rollout/reward_mean", mean),
-                ("train/policy_version", version as f64),
-            ],
-        );
+        let replay = replayed(ctx, r.end_step());
+        if !replay {
+            let mean = mean_reward(&r);
+            let ends = r.dones.iter().filter(|&&d| d == 1).count();
+            train.row(&format!(
+                "{},{},{},{mean},{ends}",
+                r.policy_version,
+                r.first_step,
+                r.len()
+            ))?;
+            publish_progress(
+                ctx,
+                progress,
+                r.end_step(),
+                &[
+                    ("rollout/reward_mean", mean),
+                    ("train/policy_version", version as f64),
+                ],
+            );
+        }
         if r.last {
             train.flush()?;
+            save_checkpoint(ctx, b"random", r.end_step())?;
             return Ok(version);
         }
+        if !replay && ctx.spec.is_checkpoint_boundary(r.end_step()) {
+            // The random policy has no state: the checkpoint only marks where a resume may start.
+            train.flush()?;
+            save_checkpoint(ctx, b"random", r.end_step())?;
+        }
         version += 1;
-        ports.policy.send(&PolicyMsg {
-            version,
-            kind: PolicyKind::Random {
-                seed: lifelong_env::rng::mix64(seed ^ version),
-            },
-        })?;
+        ports
+            .policy
+            .send(&policy(version, replayed(ctx, r.end_step() + 1)))?;
     }
 }
 
@@ -474,29 +629,49 @@ fn learn_ppo(
 ) -> Result<u64, NodeError> {
     let net = agents::net_for(&ctx.spec.config);
     let mut ppo = Ppo::new(config, net, learner_seed(ctx));
-    let policy = |version: u64, ppo: &Ppo| PolicyMsg {
+    if let Some((step, bytes)) = resume_checkpoint(ctx)? {
+        checkpoint::load_ppo(&mut ppo, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
+        tracing::info!(step, "resuming PPO after {} updates", ppo.updates);
+    }
+    let policy = |version: u64, ppo: &Ppo, replay: bool| PolicyMsg {
         version,
-        kind: PolicyKind::Net {
-            net,
-            selection: Selection::Sample,
-            params: ppo.params.values.clone(),
+        kind: if replay {
+            PolicyKind::Replay
+        } else {
+            PolicyKind::Net {
+                net,
+                selection: Selection::Sample,
+                params: ppo.params.values.clone(),
+            }
         },
     };
     let mut version = 0;
-    ports.policy.send(&policy(version, &ppo))?;
-    let mut train = ctx.csv(
-        "train.csv",
+    ports
+        .policy
+        .send(&policy(version, &ppo, replaying_from_start(ctx)))?;
+    let mut train = train_csv(
+        ctx,
         "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps",
+        |f, t| step_field(f, 1) < t,
     )?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
-        let mean = mean_reward(&r);
         // The last rollout of a run is not learned from: no policy would act on the result.
         if r.last {
             train.flush()?;
             save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
             return Ok(version);
         }
+        if replayed(ctx, r.end_step()) {
+            // What this rollout taught is in the checkpoint; after its last replayed rollout
+            // the actor gets the checkpoint's network.
+            version += 1;
+            ports
+                .policy
+                .send(&policy(version, &ppo, replayed(ctx, r.end_step() + 1)))?;
+            continue;
+        }
+        let mean = mean_reward(&r);
         let started = std::time::Instant::now();
         let s = ppo.learn(&Rollout {
             obs: &r.obs,
@@ -532,11 +707,12 @@ fn learn_ppo(
                 ("time/update_seconds", seconds),
             ],
         );
-        if r.end_step() / CHECKPOINT_INTERVAL > r.first_step / CHECKPOINT_INTERVAL {
+        if ctx.spec.is_checkpoint_boundary(r.end_step()) {
+            train.flush()?;
             save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
         }
         version += 1;
-        ports.policy.send(&policy(version, &ppo))?;
+        ports.policy.send(&policy(version, &ppo, false))?;
     }
 }
 
@@ -554,19 +730,30 @@ fn learn_dqn(
         WorldConfig::CartPole(_) => ObsStorage::F32,
     };
     let mut dqn = Dqn::new(config, net, storage, learner_seed(ctx));
-    let policy = |version: u64, dqn: &Dqn| PolicyMsg {
+    if let Some((step, bytes)) = resume_checkpoint(ctx)? {
+        checkpoint::load_dqn(&mut dqn, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
+        tracing::info!(step, "resuming DQN after {} gradient steps", dqn.updates);
+    }
+    let policy = |version: u64, dqn: &Dqn, replay: bool| PolicyMsg {
         version,
-        kind: PolicyKind::Net {
-            net,
-            selection,
-            params: dqn.params.values.clone(),
+        kind: if replay {
+            PolicyKind::Replay
+        } else {
+            PolicyKind::Net {
+                net,
+                selection,
+                params: dqn.params.values.clone(),
+            }
         },
     };
     let mut version = 0;
-    ports.policy.send(&policy(version, &dqn))?;
-    let mut train = ctx.csv(
-        "train.csv",
+    ports
+        .policy
+        .send(&policy(version, &dqn, replaying_from_start(ctx)))?;
+    let mut train = train_csv(
+        ctx,
         "step,gradient_steps,loss,q_mean,grad_norm,epsilon,replay_size",
+        |f, t| step_field(f, 0) <= t,
     )?;
     let interval = spec.config.metrics_interval.max(1);
     let obs_len = net.obs_len();
@@ -577,18 +764,21 @@ fn learn_dqn(
     };
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
-        if dqn.replay.transitions_seen() == 0 && dqn.steps == 0 {
+        if !dqn.replay.started() {
             dqn.start(&r.obs[..obs_len]);
         }
-        let mut trained = false;
+        let replay = replayed(ctx, r.end_step());
         for i in 0..r.len() {
             let next = &r.obs[(i + 1) * obs_len..(i + 2) * obs_len];
+            if replay {
+                // Rebuilds the replay buffer, which the checkpoint does not hold; the steps,
+                // weights and optimiser come from the checkpoint.
+                dqn.replay
+                    .push(r.actions[i], r.rewards[i], r.dones[i] == 1, next);
+                continue;
+            }
             if let Some(s) = dqn.observe(r.actions[i], r.rewards[i], r.dones[i] == 1, next) {
                 (loss, q, norm, n) = (loss + s.loss, q + s.q_mean, norm + s.grad_norm, n + 1);
-                trained = true;
-            }
-            if dqn.steps % CHECKPOINT_INTERVAL == 0 {
-                save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
             }
             if dqn.steps % interval == 0 {
                 let k = n.max(1) as f64;
@@ -620,11 +810,18 @@ fn learn_dqn(
             save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
             return Ok(version);
         }
+        if !replay && spec.is_checkpoint_boundary(r.end_step()) {
+            // Exact when the interval is a multiple of metrics_interval (the default is): no
+            // train.csv window is open at a checkpoint.
+            train.flush()?;
+            save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
+        }
         version += 1;
         // Before learning starts the weights do not change; the actor still gets each version
         // so it never wonders whether it is behind.
-        let _ = trained;
-        ports.policy.send(&policy(version, &dqn))?;
+        ports
+            .policy
+            .send(&policy(version, &dqn, replayed(ctx, r.end_step() + 1)))?;
     }
 }
 

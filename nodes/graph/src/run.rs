@@ -45,6 +45,9 @@ pub struct RunSpec {
     pub run_dir: PathBuf,
     /// How long a node waits for a message before declaring its peer stuck.
     pub patience: Duration,
+    /// Continue a run from its learner checkpoint at this step (`lifelong run --resume`): the
+    /// steps before it are replayed from the action log, the learner loads its state.
+    pub resume_step: Option<u64>,
 }
 
 impl RunSpec {
@@ -61,6 +64,15 @@ impl RunSpec {
             clean
         };
         format!("/{}/seed{seed}", clean.trim_end_matches('_'))
+    }
+
+    /// Whether a rollout ending at `end_step` is followed by a learner checkpoint: the first
+    /// rollout end at or after each multiple of the checkpoint interval. The env flushes its
+    /// action log there too, so a checkpoint never refers to actions not yet on disk.
+    pub fn is_checkpoint_boundary(&self, end_step: u64) -> bool {
+        let n = self.rollout_steps() as u64;
+        let every = self.config.checkpoint_interval.max(1);
+        end_step % n == 0 && end_step >= n && end_step / every > (end_step - n) / every
     }
 
     /// Steps per rollout: PPO's n_steps, DQN's train_freq (the actor hands its transitions
@@ -253,6 +265,7 @@ pub fn write_resolved(spec: &RunSpec, launch: &Launch) -> Result<(), NodeError> 
         "ros_domain_id": launch.ros_domain_id,
         "shm_prefix": launch.shm_prefix,
         "links": launch.links,
+        "resume_step": spec.resume_step,
     });
     let path = spec.run_dir.join("config.resolved.json");
     let text = serde_json::to_string_pretty(&json).expect("JSON values serialise");
@@ -295,6 +308,7 @@ pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
             .ok_or_else(|| format!("{file}: run.namespace is not a string"))?
             .to_string(),
         patience: Duration::from_secs(u64_field("patience_s")?),
+        resume_step: run.get("resume_step").and_then(|v| v.as_u64()),
         run_dir: run_dir.to_path_buf(),
         config,
     };

@@ -17,6 +17,9 @@ pub struct StepMsg {
     pub horizon_end: bool,
     /// The run is over: `obs` is the last observation and no action is wanted.
     pub last: bool,
+    /// A resumed run replays its first steps: the action this step took before (the actor
+    /// answers with it instead of asking its policy).
+    pub replay_action: Option<u32>,
 }
 
 /// Actor to environment: the action for a step.
@@ -88,6 +91,9 @@ pub enum PolicyKind {
         /// Seed of the actor's sampling.
         seed: u64,
     },
+    /// Replay of a resumed run's first steps: act as the action log says (until the learner
+    /// sends the checkpoint's network).
+    Replay,
     /// A network, its parameters and the rule that turns its outputs into actions (PPO, DQN).
     Net {
         /// The network (the parameter layout follows from it).
@@ -131,13 +137,14 @@ use lifelong_bus::wire::{Decoder, Encoder, Wire, WireError, seq_len};
 
 impl Wire for StepMsg {
     fn encoded_len(&self) -> usize {
-        8 + 4 + 1 + 1 + seq_len(self.obs.len(), 4)
+        8 + 4 + 1 + 1 + 4 + seq_len(self.obs.len(), 4)
     }
     fn encode(&self, out: &mut Encoder<'_>) {
         out.u64(self.step);
         out.f32(self.reward);
         out.bool(self.horizon_end);
         out.bool(self.last);
+        out.u32(self.replay_action.unwrap_or(u32::MAX));
         out.f32s(&self.obs);
     }
     fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
@@ -146,6 +153,7 @@ impl Wire for StepMsg {
             reward: d.f32()?,
             horizon_end: d.bool()?,
             last: d.bool()?,
+            replay_action: Some(d.u32()?).filter(|&a| a != u32::MAX),
             obs: d.f32s()?,
         })
     }
@@ -216,6 +224,7 @@ impl Wire for PolicyMsg {
         8 + 4
             + match &self.kind {
                 PolicyKind::Random { .. } => 8,
+                PolicyKind::Replay => 0,
                 PolicyKind::Net {
                     selection, params, ..
                 } => NET_LEN + selection_len(selection) + seq_len(params.len(), 4),
@@ -228,6 +237,7 @@ impl Wire for PolicyMsg {
                 out.u32(0);
                 out.u64(*seed);
             }
+            PolicyKind::Replay => out.u32(2),
             PolicyKind::Net {
                 net,
                 selection,
@@ -261,6 +271,7 @@ impl Wire for PolicyMsg {
                     params,
                 }
             }
+            2 => PolicyKind::Replay,
             k => return Err(WireError(format!("policy kind {k}"))),
         };
         Ok(PolicyMsg { version, kind })
@@ -500,6 +511,19 @@ mod tests {
             reward: -1.0,
             horizon_end: true,
             last: false,
+            replay_action: None,
+        });
+        round_trip(StepMsg {
+            step: 8,
+            obs: vec![1.0],
+            reward: 0.0,
+            horizon_end: false,
+            last: false,
+            replay_action: Some(2),
+        });
+        round_trip(PolicyMsg {
+            version: 3,
+            kind: PolicyKind::Replay,
         });
         round_trip(ActionMsg { step: 9, action: 2 });
         round_trip(RolloutMsg {

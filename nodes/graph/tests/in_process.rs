@@ -23,6 +23,7 @@ fn spec(yaml: &str, steps: u64, dir: &Path) -> RunSpec {
         total_steps: steps,
         run_dir: dir.to_path_buf(),
         patience: Duration::from_secs(30),
+        resume_step: None,
         config,
     }
 }

@@ -26,6 +26,7 @@ fn run(name: &str, yaml: &str, algo: Option<&str>, steps: u64, seed: u64) -> Pat
         total_steps: steps,
         run_dir: dir.clone(),
         patience: Duration::from_secs(60),
+        resume_step: None,
         config,
     };
     let report = run_in_process(spec, None, Arc::new(Live::default()), None);

@@ -94,6 +94,11 @@ impl Replay {
         self.len() == 0
     }
 
+    /// Whether [`Replay::start`] was called.
+    pub fn started(&self) -> bool {
+        self.written > 0
+    }
+
     /// Total transitions ever completed.
     pub fn transitions_seen(&self) -> u64 {
         self.written.saturating_sub(1)

@@ -280,7 +280,8 @@ fn demo(out: &Path) -> Result<ExitCode> {
         "\n== 2. The node graph: five processes, ROS 2 on loopback, a random policy under reward inversions"
     );
     let run_dir = run::run(&run::RunArgs {
-        config: "jbw_reward_inversion_abrupt_1e5".into(),
+        config: Some("jbw_reward_inversion_abrupt_1e5".into()),
+        resume: None,
         in_process: false,
         algo: Some("random".into()),
         steps: Some(400_000),

@@ -15,7 +15,12 @@ use std::time::{Duration, Instant};
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// Experiment config file, or the name of an experiment preset.
-    pub config: String,
+    #[arg(required_unless_present = "resume")]
+    pub config: Option<String>,
+    /// Continue the run in this directory from its last checkpoint (its config, seed and steps
+    /// come from its config.resolved.json).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "steps", "seed", "out", "ns", "force"])]
+    pub resume: Option<PathBuf>,
     /// Run the five nodes as threads of this process (default: as processes, per the config's
     /// transport.mode).
     #[arg(long)]
@@ -51,10 +56,17 @@ pub struct RunArgs {
 
 /// Runs and returns the run directory.
 pub fn run(args: &RunArgs) -> Result<PathBuf> {
+    if let Some(dir) = &args.resume {
+        return resume(args, dir);
+    }
     let overrides = Overrides {
         algorithm_preset: args.algo.clone(),
     };
-    let config = crate::load_experiment(&args.config, &overrides)?;
+    let name = args
+        .config
+        .as_deref()
+        .expect("clap requires CONFIG without --resume");
+    let config = crate::load_experiment(name, &overrides)?;
     if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
         bail!("{reason}");
     }
@@ -113,7 +125,83 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         namespace: namespace.clone(),
         run_dir: run_dir.clone(),
         patience: Duration::from_secs(args.patience),
+        resume_step: None,
     };
+    execute(spec, in_process, dds_links, domain)
+}
+
+/// `lifelong run --resume RUN_DIR`: the newest checkpoint whose steps the action log covers.
+fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
+    let (mut spec, launch) = lifelong_graph::read_resolved(dir).map_err(anyhow::Error::msg)?;
+    let log = dir.join("actions.u8");
+    let logged = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
+    let steps = lifelong_graph::nodes::checkpoint_steps(dir);
+    if steps.last() == Some(&spec.total_steps) {
+        bail!(
+            "{} is complete ({} steps): nothing to resume",
+            dir.display(),
+            spec.total_steps
+        );
+    }
+    let Some(&step) = steps
+        .iter()
+        .rev()
+        .find(|&&t| t <= logged && t < spec.total_steps)
+    else {
+        bail!(
+            "{} has no checkpoint to resume from (checkpoints at {steps:?}, {logged} actions logged in {})",
+            dir.display(),
+            log.display()
+        );
+    };
+    // Injected shifts are not replayed yet: a resumed run would miss them.
+    let commands = std::fs::read_to_string(dir.join("commands.csv")).unwrap_or_default();
+    if commands
+        .lines()
+        .skip(1)
+        .any(|l| l.split(',').nth(4) == Some("1"))
+    {
+        bail!(
+            "{} had shifts injected while it ran: resuming such a run is not supported yet",
+            dir.display()
+        );
+    }
+    spec.resume_step = Some(step);
+    spec.patience = Duration::from_secs(args.patience);
+    let in_process = args.in_process || launch.mode == "in_process";
+    let dds_links = !in_process && launch.links == "dds";
+    let domain = if args.no_ros {
+        if dds_links {
+            bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
+        }
+        None
+    } else {
+        match launch.ros_domain_id {
+            Some(d) => Some(d),
+            None => Some(lifelong_bus::domain_id(
+                args.domain.or(spec.config.ros.domain_id),
+            )?),
+        }
+    };
+    println!(
+        "resuming {} at step {step} of {} (replaying the logged actions up to it)",
+        dir.display(),
+        spec.total_steps
+    );
+    execute(spec, in_process, dds_links, domain)
+}
+
+/// Launches a prepared run, waits for it and writes `run.json`.
+fn execute(
+    spec: RunSpec,
+    in_process: bool,
+    dds_links: bool,
+    domain: Option<u16>,
+) -> Result<PathBuf> {
+    let config = spec.config.clone();
+    let (seed, total_steps) = (spec.seed, spec.total_steps);
+    let namespace = spec.namespace.clone();
+    let run_dir = spec.run_dir.clone();
     let shm_prefix = (!in_process && !dds_links).then(|| {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)

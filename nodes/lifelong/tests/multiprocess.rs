@@ -282,3 +282,94 @@ fn ppo_and_dqn_multi_process_equal_in_process() {
     assert!(rows[3].starts_with("3000,625,"), "{rows:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
+    // PPO under a reward inversion, a checkpoint every 4096 steps. The learner is killed
+    // (SIGKILL) once its checkpoint at 8192 exists; `--resume` replays the logged actions up to
+    // the newest checkpoint the action log covers and goes on. Every file must equal the
+    // uninterrupted run's: no row twice, none missing, the same learning.
+    let _one = serial();
+    let dir = temp_dir("resume");
+    let config = dir.join("resume.yaml");
+    std::fs::write(
+        &config,
+        "name: resume\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 6000}\nalgorithm: ppo\ncheckpoint_interval: 4096\n",
+    )
+    .unwrap();
+    let common = ["--steps", "16384", "--no-ros"];
+    let whole = dir.join("whole");
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(common)
+        .args(["--in-process", "--out"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let out = dir.join("killed");
+    let launcher = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(common)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run = out.join("resume-ppo-seed1");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !run.join("checkpoints/learner-8192.ckpt").exists() {
+        assert!(Instant::now() < deadline, "no checkpoint at 8192");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let learner =
+        pid_of(&format!("node learner --run-dir {}", run.display())).expect("the learner process");
+    // SAFETY: kill(2) on the learner we just found.
+    assert_eq!(unsafe { libc::kill(learner, libc::SIGKILL) }, 0);
+    let o = launcher.wait_with_output().unwrap();
+    assert!(!o.status.success(), "the killed run must fail");
+
+    let o = lifelong()
+        .arg("run")
+        .arg("--resume")
+        .arg(&run)
+        .arg("--no-ros")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("at step 8192 of 16384"), "{stdout}");
+    assert_same_files(
+        &[run.clone(), whole.join("resume-ppo-seed1")],
+        &[
+            "metrics.csv",
+            "shifts.csv",
+            "train.csv",
+            "detector_signals.csv",
+            "changepoints.csv",
+        ],
+    );
+    // A finished run has nothing left to resume.
+    let o = lifelong()
+        .arg("run")
+        .arg("--resume")
+        .arg(&run)
+        .arg("--no-ros")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("is complete (16384 steps): nothing to resume"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
