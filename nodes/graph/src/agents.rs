@@ -42,9 +42,6 @@ pub fn unsupported(config: &ExperimentConfig) -> Option<String> {
             "algorithm {label}: PPO-LSTM is not implemented yet; PPO without the LSTM runs (--algo ppo)"
         )),
         AlgorithmConfig::Ppo(_) => None,
-        AlgorithmConfig::Dqn(d) if d.prioritized_replay.is_some() => Some(format!(
-            "algorithm {label}: prioritised replay is not implemented yet; DQN with uniform replay runs (--algo dqn)"
-        )),
         AlgorithmConfig::Dqn(_) => None,
     }
 }

@@ -772,9 +772,9 @@ fn learn_dqn(
             let next = &r.obs[(i + 1) * obs_len..(i + 2) * obs_len];
             if replay {
                 // Rebuilds the replay buffer, which the checkpoint does not hold; the steps,
-                // weights and optimiser come from the checkpoint.
-                dqn.replay
-                    .push(r.actions[i], r.rewards[i], r.dones[i] == 1, next);
+                // weights and optimiser come from the checkpoint. (Under prioritised replay
+                // the priorities restart at the maximum: not exact.)
+                dqn.push(r.actions[i], r.rewards[i], r.dones[i] == 1, next);
                 continue;
             }
             if let Some(s) = dqn.observe(r.actions[i], r.rewards[i], r.dones[i] == 1, next) {

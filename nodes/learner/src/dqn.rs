@@ -4,7 +4,7 @@
 use crate::adam::{Adam, clip_global_norm};
 use crate::nets::NetSpec;
 use crate::params::{Params, flat_grads, to_vec};
-use crate::replay::{ObsStorage, Replay};
+use crate::replay::{ObsStorage, Prioritized, Replay};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::DqnConfig;
 use lifelong_env::rng::Xoshiro256PlusPlus;
@@ -62,9 +62,14 @@ impl Epsilon {
 /// Huber loss with threshold 1, averaged (`F.smooth_l1_loss`): written as
 /// `0.5 q^2 + (|d| - q)` with `q = min(|d|, 1)`, which is differentiable everywhere burn needs.
 pub fn huber(prediction: Tensor<1>, target: Tensor<1>) -> Tensor<1> {
+    huber_terms(prediction, target).mean()
+}
+
+/// The per-sample Huber terms.
+pub fn huber_terms(prediction: Tensor<1>, target: Tensor<1>) -> Tensor<1> {
     let abs = (prediction - target).abs();
     let q = abs.clone().clamp(0.0, 1.0);
-    (q.clone().square().mul_scalar(0.5) + abs - q).mean()
+    q.clone().square().mul_scalar(0.5) + abs - q
 }
 
 /// What one gradient step did.
@@ -95,6 +100,8 @@ pub struct Dqn {
     pub rng: Xoshiro256PlusPlus,
     /// The replay buffer.
     pub replay: Replay,
+    /// Priorities, with prioritised replay.
+    pub prioritized: Option<Prioritized>,
     /// Environment steps seen (SB3's `num_timesteps`).
     pub steps: u64,
     /// Gradient steps taken.
@@ -114,6 +121,10 @@ impl Dqn {
             adam: Adam::new(params.len(), config.learning_rate, config.adam_eps),
             target: params.clone(),
             replay: Replay::new(config.buffer_size as usize, net.obs_len(), storage),
+            prioritized: config
+                .prioritized_replay
+                .as_ref()
+                .map(|p| Prioritized::new(config.buffer_size as usize, p.alpha, p.beta)),
             rng: Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(seed ^ 0xD0)),
             params,
             config,
@@ -141,7 +152,7 @@ impl Dqn {
         done: bool,
         next_obs: &[f32],
     ) -> Option<DqnStats> {
-        self.replay.push(action, reward, done, next_obs);
+        self.push(action, reward, done, next_obs);
         self.steps += 1;
         if self.steps % self.config.target_update_interval.max(1) == 0 {
             self.update_target();
@@ -156,6 +167,17 @@ impl Dqn {
             return last;
         }
         None
+    }
+
+    /// Stores a transition (with the largest priority so far, under prioritised replay) without
+    /// counting a step or training: what `observe` does first, and what a resumed run's replay
+    /// does alone.
+    pub fn push(&mut self, action: u32, reward: f32, done: bool, next_obs: &[f32]) {
+        self.replay.push(action, reward, done, next_obs);
+        if let Some(p) = &mut self.prioritized {
+            let slot = (self.replay.transitions_seen() - 1) % self.replay.capacity() as u64;
+            p.added(slot as usize);
+        }
     }
 
     /// Polyak update with `tau` (1 = copy, SB3's default).
@@ -173,7 +195,13 @@ impl Dqn {
     /// One gradient step on a sampled minibatch.
     pub fn train_step(&mut self) -> DqnStats {
         let b = self.config.batch_size as usize;
-        let s = self.replay.sample(b, &mut self.rng);
+        let (s, weights) = match &self.prioritized {
+            None => (self.replay.sample(b, &mut self.rng), None),
+            Some(p) => {
+                let (idx, w) = p.sample(&self.replay, b, &mut self.rng);
+                (self.replay.gather(&idx), Some(w))
+            }
+        };
         let gamma = self.config.gamma as f32;
         // Targets without gradient, from the target network.
         let target_params = self.target.to_tensors(&self.infer, false);
@@ -203,16 +231,23 @@ impl Dqn {
                 Tensor::<1, Int>::from_data(TensorData::new(acts, [b]), d).reshape([b, 1]),
             )
             .reshape([b]);
-        let l = huber(
-            taken.clone(),
-            Tensor::from_data(TensorData::new(targets, [b]), d),
-        );
+        let target_t = Tensor::from_data(TensorData::new(targets.clone(), [b]), d);
+        let l = match &weights {
+            None => huber(taken.clone(), target_t),
+            Some(w) => (huber_terms(taken.clone(), target_t)
+                * Tensor::from_data(TensorData::new(w.clone(), [b]), d))
+            .mean(),
+        };
         let grads = l.backward();
         let mut g = flat_grads(&p, &self.params.layout, &grads);
         let grad_norm = clip_global_norm(&mut g, self.config.max_grad_norm);
         self.adam.step(&mut self.params.values, &g);
         self.updates += 1;
         let taken = to_vec(taken.detach());
+        if let Some(p) = &mut self.prioritized {
+            let td: Vec<f32> = targets.iter().zip(&taken).map(|(t, q)| t - q).collect();
+            p.update(&self.replay, &s.indices, &td);
+        }
         DqnStats {
             loss: to_vec(l.detach())[0] as f64,
             q_mean: taken.iter().map(|&x| x as f64).sum::<f64>() / b as f64,

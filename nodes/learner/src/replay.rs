@@ -235,3 +235,175 @@ mod tests {
         assert!(big.bytes() < 400_000_000, "{} bytes", big.bytes());
     }
 }
+
+/// A sum tree over the ring's slots for prioritised replay (Schaul et al., 2016): each leaf
+/// holds a slot's priority `p^alpha`, each inner node the sum of its children, so a draw
+/// proportional to priority and an update both take O(log n).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SumTree {
+    leaves: usize,
+    nodes: Vec<f64>,
+}
+
+impl SumTree {
+    /// All-zero priorities for `capacity` slots.
+    pub fn new(capacity: usize) -> Self {
+        let leaves = capacity.next_power_of_two();
+        SumTree {
+            leaves,
+            nodes: vec![0.0; 2 * leaves],
+        }
+    }
+
+    /// Sum of all priorities.
+    pub fn total(&self) -> f64 {
+        self.nodes[1]
+    }
+
+    /// The priority of slot `i`.
+    pub fn get(&self, i: usize) -> f64 {
+        self.nodes[self.leaves + i]
+    }
+
+    /// Sets slot `i`'s priority.
+    pub fn set(&mut self, i: usize, priority: f64) {
+        let mut at = self.leaves + i;
+        self.nodes[at] = priority;
+        while at > 1 {
+            at /= 2;
+            self.nodes[at] = self.nodes[2 * at] + self.nodes[2 * at + 1];
+        }
+    }
+
+    /// The slot where the running sum of priorities passes `mass` (`0 <= mass < total`).
+    pub fn find(&self, mut mass: f64) -> usize {
+        let mut at = 1;
+        while at < self.leaves {
+            let left = self.nodes[2 * at];
+            if mass < left || self.nodes[2 * at + 1] == 0.0 {
+                at *= 2;
+            } else {
+                mass -= left;
+                at = 2 * at + 1;
+            }
+        }
+        at - self.leaves
+    }
+}
+
+/// Prioritised replay over a [`Replay`]: new transitions get the largest priority seen so far,
+/// draws are stratified over the priority mass, and priorities follow `|TD error| + 1e-6`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prioritized {
+    /// Priority exponent (paper: 0.6).
+    pub alpha: f64,
+    /// Importance-sampling exponent (paper: 0, no correction).
+    pub beta: f64,
+    tree: SumTree,
+    max_priority: f64,
+}
+
+impl Prioritized {
+    /// Priorities for a buffer of `capacity` transitions.
+    pub fn new(capacity: usize, alpha: f64, beta: f64) -> Self {
+        Prioritized {
+            alpha,
+            beta,
+            tree: SumTree::new(capacity),
+            max_priority: 1.0,
+        }
+    }
+
+    /// A transition was just stored in `slot`.
+    pub fn added(&mut self, slot: usize) {
+        self.tree.set(slot, self.max_priority.powf(self.alpha));
+    }
+
+    /// `batch` stream indices drawn in proportion to priority, and their importance weights
+    /// `(N P(i))^-beta / max` (all 1 when beta is 0).
+    pub fn sample(
+        &self,
+        replay: &Replay,
+        batch: usize,
+        rng: &mut lifelong_env::rng::Xoshiro256PlusPlus,
+    ) -> (Vec<u64>, Vec<f32>) {
+        let total = self.tree.total();
+        let cap = replay.capacity() as u64;
+        let oldest = replay.transitions_seen() - replay.len() as u64;
+        let segment = total / batch as f64;
+        let mut indices = Vec::with_capacity(batch);
+        let mut probs = Vec::with_capacity(batch);
+        for k in 0..batch {
+            let mass = (k as f64 + rng.next_f64()) * segment;
+            let slot = self.tree.find(mass.min(total * (1.0 - 1e-12))) as u64;
+            // The stream index held in `slot`.
+            let t = oldest + (slot + cap - oldest % cap) % cap;
+            indices.push(t.min(replay.transitions_seen() - 1));
+            probs.push(self.tree.get(slot as usize) / total);
+        }
+        let n = replay.len() as f64;
+        let w: Vec<f64> = probs.iter().map(|&p| (n * p).powf(-self.beta)).collect();
+        let max = w.iter().cloned().fold(f64::MIN_POSITIVE, f64::max);
+        (indices, w.iter().map(|x| (x / max) as f32).collect())
+    }
+
+    /// New priorities from the TD errors of sampled stream indices.
+    pub fn update(&mut self, replay: &Replay, indices: &[u64], td_errors: &[f32]) {
+        let cap = replay.capacity() as u64;
+        for (&t, &e) in indices.iter().zip(td_errors) {
+            let p = e.abs() as f64 + 1e-6;
+            self.max_priority = self.max_priority.max(p);
+            self.tree.set((t % cap) as usize, p.powf(self.alpha));
+        }
+    }
+}
+
+#[cfg(test)]
+mod per_tests {
+    use super::*;
+    use lifelong_env::rng::Xoshiro256PlusPlus;
+
+    #[test]
+    fn sum_tree_finds_by_mass() {
+        let mut t = SumTree::new(5);
+        for (i, p) in [1.0, 0.0, 3.0, 2.0, 4.0].into_iter().enumerate() {
+            t.set(i, p);
+        }
+        assert_eq!(t.total(), 10.0);
+        assert_eq!(t.find(0.5), 0);
+        assert_eq!(t.find(1.0), 2);
+        assert_eq!(t.find(3.99), 2);
+        assert_eq!(t.find(4.0), 3);
+        assert_eq!(t.find(9.99), 4);
+    }
+
+    #[test]
+    fn draws_follow_priorities_across_the_wrap() {
+        // Capacity 4, six transitions: t2..t5 are held, in slots 2, 3, 0, 1.
+        let mut r = Replay::new(4, 1, ObsStorage::F32);
+        let mut per = Prioritized::new(4, 1.0, 0.0);
+        r.start(&[0.0]);
+        for k in 0..6 {
+            r.push(0, 0.0, false, &[k as f32 + 1.0]);
+            per.added((k % 4) as usize);
+        }
+        // t4 (slot 0) gets priority 7, the others 1: 70% of draws.
+        per.update(&r, &[2, 3, 4, 5], &[1.0, 1.0, 7.0, 1.0]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut hits = [0usize; 6];
+        for _ in 0..2000 {
+            let (idx, w) = per.sample(&r, 10, &mut rng);
+            assert!(w.iter().all(|&x| x == 1.0), "beta 0: no correction");
+            for t in idx {
+                hits[t as usize] += 1;
+            }
+        }
+        assert_eq!(
+            hits[0] + hits[1],
+            0,
+            "overwritten transitions are never drawn"
+        );
+        let share = hits[4] as f64 / 20_000.0;
+        assert!((share - 0.7).abs() < 0.02, "{hits:?}");
+    }
+}
