@@ -1,6 +1,12 @@
 //! Links over DDS, for nodes that may run on different hosts (transport.mode dds). Each link is a
 //! ROS topic `<ns>/link/<name>` of `lifelong_msgs/LinkFrame`, reliable and transient-local so the
 //! first frames wait for a reader that joins late. Frames are numbered: a gap is an error.
+//!
+//! A message is cut into frames of at most [`FRAME_PAYLOAD`] bytes, each `[part u32][parts u32]`
+//! then its bytes, so no frame needs DDS fragmentation (a JellyBean rollout is 3 MB): lost whole
+//! samples are re-sent by the ordinary reliable protocol. Known limit: on a loaded machine the
+//! last message of a run is sometimes never delivered (the reader then fails after its patience,
+//! never silently); see the issue 3 notes.
 
 use crate::link::{LinkError, Receiver, Sender};
 use crate::ros::{RosNode, RosPublisher, RosSubscription};
@@ -12,11 +18,15 @@ use std::marker::PhantomData;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// The QoS of a link: reliable, transient-local, keep-last 64 (a lock-step link has one or two
-/// frames in flight; the depth covers a reader that joins after the first ones).
+/// The QoS of a link: reliable, transient-local, keep-last 1024 (a lock-step link has one or two
+/// messages in flight, a rollout of 2048 JellyBean steps is 50 frames; the depth also covers a
+/// reader that joins after the first ones).
 pub fn link_qos() -> QosProfile {
-    crate::qos::reliable(Durability::TransientLocal, 64, Duration::from_secs(1))
+    crate::qos::reliable(Durability::TransientLocal, 1024, Duration::from_secs(1))
 }
+
+/// Bytes of a message per frame: one UDP datagram with the RTPS headers.
+pub const FRAME_PAYLOAD: usize = 60_000;
 
 /// The sending end of a DDS link. Dropped, it lingers until its readers have left, at most
 /// [`LINGER`]: reliable DDS delivers a frame only while its writer lives, so a writer that quits
@@ -65,6 +75,8 @@ impl<T> Drop for DdsSender<T> {
 pub struct DdsReceiver<T> {
     subscription: RosSubscription<LinkFrame>,
     expected: u64,
+    partial: Vec<u8>,
+    next_part: u32,
     _t: PhantomData<fn() -> T>,
 }
 
@@ -99,23 +111,34 @@ pub fn receiver<T: Wire>(
     Ok(DdsReceiver {
         subscription,
         expected: 0,
+        partial: Vec::new(),
+        next_part: 0,
         _t: PhantomData,
     })
 }
 
 impl<T: Wire> Sender<T> for DdsSender<T> {
     fn send(&mut self, message: &T) -> Result<(), LinkError> {
-        let frame = LinkFrame {
-            sequence: self.sequence,
-            data: message.to_bytes(),
-        };
-        self.publisher
-            .publish(frame)
-            .map_err(|e| LinkError::Transport {
-                link: self.publisher.topic().to_string(),
-                reason: e.to_string(),
-            })?;
-        self.sequence += 1;
+        let bytes = message.to_bytes();
+        let parts = bytes.len().div_ceil(FRAME_PAYLOAD).max(1);
+        for part in 0..parts {
+            let chunk = &bytes[(part * FRAME_PAYLOAD).min(bytes.len())
+                ..((part + 1) * FRAME_PAYLOAD).min(bytes.len())];
+            let mut data = Vec::with_capacity(8 + chunk.len());
+            data.extend_from_slice(&(part as u32).to_le_bytes());
+            data.extend_from_slice(&(parts as u32).to_le_bytes());
+            data.extend_from_slice(chunk);
+            self.publisher
+                .publish(LinkFrame {
+                    sequence: self.sequence,
+                    data,
+                })
+                .map_err(|e| LinkError::Transport {
+                    link: self.publisher.topic().to_string(),
+                    reason: e.to_string(),
+                })?;
+            self.sequence += 1;
+        }
         Ok(())
     }
 }
@@ -136,11 +159,43 @@ impl<T: Wire + Send> Receiver<T> for DdsReceiver<T> {
                     });
                 }
                 self.expected += 1;
-                let m = T::from_bytes(&frame.data).map_err(|e| LinkError::Transport {
+                let header = |i: usize| {
+                    frame
+                        .data
+                        .get(i..i + 4)
+                        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+                };
+                let (Some(part), Some(parts)) = (header(0), header(4)) else {
+                    return Err(LinkError::Transport {
+                        link: link(),
+                        reason: format!(
+                            "frame {} of {} bytes has no header",
+                            frame.sequence,
+                            frame.data.len()
+                        ),
+                    });
+                };
+                if parts == 0 || part >= parts || part != self.next_part {
+                    return Err(LinkError::Transport {
+                        link: link(),
+                        reason: format!(
+                            "frame part {part} of {parts} where part {} was expected",
+                            self.next_part
+                        ),
+                    });
+                }
+                self.partial.extend_from_slice(&frame.data[8..]);
+                if part + 1 < parts {
+                    self.next_part = part + 1;
+                    continue;
+                }
+                self.next_part = 0;
+                let m = T::from_bytes(&self.partial).map_err(|e| LinkError::Transport {
                     link: link(),
                     reason: e.to_string(),
-                })?;
-                return Ok(Some(m));
+                });
+                self.partial.clear();
+                return m.map(Some);
             }
             if started.elapsed() >= timeout {
                 return Ok(None);
