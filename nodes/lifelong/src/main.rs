@@ -301,11 +301,39 @@ fn demo(out: &Path) -> Result<ExitCode> {
         println!("  {:>8}  {}  {}", f[0], f[1], f[2]);
     }
     let mut dirs = vec![run_dir];
+    println!(
+        "\n== 3. PPO (Stable-Baselines3's defaults, the paper's CNN) learns JellyBean-Base: 61,440 steps, 30 updates"
+    );
+    let ppo_dir = run::run(&run::RunArgs {
+        config: Some("jbw_stationary".into()),
+        resume: None,
+        in_process: false,
+        algo: Some("ppo".into()),
+        steps: Some(61_440),
+        seed: None,
+        out: Some(out.to_path_buf()),
+        ns: None,
+        domain: None,
+        force: true,
+        no_ros: false,
+        patience: 60,
+    })?;
+    let train = std::fs::read_to_string(ppo_dir.join("train.csv")).unwrap_or_default();
+    println!("reward per step of the rollouts (random walk: about 0):");
+    for line in train.lines().skip(1).step_by(5) {
+        let f: Vec<&str> = line.split(',').collect();
+        println!(
+            "  steps {:>6}..  {:+.3}",
+            f[1],
+            f[3].parse::<f64>().unwrap_or(f64::NAN)
+        );
+    }
+    dirs.push(ppo_dir);
     for (preset, steps) in [
         ("jbw_reward_inversion_gw_swap_rotation", 60_000),
         ("cartpole_inverted_dynamics", 30_000),
     ] {
-        println!("\n== 3. Walk: {preset}, schedules compressed 100x, a scripted policy");
+        println!("\n== 4. Walk: {preset}, schedules compressed 100x, a scripted policy");
         let args = walk::WalkArgs {
             config: preset.to_string(),
             steps: Some(steps),
