@@ -43,7 +43,8 @@ pub struct DdsSender<T> {
     _t: PhantomData<fn(T)>,
 }
 
-/// The longest a dropped sender waits for its readers to leave.
+/// The longest a dropped sender waits for its readers to leave (and how long it stays when it
+/// cannot tell whether they are there).
 pub const LINGER: Duration = Duration::from_secs(5);
 
 impl<T> Drop for DdsSender<T> {
@@ -53,15 +54,25 @@ impl<T> Drop for DdsSender<T> {
         }
         let started = Instant::now();
         let bound = self.patience.min(LINGER);
+        // ros2-client answers 0 both when the readers have left and when its spinner has not
+        // (yet) recorded this writer's matches ("Publisher ... not known to node"): leaving on
+        // the first 0 lost a run's last message under load. So a writer leaves early only after
+        // it has seen its readers and then seen them go; otherwise it stays the whole bound.
+        let mut seen_readers = false;
         while started.elapsed() < bound {
             let readers = match self.node.lock() {
                 Ok(node) => self.publisher.subscription_count(&node),
                 Err(_) => return,
             };
-            if readers == 0 {
+            if readers > 0 {
+                seen_readers = true;
+            } else if seen_readers {
                 return;
             }
             std::thread::sleep(Duration::from_millis(10));
+        }
+        if !seen_readers {
+            return;
         }
         tracing::warn!(
             "{}: readers still there after {} s; leaving anyway",

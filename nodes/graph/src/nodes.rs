@@ -543,6 +543,28 @@ fn step_field(fields: &[&str], i: usize) -> u64 {
         .unwrap_or(u64::MAX)
 }
 
+/// A network policy version, or a replay marker while a resumed run replays.
+fn net_policy(
+    version: u64,
+    net: lifelong_learner::NetSpec,
+    selection: Selection,
+    params: &[f32],
+    replay: bool,
+) -> PolicyMsg {
+    PolicyMsg {
+        version,
+        kind: if replay {
+            PolicyKind::Replay
+        } else {
+            PolicyKind::Net {
+                net,
+                selection,
+                params: params.to_vec(),
+            }
+        },
+    }
+}
+
 fn learner_seed(ctx: &NodeContext) -> u64 {
     lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
 }
@@ -633,17 +655,8 @@ fn learn_ppo(
         checkpoint::load_ppo(&mut ppo, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
         tracing::info!(step, "resuming PPO after {} updates", ppo.updates);
     }
-    let policy = |version: u64, ppo: &Ppo, replay: bool| PolicyMsg {
-        version,
-        kind: if replay {
-            PolicyKind::Replay
-        } else {
-            PolicyKind::Net {
-                net,
-                selection: Selection::Sample,
-                params: ppo.params.values.clone(),
-            }
-        },
+    let policy = |version: u64, ppo: &Ppo, replay: bool| {
+        net_policy(version, net, Selection::Sample, &ppo.params.values, replay)
     };
     let mut version = 0;
     ports
@@ -734,17 +747,8 @@ fn learn_dqn(
         checkpoint::load_dqn(&mut dqn, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
         tracing::info!(step, "resuming DQN after {} gradient steps", dqn.updates);
     }
-    let policy = |version: u64, dqn: &Dqn, replay: bool| PolicyMsg {
-        version,
-        kind: if replay {
-            PolicyKind::Replay
-        } else {
-            PolicyKind::Net {
-                net,
-                selection,
-                params: dqn.params.values.clone(),
-            }
-        },
+    let policy = |version: u64, dqn: &Dqn, replay: bool| {
+        net_policy(version, net, selection, &dqn.params.values, replay)
     };
     let mut version = 0;
     ports

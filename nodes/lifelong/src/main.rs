@@ -52,10 +52,11 @@ enum Command {
     Inject(ros_tools::InjectArgs),
     /// Step a world under an experiment's shifts with a scripted policy and write what it saw.
     Walk(walk::WalkArgs),
-    /// Measure the worlds (env), the node graph (graph) or the links (links).
+    /// Measure the worlds (env), the node graph (graph), the links (links) or the learning agents
+    /// against Stable-Baselines3 (agents).
     Bench(bench::BenchArgs),
-    /// The main job: validate every preset, run the node graph under reward inversions, walk both
-    /// worlds under their shifts, and print where the results are.
+    /// The main job: validate every preset, run the node graph under reward inversions, let PPO
+    /// learn JellyBean-Base, walk both worlds under their shifts, and print where the results are.
     Demo {
         /// Directory for the run directories.
         #[arg(long, default_value = "runs")]
@@ -279,20 +280,7 @@ fn demo(out: &Path) -> Result<ExitCode> {
     println!(
         "\n== 2. The node graph: five processes, ROS 2 on loopback, a random policy under reward inversions"
     );
-    let run_dir = run::run(&run::RunArgs {
-        config: Some("jbw_reward_inversion_abrupt_1e5".into()),
-        resume: None,
-        in_process: false,
-        algo: Some("random".into()),
-        steps: Some(400_000),
-        seed: None,
-        out: Some(out.to_path_buf()),
-        ns: None,
-        domain: None,
-        force: true,
-        no_ros: false,
-        patience: 60,
-    })?;
+    let run_dir = demo_run("jbw_reward_inversion_abrupt_1e5", "random", 400_000, out)?;
     let changepoints =
         std::fs::read_to_string(run_dir.join("changepoints.csv")).unwrap_or_default();
     println!("changepoints (step, detector, component):");
@@ -304,20 +292,7 @@ fn demo(out: &Path) -> Result<ExitCode> {
     println!(
         "\n== 3. PPO (Stable-Baselines3's defaults, the paper's CNN) learns JellyBean-Base: 61,440 steps, 30 updates"
     );
-    let ppo_dir = run::run(&run::RunArgs {
-        config: Some("jbw_stationary".into()),
-        resume: None,
-        in_process: false,
-        algo: Some("ppo".into()),
-        steps: Some(61_440),
-        seed: None,
-        out: Some(out.to_path_buf()),
-        ns: None,
-        domain: None,
-        force: true,
-        no_ros: false,
-        patience: 60,
-    })?;
+    let ppo_dir = demo_run("jbw_stationary", "ppo", 61_440, out)?;
     let train = std::fs::read_to_string(ppo_dir.join("train.csv")).unwrap_or_default();
     println!("reward per step of the rollouts (random walk: about 0):");
     for line in train.lines().skip(1).step_by(5) {
@@ -350,6 +325,24 @@ fn demo(out: &Path) -> Result<ExitCode> {
         println!("  {}", d.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One multi-process run of the main job, ROS on.
+fn demo_run(config: &str, algo: &str, steps: u64, out: &Path) -> Result<PathBuf> {
+    run::run(&run::RunArgs {
+        config: Some(config.into()),
+        resume: None,
+        in_process: false,
+        algo: Some(algo.into()),
+        steps: Some(steps),
+        seed: None,
+        out: Some(out.to_path_buf()),
+        ns: None,
+        domain: None,
+        force: true,
+        no_ros: false,
+        patience: 60,
+    })
 }
 
 /// What a node process used, from `getrusage`.
