@@ -4,9 +4,9 @@
 //!
 //! A message is cut into frames of at most [`FRAME_PAYLOAD`] bytes, each `[part u32][parts u32]`
 //! then its bytes, so no frame needs DDS fragmentation (a JellyBean rollout is 3 MB): lost whole
-//! samples are re-sent by the ordinary reliable protocol. Known limit: on a loaded machine the
-//! last message of a run is sometimes never delivered (the reader then fails after its patience,
-//! never silently); see the issue 3 notes.
+//! samples are re-sent by the ordinary reliable protocol. A run's last message depends on its
+//! writer lingering (see [`DdsSender`]); if it is lost anyway, the reader fails after its
+//! patience, never silently.
 
 use crate::link::{LinkError, Receiver, Sender};
 use crate::ros::{RosNode, RosPublisher, RosSubscription};
