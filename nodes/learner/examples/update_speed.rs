@@ -1,5 +1,7 @@
 //! Times one PPO update (10 epochs x 32 minibatches of 64) on random rollouts, CNN and MLP,
-//! and DQN gradient steps. `cargo run --release -p lifelong-learner --example update_speed`.
+//! and DQN gradient steps: `cargo run --release -p lifelong-learner --example update_speed`.
+//! `PARTS=1` splits one CNN minibatch into parameter upload, forward, backward, gradient
+//! gathering and Adam; `POOL=1` runs everything inside a one-thread rayon pool.
 
 use lifelong_config::algorithm::{DqnConfig, PpoConfig};
 use lifelong_learner::replay::ObsStorage;
