@@ -78,6 +78,44 @@ fn bad_arguments_are_refused_with_reasons() {
         stderr.contains("--compress 1000000 leaves shift \"colour_swap\" without a schedule"),
         "{stderr}"
     );
+    // What is not built yet is refused by name, before any node starts or any file is written.
+    let dir = temp_dir("refused");
+    let out = lifelong()
+        .args([
+            "run",
+            "jbw_colour_swap",
+            "--algo",
+            "ppo_icm",
+            "--no-ros",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("algorithm ppo_icm: intrinsic rewards (curiosity) are not implemented yet"),
+        "{stderr}"
+    );
+    assert!(!dir.join("jbw_colour_swap-ppo_icm-seed1").exists());
+    // --resume of a directory that is not a run.
+    let out = lifelong()
+        .args(["run", "--resume"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("config.resolved.json"), "{stderr}");
+    // --resume takes its config from the run: a CONFIG beside it is refused.
+    let out = lifelong()
+        .args(["run", "jbw_colour_swap", "--resume"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn read(dir: &Path, name: &str) -> String {
