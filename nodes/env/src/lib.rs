@@ -90,6 +90,22 @@ impl WorldConfig {
             WorldConfig::CartPole(_) => WorldKind::CartPole,
         }
     }
+
+    /// Length of an observation vector.
+    pub fn obs_len(&self) -> usize {
+        match self {
+            WorldConfig::JellyBean(c) => c.obs_len(),
+            WorldConfig::CartPole(_) => 4,
+        }
+    }
+
+    /// Number of discrete actions.
+    pub fn n_actions(&self) -> usize {
+        match self {
+            WorldConfig::JellyBean(_) => Action::ALL.len(),
+            WorldConfig::CartPole(_) => 2,
+        }
+    }
 }
 
 /// Why a world could not be made or stepped.

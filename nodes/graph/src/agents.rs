@@ -13,19 +13,18 @@ pub fn net_for(config: &ExperimentConfig) -> NetSpec {
         AlgorithmConfig::Dqn(_) => Head::Q,
         _ => Head::ActorCritic,
     };
-    match &config.world {
-        WorldConfig::JellyBean(w) => NetSpec {
-            body: Body::Cnn {
-                side: w.view_side(),
-            },
-            head,
-            n_actions: 3,
+    let body = match &config.world {
+        WorldConfig::JellyBean(w) => Body::Cnn {
+            side: w.view_side(),
         },
-        WorldConfig::CartPole(_) => NetSpec {
-            body: Body::Mlp { obs_len: 4 },
-            head,
-            n_actions: 2,
+        WorldConfig::CartPole(_) => Body::Mlp {
+            obs_len: config.world.obs_len(),
         },
+    };
+    NetSpec {
+        body,
+        head,
+        n_actions: config.world.n_actions(),
     }
 }
 

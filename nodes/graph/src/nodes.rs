@@ -290,10 +290,7 @@ enum Acting {
 /// acts on a stale version.
 pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeError> {
     let n_steps = ctx.spec.rollout_steps();
-    let n_actions = match ctx.spec.config.world {
-        WorldConfig::JellyBean(_) => 3,
-        WorldConfig::CartPole(_) => 2,
-    };
+    let n_actions = ctx.spec.config.world.n_actions();
     let adopt = |p: PolicyMsg| match p.kind {
         PolicyKind::Replay => Acting::Replay,
         PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),

@@ -210,42 +210,24 @@ fn agents() -> Result<()> {
 }
 
 fn graph(steps: u64) -> Result<()> {
-    let exe = std::env::current_exe()?;
     let out = std::env::temp_dir().join(format!("lifelong-bench-graph-{}", std::process::id()));
     println!(
         "lifelong bench graph: jbw_reward_inversion_abrupt_1e5, random policy, {steps} steps, ROS on (loopback)"
     );
+    let steps_arg = steps.to_string();
     let mut rates = Vec::new();
     for mode in ["multi-process", "in-process"] {
-        let mut cmd = std::process::Command::new(&exe);
-        cmd.args([
-            "run",
+        let mut args = vec![
             "jbw_reward_inversion_abrupt_1e5",
             "--algo",
             "random",
-            "--force",
             "--steps",
-            &steps.to_string(),
-            "--out",
-        ])
-        .arg(&out);
+            &steps_arg,
+        ];
         if mode == "in-process" {
-            cmd.arg("--in-process");
+            args.push("--in-process");
         }
-        let o = cmd.output()?;
-        let text = String::from_utf8_lossy(&o.stdout);
-        let rate: f64 = text
-            .lines()
-            .find_map(|l| {
-                l.split_once(" steps/s")
-                    .and_then(|(head, _)| head.rsplit('(').next()?.parse().ok())
-            })
-            .ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{mode} run failed: {text}{}",
-                    String::from_utf8_lossy(&o.stderr)
-                )
-            })?;
+        let (rate, _) = run_child(&args, &out)?;
         println!("  {mode:<14} {rate:>10.0} steps/s");
         rates.push(rate);
     }
