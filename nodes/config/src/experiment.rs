@@ -50,6 +50,51 @@ impl TransportMode {
     }
 }
 
+/// Which online changepoint detector the curiosity node runs on each signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DetectorKind {
+    /// Page-Hinkley on standardised samples (default: cheap, a documented false-alarm rate).
+    PageHinkley,
+    /// Bayesian online changepoint detection (Adams & MacKay, 2007).
+    Bocpd,
+}
+
+impl DetectorKind {
+    /// Names in configs.
+    pub const TABLE: [(&'static str, DetectorKind); 2] = [
+        ("page_hinkley", DetectorKind::PageHinkley),
+        ("bocpd", DetectorKind::Bocpd),
+    ];
+
+    /// The detector's name in configs and in `changepoints.csv`.
+    pub fn name(self) -> &'static str {
+        Self::TABLE
+            .iter()
+            .find(|(_, k)| *k == self)
+            .expect("every detector is in the table")
+            .0
+    }
+}
+
+/// Changepoint detection settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChangepointConfig {
+    /// The detector. Default: page_hinkley.
+    pub detector: DetectorKind,
+    /// A detection within this many steps after a true shift counts as finding it
+    /// (`detection.csv`). Default: 100,000.
+    pub max_delay: u64,
+}
+
+impl Default for ChangepointConfig {
+    fn default() -> Self {
+        ChangepointConfig {
+            detector: DetectorKind::PageHinkley,
+            max_delay: 100_000,
+        }
+    }
+}
+
 /// ROS 2 settings of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RosConfig {
@@ -101,6 +146,8 @@ pub struct ExperimentConfig {
     pub transport: TransportMode,
     /// ROS 2 settings.
     pub ros: RosConfig,
+    /// Changepoint detection.
+    pub changepoint: ChangepointConfig,
 }
 
 impl ExperimentConfig {
@@ -154,6 +201,10 @@ impl ExperimentConfig {
             "output_dir": self.output_dir.display().to_string(),
             "transport": { "mode": self.transport.name() },
             "ros": ros,
+            "changepoint": {
+                "detector": self.changepoint.detector.name(),
+                "max_delay": self.changepoint.max_delay,
+            },
         })
     }
 }
@@ -325,6 +376,19 @@ fn read_experiment(
         t.finish(ctx);
     }
     let ros = m.take("ros").map(|n| read_ros(&n, ctx)).unwrap_or_default();
+    let mut changepoint = ChangepointConfig::default();
+    if let Some(n) = m.take("changepoint")
+        && let Some(mut c) = n.map(ctx)
+    {
+        c.choice_into(
+            ctx,
+            "detector",
+            &mut changepoint.detector,
+            &DetectorKind::TABLE,
+        );
+        c.u64_into(ctx, "max_delay", &mut changepoint.max_delay, 1);
+        c.finish(ctx);
+    }
     m.finish(ctx);
 
     let (world, shifts, algorithm) = (world?, shifts?, algorithm?);
@@ -356,6 +420,7 @@ fn read_experiment(
         output_dir,
         transport,
         ros,
+        changepoint,
     })
 }
 

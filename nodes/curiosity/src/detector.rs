@@ -20,6 +20,9 @@ pub struct PageHinkleyConfig {
     pub warmup: u32,
     /// Smallest standard deviation used for standardising. Default 1e-3 (in stream units).
     pub min_std: f64,
+    /// Declare only rises (prediction errors, where a fall is a model learning, not a shift).
+    /// Default false: both directions.
+    pub rises_only: bool,
 }
 
 impl Default for PageHinkleyConfig {
@@ -29,6 +32,7 @@ impl Default for PageHinkleyConfig {
             threshold: 10.0,
             warmup: 5,
             min_std: 1e-3,
+            rises_only: false,
         }
     }
 }
@@ -124,7 +128,58 @@ impl PageHinkley {
     }
 
     fn score(&self) -> f64 {
-        (self.up - self.up_min).max(self.down - self.down_min)
+        let up = self.up - self.up_min;
+        if self.config.rises_only {
+            up
+        } else {
+            up.max(self.down - self.down_min)
+        }
+    }
+}
+
+/// One of the detectors, as a config chooses.
+#[derive(Debug, Clone)]
+pub enum Detector {
+    /// Page-Hinkley.
+    PageHinkley(PageHinkley),
+    /// Bayesian online changepoint detection.
+    Bocpd(crate::bocpd::Bocpd),
+}
+
+impl Detector {
+    /// A detector of `kind` with its defaults; `rises_only` for prediction-error streams.
+    pub fn new(kind: lifelong_config::DetectorKind, rises_only: bool) -> Self {
+        use lifelong_config::DetectorKind;
+        match kind {
+            DetectorKind::PageHinkley => {
+                Detector::PageHinkley(PageHinkley::new(PageHinkleyConfig {
+                    rises_only,
+                    ..PageHinkleyConfig::default()
+                }))
+            }
+            DetectorKind::Bocpd => {
+                Detector::Bocpd(crate::bocpd::Bocpd::new(crate::bocpd::BocpdConfig {
+                    rises_only,
+                    ..crate::bocpd::BocpdConfig::default()
+                }))
+            }
+        }
+    }
+
+    /// Its name in `changepoints.csv` and on the Changepoint topic.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Detector::PageHinkley(_) => "page_hinkley",
+            Detector::Bocpd(_) => "bocpd",
+        }
+    }
+
+    /// Feeds one sample.
+    pub fn update(&mut self, x: f64) -> Detection {
+        match self {
+            Detector::PageHinkley(d) => d.update(x),
+            Detector::Bocpd(d) => d.update(x),
+        }
     }
 }
 
@@ -201,6 +256,20 @@ mod tests {
             assert!(!ph.update(0.3).detected);
         }
         assert!(ph.update(0.0).detected, "and the way back is a change too");
+    }
+
+    #[test]
+    fn rises_only_ignores_falls() {
+        let config = PageHinkleyConfig {
+            rises_only: true,
+            ..PageHinkleyConfig::default()
+        };
+        let mut ph = PageHinkley::new(config);
+        for t in 0..60 {
+            assert!(!ph.update(if t < 30 { 1.0 } else { 0.0 }).detected, "t {t}");
+        }
+        // Mean 0.5, sd 0.5 by now: 10 is 19 sd up.
+        assert!(ph.update(10.0).detected);
     }
 
     #[test]

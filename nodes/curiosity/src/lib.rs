@@ -1,10 +1,22 @@
-//! What the curiosity/changepoint node computes. Today: changepoint detection
-//! ([`detector::PageHinkley`]) over per-rollout statistics that reveal every kind of shift even
-//! under a random policy ([`stats`]). The ICM, reward model, RND, RIDE and NovelD come next
-//! (issue 5) and feed the same detectors.
+//! What the curiosity/changepoint node computes:
+//!
+//! - [`models`] and [`reactive`]: Reactive Exploration (SPEC section 4): the ICM, the reward
+//!   model, RND, RIDE and NovelD, scored and trained once per rollout;
+//! - [`mix`]: the reward the learner learns from, optionally auto-balanced;
+//! - [`detector`] and [`bocpd`]: online changepoint detectors (Page-Hinkley by default, BOCPD as
+//!   an option) over the models' prediction errors and over cheap statistics ([`stats`]) that
+//!   reveal every kind of shift even under a random policy;
+//! - [`evaluation`]: detection delay, false alarms and missed shifts against the true shifts.
 #![warn(missing_docs)]
 
+pub mod bocpd;
 pub mod detector;
+pub mod evaluation;
+pub mod mix;
+pub mod models;
+pub mod reactive;
 pub mod stats;
 
-pub use detector::{Detection, PageHinkley, PageHinkleyConfig};
+pub use detector::{Detection, Detector, PageHinkley, PageHinkleyConfig};
+pub use mix::Mixer;
+pub use reactive::{Reactive, Transitions};

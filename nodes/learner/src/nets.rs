@@ -73,7 +73,7 @@ fn spec(name: &str, rows: usize, cols: usize) -> ParamSpec {
 }
 
 /// A linear layer `name` of `inputs -> outputs`: weight `[in, out]` and bias `[1, out]`.
-fn linear(out: &mut Vec<ParamSpec>, name: &str, inputs: usize, outputs: usize) {
+pub fn linear(out: &mut Vec<ParamSpec>, name: &str, inputs: usize, outputs: usize) {
     out.push(spec(&format!("{name}.weight"), inputs, outputs));
     out.push(spec(&format!("{name}.bias"), 1, outputs));
 }
@@ -93,11 +93,8 @@ impl NetSpec {
         let a = self.n_actions;
         match (self.body, self.head) {
             (Body::Cnn { side }, head) => {
-                let s1 = conv_out(side);
-                let s2 = conv_out(s1);
-                linear(&mut l, "conv1", 3 * 9, CONV1);
-                linear(&mut l, "conv2", CONV1 * 9, CONV2);
-                linear(&mut l, "fc", CONV2 * s2 * s2, FEATURES);
+                let flat = conv_layout(&mut l, side);
+                linear(&mut l, "fc", flat, FEATURES);
                 match head {
                     Head::ActorCritic => {
                         linear(&mut l, "action", FEATURES, a);
@@ -158,6 +155,38 @@ impl NetSpec {
     }
 }
 
+/// The two convolutions of the JellyBean CNN (`conv1`, `conv2`, four tensors) for `side x side x
+/// 3` images. Returns the length of their flattened output (256 for side 11).
+pub fn conv_layout(out: &mut Vec<ParamSpec>, side: usize) -> usize {
+    let s2 = conv_out(conv_out(side));
+    linear(out, "conv1", 3 * 9, CONV1);
+    linear(out, "conv2", CONV1 * 9, CONV2);
+    CONV2 * s2 * s2
+}
+
+/// The two convolutions (parameters `p[0..4]`, as [`conv_layout`] lays them out) with ReLU on a
+/// batch of images, flattened: `[batch, 256]` for side 11.
+pub fn conv_stack(p: &[Tensor<2>], obs: &[f32], side: usize, device: &Device) -> Tensor<2> {
+    let b = obs.len() / (side * side * 3);
+    let (s1, s2) = (conv_out(side), conv_out(conv_out(side)));
+    let x: Tensor<2> = Tensor::from_data(
+        TensorData::new(patches(obs, side), [b * s1 * s1, 27]),
+        device,
+    );
+    let h: Tensor<4> = relu(dense(x, p, 0)).reshape([b, s1, s1, CONV1]);
+    let mut windows = Vec::with_capacity(s2 * s2);
+    for oh in 0..s2 {
+        for ow in 0..s2 {
+            let w = h
+                .clone()
+                .slice([0..b, 2 * oh..2 * oh + 3, 2 * ow..2 * ow + 3, 0..CONV1]);
+            windows.push(w.reshape([b, 9 * CONV1]));
+        }
+    }
+    let h = Tensor::cat(windows, 1).reshape([b * s2 * s2, 9 * CONV1]);
+    relu(dense(h, p, 2)).reshape([b, s2 * s2 * CONV2])
+}
+
 /// Layer 1's im2col, from the observations themselves: for each image, each output position
 /// (oh, ow) of the `s1 x s1` grid, the 3x3x3 patch in (kh, kw, channel) order. Returns
 /// `[batch * s1 * s1, 27]` values, row-major.
@@ -189,7 +218,8 @@ pub struct Output {
     pub value: Option<Tensor<2>>,
 }
 
-fn layer(x: Tensor<2>, p: &[Tensor<2>], i: usize) -> Tensor<2> {
+/// Linear layer `i` of a parameter list: `x p[i] + p[i + 1]`.
+pub fn dense(x: Tensor<2>, p: &[Tensor<2>], i: usize) -> Tensor<2> {
     x.matmul(p[i].clone()) + p[i + 1].clone()
 }
 
@@ -198,37 +228,17 @@ impl NetSpec {
     /// from [`Params::to_tensors`] on `device`.
     pub fn forward(&self, p: &[Tensor<2>], obs: &[f32], device: &Device) -> Output {
         let obs_len = self.obs_len();
-        let b = obs.len() / obs_len;
         match self.body {
             Body::Cnn { side } => {
-                let (s1, s2) = (conv_out(side), conv_out(conv_out(side)));
-                let x: Tensor<2> = Tensor::from_data(
-                    TensorData::new(patches(obs, side), [b * s1 * s1, 27]),
-                    device,
-                );
-                let h: Tensor<4> = relu(layer(x, p, 0)).reshape([b, s1, s1, CONV1]);
-                let mut windows = Vec::with_capacity(s2 * s2);
-                for oh in 0..s2 {
-                    for ow in 0..s2 {
-                        let w = h.clone().slice([
-                            0..b,
-                            2 * oh..2 * oh + 3,
-                            2 * ow..2 * ow + 3,
-                            0..CONV1,
-                        ]);
-                        windows.push(w.reshape([b, 9 * CONV1]));
-                    }
-                }
-                let h = Tensor::cat(windows, 1).reshape([b * s2 * s2, 9 * CONV1]);
-                let h = relu(layer(h, p, 2)).reshape([b, s2 * s2 * CONV2]);
-                let features = relu(layer(h, p, 4));
+                let h = conv_stack(p, obs, side, device);
+                let features = relu(dense(h, p, 4));
                 match self.head {
                     Head::ActorCritic => Output {
-                        actions: layer(features.clone(), p, 6),
-                        value: Some(layer(features, p, 8)),
+                        actions: dense(features.clone(), p, 6),
+                        value: Some(dense(features, p, 8)),
                     },
                     Head::Q => Output {
-                        actions: layer(features, p, 6),
+                        actions: dense(features, p, 6),
                         value: None,
                     },
                 }
@@ -237,17 +247,17 @@ impl NetSpec {
                 let x = batch(obs.to_vec(), obs_len, device);
                 match self.head {
                     Head::ActorCritic => {
-                        let pi = tanh(layer(tanh(layer(x.clone(), p, 0)), p, 2));
-                        let vf = tanh(layer(tanh(layer(x, p, 4)), p, 6));
+                        let pi = tanh(dense(tanh(dense(x.clone(), p, 0)), p, 2));
+                        let vf = tanh(dense(tanh(dense(x, p, 4)), p, 6));
                         Output {
-                            actions: layer(pi, p, 8),
-                            value: Some(layer(vf, p, 10)),
+                            actions: dense(pi, p, 8),
+                            value: Some(dense(vf, p, 10)),
                         }
                     }
                     Head::Q => {
-                        let h = relu(layer(relu(layer(x, p, 0)), p, 2));
+                        let h = relu(dense(relu(dense(x, p, 0)), p, 2));
                         Output {
-                            actions: layer(h, p, 4),
+                            actions: dense(h, p, 4),
                             value: None,
                         }
                     }

@@ -1,0 +1,450 @@
+//! Reactive Exploration over rollouts: score each rollout with the models as they are (the
+//! intrinsic rewards and the prediction errors the changepoint detectors watch), then train the
+//! models on it.
+//!
+//! The order is the paper's: the rewards of rollout k come from models trained through rollout
+//! k - 1, and training on rollout k happens while the policy learns from it. Training follows
+//! PPO's schedule (the reference adds the curiosity losses to each PPO minibatch): `epochs`
+//! passes of shuffled minibatches of `batch_size` true consecutive pairs `(s_t, a_t, s_t+1)`.
+//!
+//! State rewards per method (SPEC section 4), each times `scale_s / 2`:
+//! - ICM: `||phi_hat(s, a) - e(s')||^2`, the forward model's error;
+//! - RND: `||f(s') - f_target(s')||^2`;
+//! - RIDE: `||e(s') - e(s)||^2 / sqrt(count(s))` with the ICM's encoder (trained as ICM);
+//! - NovelD: `max(N(s') - N(s) / 2, 0) * [count(s) == 1]`, `N` the RND error.
+//!
+//! Counts are per rollout, keyed by the exact observation, counting visits so far (the
+//! reference's reading of the originals' per-episode counts, SPEC section 4).
+//! Reward rewards: `scale_r / 2 * (g(s, a) - r_e)^2`, when the reward model is on (`beta > 0`).
+
+use crate::models::{Icm, Input, RewardModel, Rnd, squared_distances};
+use burn::tensor::{Device, Tensor, TensorData};
+use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
+use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_learner::params::to_vec;
+use lifelong_learner::ppo::shuffle;
+use std::collections::HashMap;
+
+/// Adam's step size for the curiosity models (the paper's one Adam, lr 3e-4).
+pub const LEARNING_RATE: f64 = 3e-4;
+/// Adam's epsilon (SB3's PPO optimiser, which the models share in the reference).
+pub const ADAM_EPS: f64 = 1e-5;
+
+/// A rollout as the models see it.
+#[derive(Debug, Clone, Copy)]
+pub struct Transitions<'a> {
+    /// `n + 1` observations.
+    pub obs: &'a [f32],
+    /// `n` actions.
+    pub actions: &'a [u32],
+    /// `n` extrinsic rewards.
+    pub rewards: &'a [f32],
+}
+
+impl Transitions<'_> {
+    /// Transitions.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+}
+
+/// What scoring one rollout gives.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Scores {
+    /// `r_s` per transition.
+    pub state: Vec<f32>,
+    /// `r_r` per transition; empty without a reward model.
+    pub reward: Vec<f32>,
+    /// Mean prediction errors per model (the changepoint signals), named as the components of
+    /// `changepoints.csv`: `icm/forward_error`, `icm/inverse_error`, `rnd/error`,
+    /// `reward_model/error`.
+    pub errors: Vec<(String, f64)>,
+}
+
+/// Mean training losses over one rollout's minibatches.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Losses {
+    /// ICM forward loss.
+    pub forward: f64,
+    /// ICM inverse loss.
+    pub inverse: f64,
+    /// RND predictor loss.
+    pub rnd: f64,
+    /// Reward model loss.
+    pub reward: f64,
+    /// Minibatches.
+    pub steps: u64,
+}
+
+/// The curiosity models of one run.
+#[derive(Debug, Clone)]
+pub struct Reactive {
+    /// Settings.
+    pub config: CuriosityConfig,
+    /// Passes over each rollout.
+    pub epochs: u64,
+    /// Transitions per minibatch.
+    pub batch_size: usize,
+    /// ICM (for icm and ride).
+    pub icm: Option<Icm>,
+    /// RND (for rnd and noveld).
+    pub rnd: Option<Rnd>,
+    /// The reward model (when `beta > 0`).
+    pub reward_model: Option<RewardModel>,
+    rng: Xoshiro256PlusPlus,
+    input: Input,
+    train: Device,
+    infer: Device,
+}
+
+impl Reactive {
+    /// Fresh models for `input` and `n_actions`, trained `epochs` times per rollout in
+    /// minibatches of `batch_size`, drawn from `seed`.
+    pub fn new(
+        config: CuriosityConfig,
+        input: Input,
+        n_actions: usize,
+        epochs: u64,
+        batch_size: usize,
+        seed: u64,
+    ) -> Self {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let (lr, eps) = (LEARNING_RATE, ADAM_EPS);
+        let icm = matches!(config.method, CuriosityMethod::Icm | CuriosityMethod::Ride)
+            .then(|| Icm::new(input, n_actions, &mut rng, lr, eps));
+        let rnd = matches!(
+            config.method,
+            CuriosityMethod::Rnd | CuriosityMethod::Noveld
+        )
+        .then(|| Rnd::new(input, &mut rng, lr, eps));
+        let reward_model =
+            (config.beta > 0.0).then(|| RewardModel::new(input, n_actions, &mut rng, lr, eps));
+        let infer = Device::flex();
+        Reactive {
+            config,
+            epochs,
+            batch_size: batch_size.max(1),
+            icm,
+            rnd,
+            reward_model,
+            rng,
+            input,
+            train: infer.clone().autodiff(),
+            infer,
+        }
+    }
+
+    /// The names of the error signals [`Reactive::score`] reports, in order.
+    pub fn components(&self) -> Vec<String> {
+        let mut c = Vec::new();
+        if self.icm.is_some() {
+            c.push("icm/forward_error".to_string());
+            c.push("icm/inverse_error".to_string());
+        }
+        if self.rnd.is_some() {
+            c.push("rnd/error".to_string());
+        }
+        if self.reward_model.is_some() {
+            c.push("reward_model/error".to_string());
+        }
+        c
+    }
+
+    /// Intrinsic rewards and mean errors of a rollout under the current models (no gradient).
+    pub fn score(&self, t: &Transitions<'_>) -> Scores {
+        let n = t.len();
+        let obs_len = self.input.obs_len();
+        assert_eq!(t.obs.len(), (n + 1) * obs_len, "rollout observations");
+        let mut s = Scores::default();
+        if n == 0 {
+            return s;
+        }
+        let d = &self.infer;
+        let half_s = (self.config.scale_s / 2.0) as f32;
+        let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
+        if let Some(icm) = &self.icm {
+            let p = icm.net.params.to_tensors(d, false);
+            // s_0..s_n-1 then s_1..s_n: the encoder sees every pair.
+            let mut obs = t.obs[..n * obs_len].to_vec();
+            obs.extend_from_slice(&t.obs[obs_len..]);
+            let out = icm.forward(&p, &obs, t.actions, d);
+            let forward = squared_distances(out.phi_hat.clone(), out.phi_next.clone());
+            let logits = to_vec(out.logits);
+            let a = icm.n_actions;
+            let inverse: Vec<f32> = (0..n)
+                .map(|i| {
+                    let l = &logits[i * a..(i + 1) * a];
+                    -lifelong_learner::ppo::log_softmax_at(l, t.actions[i] as usize)
+                })
+                .collect();
+            s.errors.push(("icm/forward_error".into(), mean(&forward)));
+            s.errors.push(("icm/inverse_error".into(), mean(&inverse)));
+            s.state = match self.config.method {
+                CuriosityMethod::Ride => {
+                    let impact = squared_distances(out.phi_next, out.phi);
+                    let counts = running_counts(t.obs, obs_len, n);
+                    impact
+                        .iter()
+                        .zip(&counts)
+                        .map(|(&x, &c)| half_s * x / (c as f32).sqrt())
+                        .collect()
+                }
+                _ => forward.iter().map(|&x| half_s * x).collect(),
+            };
+        }
+        if let Some(rnd) = &self.rnd {
+            let target = rnd.target.to_tensors(d, false);
+            let predictor = rnd.predictor.params.to_tensors(d, false);
+            // Novelty of every observation s_0..s_n.
+            let novelty = squared_distances(
+                rnd.embed(&predictor, t.obs, d),
+                rnd.embed(&target, t.obs, d),
+            );
+            s.errors.push(("rnd/error".into(), mean(&novelty[1..])));
+            s.state = match self.config.method {
+                CuriosityMethod::Noveld => {
+                    let counts = running_counts(t.obs, obs_len, n);
+                    (0..n)
+                        .map(|i| {
+                            let first = (counts[i] == 1) as u8 as f32;
+                            half_s * (novelty[i + 1] - 0.5 * novelty[i]).max(0.0) * first
+                        })
+                        .collect()
+                }
+                _ => novelty[1..].iter().map(|&x| half_s * x).collect(),
+            };
+        }
+        if let Some(rm) = &self.reward_model {
+            let p = rm.net.params.to_tensors(d, false);
+            let g = to_vec(rm.forward(&p, &t.obs[..n * obs_len], t.actions, d));
+            let err: Vec<f32> = g
+                .iter()
+                .zip(t.rewards)
+                .map(|(g, r)| (g - r).powi(2))
+                .collect();
+            s.errors.push(("reward_model/error".into(), mean(&err)));
+            let half_r = (self.config.scale_r / 2.0) as f32;
+            s.reward = err.iter().map(|&e| half_r * e).collect();
+        }
+        s
+    }
+
+    /// Predicted rewards `g(s, a)` for the rollout's transitions (empty without a reward model).
+    pub fn predicted_rewards(&self, t: &Transitions<'_>) -> Vec<f32> {
+        let Some(rm) = &self.reward_model else {
+            return Vec::new();
+        };
+        let n = t.len();
+        let p = rm.net.params.to_tensors(&self.infer, false);
+        to_vec(rm.forward(
+            &p,
+            &t.obs[..n * self.input.obs_len()],
+            t.actions,
+            &self.infer,
+        ))
+    }
+
+    /// Trains every model on the rollout.
+    pub fn train(&mut self, t: &Transitions<'_>) -> Losses {
+        let n = t.len();
+        let obs_len = self.input.obs_len();
+        assert_eq!(t.obs.len(), (n + 1) * obs_len, "rollout observations");
+        let mut losses = Losses::default();
+        if n == 0 {
+            return losses;
+        }
+        let d = self.train.clone();
+        let w = self.config.forward_loss_weight;
+        let mut order: Vec<usize> = (0..n).collect();
+        for _ in 0..self.epochs {
+            shuffle(&mut order, &mut self.rng);
+            for chunk in order.chunks(self.batch_size) {
+                let b = chunk.len();
+                let mut s = Vec::with_capacity(b * obs_len);
+                let mut next = Vec::with_capacity(b * obs_len);
+                for &i in chunk {
+                    s.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
+                    next.extend_from_slice(&t.obs[(i + 1) * obs_len..(i + 2) * obs_len]);
+                }
+                let actions: Vec<u32> = chunk.iter().map(|&i| t.actions[i]).collect();
+                let mut total: Option<Tensor<1>> = None;
+                let mut add = |l: Tensor<1>| {
+                    total = Some(match total.take() {
+                        None => l,
+                        Some(t) => t + l,
+                    });
+                };
+                let icm_p = self.icm.as_ref().map(|icm| {
+                    let p = icm.net.params.to_tensors(&d, true);
+                    let mut both = s.clone();
+                    both.extend_from_slice(&next);
+                    let out = icm.forward(&p, &both, &actions, &d);
+                    let (l, fwd, inv) = icm.loss(&out, &actions, w, &d);
+                    losses.forward += scalar(fwd);
+                    losses.inverse += scalar(inv);
+                    add(l);
+                    p
+                });
+                let rnd_p = self.rnd.as_ref().map(|rnd| {
+                    let target = rnd.target.to_tensors(&d, false);
+                    let p = rnd.predictor.params.to_tensors(&d, true);
+                    let goal = rnd.embed(&target, &next, &d).detach();
+                    let l = (rnd.embed(&p, &next, &d) - goal)
+                        .powi_scalar(2)
+                        .sum_dim(1)
+                        .mean()
+                        * 0.5;
+                    losses.rnd += scalar(l.clone());
+                    add(l);
+                    p
+                });
+                let rm_p = self.reward_model.as_ref().map(|rm| {
+                    let p = rm.net.params.to_tensors(&d, true);
+                    let r: Vec<f32> = chunk.iter().map(|&i| t.rewards[i]).collect();
+                    let r = Tensor::<1>::from_data(TensorData::new(r, [b]), &d);
+                    let l = (rm.forward(&p, &s, &actions, &d) - r).powi_scalar(2).mean();
+                    losses.reward += scalar(l.clone());
+                    add(l);
+                    p
+                });
+                // One backward pass for all models; their parameters are disjoint.
+                let grads = total.expect("at least one model").backward();
+                if let (Some(icm), Some(p)) = (self.icm.as_mut(), icm_p) {
+                    icm.net.step(&p, &grads);
+                }
+                if let (Some(rnd), Some(p)) = (self.rnd.as_mut(), rnd_p) {
+                    rnd.predictor.step(&p, &grads);
+                }
+                if let (Some(rm), Some(p)) = (self.reward_model.as_mut(), rm_p) {
+                    rm.net.step(&p, &grads);
+                }
+                losses.steps += 1;
+            }
+        }
+        let k = losses.steps.max(1) as f64;
+        losses.forward /= k;
+        losses.inverse /= k;
+        losses.rnd /= k;
+        losses.reward /= k;
+        losses
+    }
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    to_vec(t.detach())[0] as f64
+}
+
+/// For each of the first `n` observations, how often it has been seen in the rollout so far
+/// (itself included), keyed by its exact bits.
+pub fn running_counts(obs: &[f32], obs_len: usize, n: usize) -> Vec<u32> {
+    let mut seen: HashMap<u64, u32> = HashMap::with_capacity(n);
+    obs.chunks_exact(obs_len)
+        .take(n)
+        .map(|o| {
+            let c = seen.entry(fnv1a(o)).or_insert(0);
+            *c += 1;
+            *c
+        })
+        .collect()
+}
+
+/// FNV-1a over the bits of the floats: the observation's identity.
+fn fnv1a(values: &[f32]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_key_on_the_exact_observation() {
+        // Observations a, b, a, a(-0.0 differs in bits), b.
+        let obs = [1.0, 2.0, 1.0, 1.0, 2.0, 9.0];
+        assert_eq!(running_counts(&obs, 1, 5), vec![1, 1, 2, 3, 2]);
+        let signed = [0.0f32, -0.0];
+        assert_eq!(running_counts(&signed, 1, 2), vec![1, 1]);
+    }
+
+    fn toy(n: usize) -> (Vec<f32>, Vec<u32>, Vec<f32>) {
+        // A 1-d walk: s' = s + (a - 0.5) / 10, reward = a.
+        let mut obs = vec![0.0f32];
+        let mut actions = Vec::new();
+        let mut rewards = Vec::new();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        for i in 0..n {
+            let a = rng.below(2) as u32;
+            actions.push(a);
+            rewards.push(a as f32);
+            obs.push(obs[i] + (a as f32 - 0.5) / 10.0);
+        }
+        (obs, actions, rewards)
+    }
+
+    #[test]
+    fn every_method_scores_each_transition_and_reports_its_errors() {
+        let (obs, actions, rewards) = toy(64);
+        let t = Transitions {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+        };
+        for method in [
+            CuriosityMethod::Icm,
+            CuriosityMethod::Rnd,
+            CuriosityMethod::Ride,
+            CuriosityMethod::Noveld,
+        ] {
+            let config = CuriosityConfig {
+                method,
+                beta: 0.1,
+                ..CuriosityConfig::default()
+            };
+            let r = Reactive::new(config, Input::Vector { len: 1 }, 2, 1, 16, 7);
+            let s = r.score(&t);
+            assert_eq!(s.state.len(), 64, "{method:?}");
+            assert_eq!(s.reward.len(), 64);
+            assert!(s.state.iter().all(|x| x.is_finite() && *x >= 0.0));
+            let names: Vec<&str> = s.errors.iter().map(|(n, _)| n.as_str()).collect();
+            assert_eq!(names, r.components(), "{method:?}");
+        }
+    }
+
+    #[test]
+    fn training_lowers_every_loss_on_a_fixed_stream() {
+        let (obs, actions, rewards) = toy(256);
+        let t = Transitions {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+        };
+        for method in [CuriosityMethod::Icm, CuriosityMethod::Rnd] {
+            let config = CuriosityConfig {
+                method,
+                beta: 0.1,
+                ..CuriosityConfig::default()
+            };
+            let mut r = Reactive::new(config, Input::Vector { len: 1 }, 2, 2, 32, 7);
+            let before = r.score(&t);
+            for _ in 0..10 {
+                r.train(&t);
+            }
+            let after = r.score(&t);
+            for ((name, b), (_, a)) in before.errors.iter().zip(&after.errors) {
+                assert!(a < b, "{method:?} {name}: {b} -> {a}");
+            }
+        }
+    }
+}
