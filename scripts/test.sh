@@ -47,6 +47,10 @@ echo "== ROS 2 interop: a live run watched and steered by rclpy (Fast DDS) and C
 ( set +u && source "$venv/bin/activate" && source "$install/setup.bash" \
   && isolated bash tests/interop/live_run.sh "$CARGO_TARGET_DIR/debug/lifelong" )
 
+echo "== ROS 2 interop: a PPO+ICM run's changepoints reach Cyclone DDS near the true shift"
+# shellcheck disable=SC1091
+( set +u && source "$venv/bin/activate" && isolated bash tests/interop/icm_run.sh "$CARGO_TARGET_DIR/debug/lifelong" )
+
 echo "== No DDS packet leaves loopback with the default config"
 if [ "$(id -u)" = 0 ]; then
   command -v tcpdump >/dev/null || apt-get install -y -qq tcpdump >/dev/null 2>&1 \

@@ -4,7 +4,7 @@
 It speaks the ROS 2 wire conventions directly: topic rt/<ns>/<name>, type
 lifelong_msgs::msg::dds_::<Type>_, plain (final) CDR structs in .msg field order.
 
-    cyclone_peer.py echo-changepoints --ns NS [--detected-only] --count N --timeout S
+    cyclone_peer.py echo-changepoints --ns NS [--detected-only] [--component C] --count N --timeout S
     cyclone_peer.py echo-shifts --ns NS --count N --timeout S
     cyclone_peer.py inject --ns NS --kind gw_swap [--duration N] --id ID --timeout S
 
@@ -138,6 +138,7 @@ def main():
     p.add_argument("--count", type=int, default=1)
     p.add_argument("--timeout", type=float, default=30.0)
     p.add_argument("--detected-only", action="store_true")
+    p.add_argument("--component", help="only changepoints of this signal (e.g. icm/forward_error)")
     p.add_argument("--kind", default="gw_swap")
     p.add_argument("--degrees", type=int, default=180)
     p.add_argument("--at", type=int, default=0)
@@ -148,7 +149,8 @@ def main():
 
     if args.mode == "echo-changepoints":
         return echo(dp, args.ns, "changepoint", Changepoint, args, lambda m: (
-            None if args.detected_only and not m.detected else
+            None if (args.detected_only and not m.detected)
+            or (args.component and m.component != args.component) else
             f"cyclone changepoint step {m.step} {m.component} score {m.score:.2f} detected {m.detected}"))
     if args.mode == "echo-shifts":
         return echo(dp, args.ns, "shift/events", ShiftEvent, args, lambda m: (

@@ -137,6 +137,11 @@ pub struct CuriosityConfig {
     pub forward_loss_weight: f64,
     /// Normalise intrinsic and extrinsic rewards by running statistics (beyond the paper).
     pub auto_balance: bool,
+    /// Passes of the curiosity models over each rollout, in PPO's minibatches; `None` takes
+    /// PPO's `n_epochs` (10), as the reference trains them inside PPO's minibatch loop. The paper
+    /// notes the models may train on their own timescale: fewer passes cost less wall time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epochs: Option<u64>,
 }
 
 impl Default for CuriosityConfig {
@@ -149,6 +154,7 @@ impl Default for CuriosityConfig {
             scale_r: 1.0,
             forward_loss_weight: 0.2,
             auto_balance: false,
+            epochs: None,
         }
     }
 }
@@ -334,6 +340,15 @@ fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
         Range::Probability,
     );
     m.bool_into(ctx, "auto_balance", &mut c.auto_balance);
+    if let Some(node) = m.take("epochs")
+        && let Some(v) = node.u64(ctx)
+    {
+        if v >= 1 {
+            c.epochs = Some(v);
+        } else {
+            ctx.problem(&node, format!("found {v}: expected a whole number >= 1"));
+        }
+    }
 }
 
 fn apply_dqn(c: &mut DqnConfig, m: &mut Map<'_>, ctx: &mut Ctx) {

@@ -205,6 +205,32 @@ impl Icm {
         let phi_all = encode(p, self.input, obs, d);
         let phi = phi_all.clone().slice([0..b, 0..WIDTH]);
         let phi_next = phi_all.slice([b..2 * b, 0..WIDTH]);
+        self.heads(p, phi, phi_next, actions, d)
+    }
+
+    /// The ICM on a run of consecutive transitions: `obs` holds `s_0 .. s_b`, each encoded once.
+    pub fn forward_consecutive(
+        &self,
+        p: &[Tensor<2>],
+        obs: &[f32],
+        actions: &[u32],
+        d: &Device,
+    ) -> IcmOutput {
+        let b = actions.len();
+        let phi_all = encode(p, self.input, obs, d);
+        let phi = phi_all.clone().slice([0..b, 0..WIDTH]);
+        let phi_next = phi_all.slice([1..b + 1, 0..WIDTH]);
+        self.heads(p, phi, phi_next, actions, d)
+    }
+
+    fn heads(
+        &self,
+        p: &[Tensor<2>],
+        phi: Tensor<2>,
+        phi_next: Tensor<2>,
+        actions: &[u32],
+        d: &Device,
+    ) -> IcmOutput {
         let x = Tensor::cat(vec![phi.clone(), one_hot(actions, self.n_actions, d)], 1);
         let phi_hat = dense(relu(dense(relu(dense(x, p, 6)), p, 8)), p, 10);
         let y = Tensor::cat(vec![phi.clone(), phi_next.clone()], 1);

@@ -169,10 +169,7 @@ impl Reactive {
         let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
         if let Some(icm) = &self.icm {
             let p = icm.net.params.to_tensors(d, false);
-            // s_0..s_n-1 then s_1..s_n: the encoder sees every pair.
-            let mut obs = t.obs[..n * obs_len].to_vec();
-            obs.extend_from_slice(&t.obs[obs_len..]);
-            let out = icm.forward(&p, &obs, t.actions, d);
+            let out = icm.forward_consecutive(&p, t.obs, t.actions, d);
             let forward = squared_distances(out.phi_hat.clone(), out.phi_next.clone());
             let logits = to_vec(out.logits);
             let a = icm.n_actions;

@@ -1,7 +1,7 @@
 //! From an experiment config to the learner's algorithm and the actor's way of acting: which
 //! network the world needs, which selection rule the algorithm uses, and what is not built yet.
 
-use lifelong_config::algorithm::{ActionSelection, DqnConfig, Exploration};
+use lifelong_config::algorithm::{ActionSelection, CuriosityConfig, DqnConfig, Exploration};
 use lifelong_config::{AlgorithmConfig, ExperimentConfig};
 use lifelong_env::WorldConfig;
 use lifelong_learner::{Body, Epsilon, Head, NetSpec, Selection};
@@ -34,14 +34,22 @@ pub fn unsupported(config: &ExperimentConfig) -> Option<String> {
     let label = &config.algorithm.label;
     match &config.algorithm.config {
         AlgorithmConfig::Random => None,
-        AlgorithmConfig::Ppo(p) if p.curiosity.is_some() => Some(format!(
-            "algorithm {label}: intrinsic rewards (curiosity) are not implemented yet; PPO without them runs (--algo ppo)"
-        )),
         AlgorithmConfig::Ppo(p) if p.lstm.is_some() => Some(format!(
             "algorithm {label}: PPO-LSTM is not implemented yet; PPO without the LSTM runs (--algo ppo)"
         )),
         AlgorithmConfig::Ppo(_) => None,
         AlgorithmConfig::Dqn(_) => None,
+    }
+}
+
+/// The curiosity settings of a PPO run with Reactive Exploration, and its PPO settings (the
+/// curiosity models train on PPO's schedule).
+pub fn curiosity(
+    config: &ExperimentConfig,
+) -> Option<(&CuriosityConfig, &lifelong_config::algorithm::PpoConfig)> {
+    match &config.algorithm.config {
+        AlgorithmConfig::Ppo(p) => p.curiosity.as_ref().map(|c| (c, p)),
+        _ => None,
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crate::nodes::*;
 use crate::run::{Live, NodeContext, NodeError, RunSpec};
-use crate::wire::{ActionMsg, ControlMsg, PolicyMsg, RolloutMsg, StepMsg};
+use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::RosContext;
 use lifelong_bus::link::{Receiver, mem_link};
 use lifelong_msgs::ShiftCommand;
@@ -92,6 +92,15 @@ pub fn run_in_process(
     let (policy_tx, mut policy_rx) = mem_link::<PolicyMsg>("policy", 1);
     let (to_env_tx, mut to_env_rx) = mem_link::<ControlMsg>("control to env", 1);
     let (to_sched_tx, mut to_sched_rx) = mem_link::<ControlMsg>("control to scheduler", 1);
+    let (intrinsic_tx, intrinsic_rx) = if crate::agents::curiosity(&ctx.spec.config).is_some() {
+        let (tx, mut rx) = mem_link::<IntrinsicMsg>("intrinsic", 1);
+        (
+            Some(Box::new(tx) as Box<dyn lifelong_bus::link::Sender<IntrinsicMsg>>),
+            Some(Box::new(rx.remove(0)) as Box<dyn Receiver<IntrinsicMsg>>),
+        )
+    } else {
+        (None, None)
+    };
 
     let env_ports = EnvPorts {
         steps: Box::new(steps_tx),
@@ -108,9 +117,11 @@ pub fn run_in_process(
     let learner_ports = LearnerPorts {
         rollouts: Box::new(rollouts_rx.remove(0)),
         policy: Box::new(policy_tx),
+        intrinsic: intrinsic_rx,
     };
     let curiosity_ports = CuriosityPorts {
         rollouts: Box::new(rollouts_rx.remove(0)),
+        intrinsic: intrinsic_tx,
     };
     let scheduler_ports = SchedulerPorts {
         control_out: Box::new(to_env_tx),

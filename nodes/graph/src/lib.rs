@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod agents;
+pub mod detection;
 pub mod inprocess;
 pub mod multiprocess;
 pub mod nodes;

@@ -3,7 +3,7 @@
 
 use crate::nodes::*;
 use crate::run::{NodeContext, NodeError};
-use crate::wire::{ActionMsg, ControlMsg, PolicyMsg, RolloutMsg, StepMsg};
+use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::shm::{ShmError, ShmNode, Waiting};
 use std::fmt;
 use std::str::FromStr;
@@ -66,6 +66,7 @@ mod links {
     pub const STEPS: &str = "steps";
     pub const ACTIONS: &str = "actions";
     pub const ROLLOUTS: &str = "rollouts";
+    pub const INTRINSIC: &str = "intrinsic";
     pub const POLICY: &str = "policy";
     pub const TO_ENV: &str = "control_to_env";
     pub const TO_SCHEDULER: &str = "control_to_scheduler";
@@ -150,6 +151,7 @@ pub fn run_node(
     } else {
         Waiting::Patient
     };
+    let curiosity = crate::agents::curiosity(&ctx.spec.config).is_some();
     match name {
         NodeName::Env => {
             let ports = EnvPorts {
@@ -177,12 +179,20 @@ pub fn run_node(
             let ports = LearnerPorts {
                 rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, handover)?,
                 policy: m.sender::<PolicyMsg>(links::POLICY, 1, p)?,
+                intrinsic: match curiosity {
+                    true => Some(m.receiver::<IntrinsicMsg>(links::INTRINSIC, Waiting::Patient)?),
+                    false => None,
+                },
             };
             Ok(format!("last policy version {}", run_learner(ctx, ports)?))
         }
         NodeName::Curiosity => {
             let ports = CuriosityPorts {
                 rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?,
+                intrinsic: match curiosity {
+                    true => Some(m.sender::<IntrinsicMsg>(links::INTRINSIC, 1, p)?),
+                    false => None,
+                },
             };
             Ok(format!("{} changepoints", run_curiosity(ctx, ports)?))
         }

@@ -3,12 +3,15 @@
 
 use crate::agents;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
-use crate::wire::{ActionMsg, ControlMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
+use crate::wire::{
+    ActionMsg, ControlMsg, IntrinsicMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg,
+};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
+use lifelong_curiosity::models::Input;
 use lifelong_curiosity::stats::{CartPoleStats, JellyBeanStats, RolloutView};
-use lifelong_curiosity::{PageHinkley, PageHinkleyConfig};
+use lifelong_curiosity::{Detection, Detector, Reactive, Transitions};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
@@ -380,6 +383,8 @@ pub struct LearnerPorts {
     pub rollouts: Box<dyn Receiver<RolloutMsg>>,
     /// Policies out.
     pub policy: Box<dyn Sender<PolicyMsg>>,
+    /// Intrinsic rewards in from the curiosity node (runs with Reactive Exploration only).
+    pub intrinsic: Option<Box<dyn Receiver<IntrinsicMsg>>>,
 }
 
 /// Serves the policy and learns from each rollout: the uniform-random baseline (`random`), PPO
@@ -659,11 +664,15 @@ fn learn_ppo(
     ports
         .policy
         .send(&policy(version, &ppo, replaying_from_start(ctx)))?;
-    let mut train = train_csv(
-        ctx,
-        "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps",
-        |f, t| step_field(f, 1) < t,
-    )?;
+    let curiosity = agents::curiosity(&ctx.spec.config).map(|(c, _)| c.clone());
+    let mut mixer = curiosity
+        .as_ref()
+        .map(|c| lifelong_curiosity::Mixer::new(c.alpha, c.beta, c.auto_balance));
+    let mut header = "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps".to_string();
+    if mixer.is_some() {
+        header.push_str(",state_reward_mean,model_reward_mean,mixed_reward_mean");
+    }
+    let mut train = train_csv(ctx, &header, |f, t| step_field(f, 1) < t)?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
         // The last rollout of a run is not learned from: no policy would act on the result.
@@ -672,7 +681,39 @@ fn learn_ppo(
             save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
             return Ok(version);
         }
-        if replayed(ctx, r.end_step()) {
+        let replay = replayed(ctx, r.end_step());
+        // Values and log-probabilities need no rewards: computed while the curiosity node
+        // scores the rollout.
+        let evaluated = (!replay).then(|| ppo.evaluate(&r.obs, &r.actions));
+        // Reactive Exploration: the curiosity node scores every rollout but the last, replayed
+        // ones too (the mixer's running scales are rebuilt on the way).
+        let mixed = match (&mut mixer, ports.intrinsic.as_mut()) {
+            (Some(m), Some(rx)) => {
+                let i = wait(rx.as_mut(), ctx, "intrinsic")?;
+                if i.first_step != r.first_step || i.state.len() != r.len() {
+                    return Err(lifelong_bus::link::LinkError::Transport {
+                        link: "intrinsic".into(),
+                        reason: format!(
+                            "intrinsic rewards for {} transitions from step {} while the rollout has {} from step {}",
+                            i.state.len(),
+                            i.first_step,
+                            r.len(),
+                            r.first_step
+                        ),
+                    }
+                    .into());
+                }
+                let mixed = m.mix(&r.rewards, &i.state, &i.reward);
+                Some((i, mixed))
+            }
+            (Some(_), None) => {
+                return Err(NodeError::Unsupported(
+                    "the learner of a run with curiosity has no intrinsic-reward link".into(),
+                ));
+            }
+            _ => None,
+        };
+        let Some(evaluated) = evaluated else {
             // What this rollout taught is in the checkpoint; after its last replayed rollout
             // the actor gets the checkpoint's network.
             version += 1;
@@ -680,17 +721,20 @@ fn learn_ppo(
                 .policy
                 .send(&policy(version, &ppo, replayed(ctx, r.end_step() + 1)))?;
             continue;
-        }
+        };
         let mean = mean_reward(&r);
         let started = std::time::Instant::now();
-        let s = ppo.learn(&Rollout {
-            obs: &r.obs,
-            actions: &r.actions,
-            rewards: &r.rewards,
-            dones: &r.dones,
-        });
+        let s = ppo.learn_evaluated(
+            &Rollout {
+                obs: &r.obs,
+                actions: &r.actions,
+                rewards: mixed.as_ref().map_or(&r.rewards, |(_, m)| m),
+                dones: &r.dones,
+            },
+            evaluated,
+        );
         let seconds = started.elapsed().as_secs_f64();
-        train.row(&format!(
+        let mut row = format!(
             "{},{},{},{mean},{},{},{},{},{},{},{},{}",
             r.policy_version,
             r.first_step,
@@ -703,7 +747,14 @@ fn learn_ppo(
             s.grad_norm,
             s.explained_variance,
             s.gradient_steps
-        ))?;
+        );
+        if let Some((i, m)) = &mixed {
+            // (An empty sum of floats is -0.)
+            let avg =
+                |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0;
+            row.push_str(&format!(",{},{},{}", avg(&i.state), avg(&i.reward), avg(m)));
+        }
+        train.row(&row)?;
         publish_progress(
             ctx,
             progress,
@@ -833,20 +884,74 @@ fn learn_dqn(
 pub struct CuriosityPorts {
     /// Rollouts in.
     pub rollouts: Box<dyn Receiver<RolloutMsg>>,
+    /// Intrinsic rewards out to the learner (runs with Reactive Exploration only).
+    pub intrinsic: Option<Box<dyn Sender<IntrinsicMsg>>>,
 }
 
-/// Computes each rollout's statistics, runs a Page-Hinkley detector on every component,
-/// publishes each evaluation as a Changepoint, and writes `detector_signals.csv` (every
-/// evaluation) and `changepoints.csv` (detections).
+/// Where each detector evaluation goes: `detector_signals.csv` (all), `changepoints.csv`
+/// (detections), the Changepoint topic (all), and the launcher's progress line.
+struct Signals<'a> {
+    ctx: &'a NodeContext,
+    all: Csv,
+    found: Csv,
+    out: MaybePublisher<msgs::Changepoint>,
+    detections: usize,
+}
+
+impl Signals<'_> {
+    fn report(
+        &mut self,
+        step: u64,
+        detector: &Detector,
+        component: &str,
+        value: f64,
+        d: Detection,
+    ) -> Result<(), NodeError> {
+        let name = detector.name();
+        self.all.row(&format!(
+            "{step},{name},{component},{value},{},{},{}",
+            d.score, d.threshold, d.detected as u8
+        ))?;
+        if d.detected {
+            self.detections += 1;
+            self.found.row(&format!(
+                "{step},{name},{component},{value},{},{}",
+                d.score, d.threshold
+            ))?;
+            tracing::info!(step, "changepoint in {component} (score {:.2})", d.score);
+            *self.ctx.live.last_changepoint.lock().expect("not poisoned") =
+                Some((step, component.to_string()));
+        }
+        self.out.publish(msgs::Changepoint {
+            stamp: msgs::Time::from_step(step),
+            step,
+            detector: name.into(),
+            component: component.into(),
+            score: d.score,
+            threshold: d.threshold,
+            detected: d.detected,
+        });
+        Ok(())
+    }
+}
+
+/// Runs the changepoint detectors, and with Reactive Exploration the curiosity models.
+///
+/// Per rollout, with curiosity: score it with the models as they are, send the intrinsic rewards
+/// to the learner (it waits for them), feed each model's mean prediction error to a rise-only
+/// detector, then train the models on the rollout while the learner updates the policy.
+/// Always: cheap statistics of windows of at least 2048 steps (colour histograms, reward per
+/// item colour, a fixed motion model's error; CartPole's dynamics-model error) feed two-sided
+/// detectors. Writes `detector_signals.csv`, `changepoints.csv` and, with curiosity,
+/// `curiosity.csv`.
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
     let mut ros = ctx.ros_node("curiosity")?;
-    let changepoints_out =
-        MaybePublisher::<msgs::Changepoint>::new(&mut ros, topics::CHANGEPOINT, qos::signal())?;
+    let config = &ctx.spec.config;
     enum Stats {
         JellyBean(JellyBeanStats),
         CartPole(CartPoleStats),
     }
-    let (stats, components) = match &ctx.spec.config.world {
+    let (stats, components) = match &config.world {
         WorldConfig::JellyBean(c) => (
             Stats::JellyBean(JellyBeanStats::new(c.view_side())),
             JellyBeanStats::components(),
@@ -856,25 +961,113 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             CartPoleStats::components(),
         ),
     };
-    let mut detectors: Vec<PageHinkley> = components
+    let kind = config.changepoint.detector;
+    let mut detectors: Vec<Detector> = components
         .iter()
-        .map(|_| PageHinkley::new(PageHinkleyConfig::default()))
+        .map(|_| Detector::new(kind, false))
         .collect();
-    let mut signals = ctx.csv(
-        "detector_signals.csv",
-        "step,detector,component,value,score,threshold,detected",
-    )?;
-    let mut found = ctx.csv(
-        "changepoints.csv",
-        "step,detector,component,value,score,threshold",
-    )?;
-    let mut detections = 0;
+    let mut reactive = agents::curiosity(config).map(|(c, p)| {
+        Reactive::new(
+            c.clone(),
+            Input::for_world(&config.world),
+            config.world.n_actions(),
+            c.epochs.unwrap_or(p.n_epochs),
+            p.batch_size as usize,
+            lifelong_env::rng::mix64(ctx.spec.seed ^ 0xC021_0517),
+        )
+    });
+    let model_components = reactive
+        .as_ref()
+        .map(Reactive::components)
+        .unwrap_or_default();
+    let mut model_detectors: Vec<Detector> = model_components
+        .iter()
+        .map(|_| Detector::new(kind, true))
+        .collect();
+    let mut curiosity_csv = match &reactive {
+        Some(_) => Some(ctx.csv(
+            "curiosity.csv",
+            &format!(
+                "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss",
+                model_components.join(",")
+            ),
+        )?),
+        None => None,
+    };
+    let mut signals = Signals {
+        ctx,
+        all: ctx.csv(
+            "detector_signals.csv",
+            "step,detector,component,value,score,threshold,detected",
+        )?,
+        found: ctx.csv(
+            "changepoints.csv",
+            "step,detector,component,value,score,threshold",
+        )?,
+        out: MaybePublisher::<msgs::Changepoint>::new(
+            &mut ros,
+            topics::CHANGEPOINT,
+            qos::signal(),
+        )?,
+        detections: 0,
+    };
     // Statistics are taken over windows of at least this many steps, whatever the rollout
     // length (DQN hands over 4 steps at a time).
     const WINDOW: usize = 2048;
     let mut window: Option<RolloutMsg> = None;
+    // (+ 0.0: an empty sum of floats is -0.)
+    let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0;
     loop {
         let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        if let Some(re) = reactive.as_mut()
+            && !next.is_empty()
+        {
+            let t = Transitions {
+                obs: &next.obs,
+                actions: &next.actions,
+                rewards: &next.rewards,
+            };
+            let scores = re.score(&t);
+            if !next.last
+                && let Some(tx) = ports.intrinsic.as_mut()
+            {
+                tx.send(&IntrinsicMsg {
+                    first_step: next.first_step,
+                    state: scores.state.clone(),
+                    reward: scores.reward.clone(),
+                })?;
+            }
+            let step = next.end_step();
+            for ((component, value), detector) in scores.errors.iter().zip(&mut model_detectors) {
+                let d = detector.update(*value);
+                signals.report(step, detector, component, *value, d)?;
+            }
+            if !next.last {
+                let started = std::time::Instant::now();
+                let l = re.train(&t);
+                tracing::debug!(
+                    step,
+                    "curiosity models trained in {:.3} s",
+                    started.elapsed().as_secs_f64()
+                );
+                if let Some(csv) = curiosity_csv.as_mut() {
+                    let errors: Vec<String> =
+                        scores.errors.iter().map(|(_, v)| v.to_string()).collect();
+                    csv.row(&format!(
+                        "{step},{},{},{},{},{},{},{},{},{}",
+                        next.first_step,
+                        next.len(),
+                        errors.join(","),
+                        mean(&scores.state),
+                        mean(&scores.reward),
+                        l.forward,
+                        l.inverse,
+                        l.rnd,
+                        l.reward
+                    ))?;
+                }
+            }
+        }
         let r = match window.take() {
             None => next,
             Some(mut w) => {
@@ -910,35 +1103,16 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                     continue;
                 }
                 let d = detector.update(value);
-                signals.row(&format!(
-                    "{step},page_hinkley,{component},{value},{},{},{}",
-                    d.score, d.threshold, d.detected as u8
-                ))?;
-                if d.detected {
-                    detections += 1;
-                    found.row(&format!(
-                        "{step},page_hinkley,{component},{value},{},{}",
-                        d.score, d.threshold
-                    ))?;
-                    tracing::info!(step, "changepoint in {component} (score {:.1})", d.score);
-                    *ctx.live.last_changepoint.lock().expect("not poisoned") =
-                        Some((step, component.clone()));
-                }
-                changepoints_out.publish(msgs::Changepoint {
-                    stamp: msgs::Time::from_step(step),
-                    step,
-                    detector: "page_hinkley".into(),
-                    component: component.clone(),
-                    score: d.score,
-                    threshold: d.threshold,
-                    detected: d.detected,
-                });
+                signals.report(step, detector, component, value, d)?;
             }
         }
         if r.last {
-            signals.flush()?;
-            found.flush()?;
-            return Ok(detections);
+            signals.all.flush()?;
+            signals.found.flush()?;
+            if let Some(csv) = curiosity_csv.as_mut() {
+                csv.flush()?;
+            }
+            return Ok(signals.detections);
         }
     }
 }

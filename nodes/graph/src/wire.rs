@@ -52,6 +52,17 @@ pub struct RolloutMsg {
     pub last: bool,
 }
 
+/// Curiosity to learner, once per rollout: the intrinsic rewards of its transitions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntrinsicMsg {
+    /// Step of the rollout's first transition.
+    pub first_step: u64,
+    /// The state-model reward `r_s` of each transition.
+    pub state: Vec<f32>,
+    /// The reward-model reward `r_r` of each transition; empty without a reward model.
+    pub reward: Vec<f32>,
+}
+
 impl RolloutMsg {
     /// An empty rollout of up to `n_steps` transitions that starts from `step`'s observation.
     pub fn starting_at(step: &StepMsg, n_steps: usize, policy_version: u64) -> Self {
@@ -216,6 +227,32 @@ impl Wire for RolloutMsg {
             )));
         }
         Ok(r)
+    }
+}
+
+impl Wire for IntrinsicMsg {
+    fn encoded_len(&self) -> usize {
+        8 + seq_len(self.state.len(), 4) + seq_len(self.reward.len(), 4)
+    }
+    fn encode(&self, out: &mut Encoder<'_>) {
+        out.u64(self.first_step);
+        out.f32s(&self.state);
+        out.f32s(&self.reward);
+    }
+    fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
+        let m = IntrinsicMsg {
+            first_step: d.u64()?,
+            state: d.f32s()?,
+            reward: d.f32s()?,
+        };
+        if !m.reward.is_empty() && m.reward.len() != m.state.len() {
+            return Err(WireError(format!(
+                "intrinsic rewards for {} transitions with {} reward-model rewards",
+                m.state.len(),
+                m.reward.len()
+            )));
+        }
+        Ok(m)
     }
 }
 
@@ -526,6 +563,27 @@ mod tests {
             kind: PolicyKind::Replay,
         });
         round_trip(ActionMsg { step: 9, action: 2 });
+        round_trip(IntrinsicMsg {
+            first_step: 4096,
+            state: vec![0.5, 1.5],
+            reward: vec![],
+        });
+        round_trip(IntrinsicMsg {
+            first_step: 0,
+            state: vec![0.5, 1.5],
+            reward: vec![0.25, 2.0],
+        });
+        assert!(
+            IntrinsicMsg::from_bytes(
+                &IntrinsicMsg {
+                    first_step: 0,
+                    state: vec![0.5, 1.5],
+                    reward: vec![0.25],
+                }
+                .to_bytes()
+            )
+            .is_err()
+        );
         round_trip(RolloutMsg {
             first_step: 2048,
             obs_len: 2,

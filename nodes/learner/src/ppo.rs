@@ -218,13 +218,24 @@ impl Ppo {
 
     /// One PPO update on a rollout (10 epochs of shuffled minibatches by default).
     pub fn learn(&mut self, r: &Rollout<'_>) -> TrainStats {
+        let evaluated = self.evaluate(r.obs, r.actions);
+        self.learn_evaluated(r, evaluated)
+    }
+
+    /// [`Ppo::learn`] with the rollout's values and log-probabilities already computed by
+    /// [`Ppo::evaluate`] under the current parameters (the rewards are not needed for those,
+    /// so a learner can evaluate while it waits for intrinsic rewards).
+    pub fn learn_evaluated(
+        &mut self,
+        r: &Rollout<'_>,
+        (values, old_log_prob): (Vec<f32>, Vec<f32>),
+    ) -> TrainStats {
         let n = r.actions.len();
         let obs_len = self.net.obs_len();
         assert_eq!(r.obs.len(), (n + 1) * obs_len, "rollout observations");
         if n == 0 {
             return TrainStats::default();
         }
-        let (values, old_log_prob) = self.evaluate(r.obs, r.actions);
         let (advantages, returns) = gae(
             r.rewards,
             &values,

@@ -334,6 +334,9 @@ fn execute(
         }
         bail!("run {status}; its files are in {}", run_dir.display());
     }
+    let detection =
+        lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)
+            .map_err(|e| anyhow::anyhow!("detection.csv: {e}"))?;
     println!(
         "{total_steps} steps in {elapsed:.1} s ({:.0} steps/s){}",
         total_steps as f64 / elapsed,
@@ -342,6 +345,26 @@ fn execute(
             .map(|s| format!(": {s}"))
             .unwrap_or_default()
     );
+    // The signal that found the most shifts soonest, for the one-line summary.
+    if let Some(best) = detection
+        .iter()
+        .filter(|r| r.score.shifts > 0)
+        .max_by(|a, b| {
+            (a.score.detected, -a.score.median_delay())
+                .partial_cmp(&(b.score.detected, -b.score.median_delay()))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+    {
+        println!(
+            "changepoints: {} ({}) found {} of {} shifts, median delay {} steps, {} false alarm(s) (detection.csv)",
+            best.component,
+            best.detector,
+            best.score.detected,
+            best.score.shifts,
+            best.score.median_delay(),
+            best.score.false_alarms
+        );
+    }
     println!("results: {}", run_dir.display());
     Ok(run_dir)
 }

@@ -85,7 +85,7 @@ fn bad_arguments_are_refused_with_reasons() {
             "run",
             "jbw_colour_swap",
             "--algo",
-            "ppo_icm",
+            "ppo_lstm",
             "--no-ros",
             "--out",
         ])
@@ -95,10 +95,10 @@ fn bad_arguments_are_refused_with_reasons() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("algorithm ppo_icm: intrinsic rewards (curiosity) are not implemented yet"),
+        stderr.contains("algorithm ppo_lstm: PPO-LSTM is not implemented yet"),
         "{stderr}"
     );
-    assert!(!dir.join("jbw_colour_swap-ppo_icm-seed1").exists());
+    assert!(!dir.join("jbw_colour_swap-ppo_lstm-seed1").exists());
     // --resume of a directory that is not a run.
     let out = lifelong()
         .args(["run", "--resume"])

@@ -259,6 +259,53 @@ fn ppo_and_dqn_multi_process_equal_in_process() {
         "two updates (the last rollout is not learned from)"
     );
 
+    // Reactive Exploration: the curiosity node scores each rollout and sends the intrinsic
+    // rewards to the learner, which waits for them; the ICM and the reward model train on
+    // every rollout. One pass per rollout keeps the test short.
+    let icm = dir.join("icm.yaml");
+    std::fs::write(
+        &icm,
+        "name: icm
+world: {kind: jellybean}
+algorithm: {preset: ppo_icm, curiosity: {epochs: 1, alpha: 0.5, beta: 0.2}}
+",
+    )
+    .unwrap();
+    let icm = run_both(
+        &dir.join("icm"),
+        &icm,
+        &[],
+        &["--steps", "6144", "--no-ros"],
+    );
+    assert_same_files(
+        &icm,
+        &[
+            "metrics.csv",
+            "train.csv",
+            "curiosity.csv",
+            "detector_signals.csv",
+        ],
+    );
+    let train = std::fs::read_to_string(icm[0].join("train.csv")).unwrap();
+    assert!(
+        train
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",state_reward_mean,model_reward_mean,mixed_reward_mean"),
+        "{train}"
+    );
+    assert_eq!(train.lines().count(), 1 + 2, "{train}");
+    let curiosity = std::fs::read_to_string(icm[0].join("curiosity.csv")).unwrap();
+    assert!(
+        curiosity.starts_with(
+            "step,first_step,steps,icm/forward_error,icm/inverse_error,reward_model/error,"
+        ),
+        "{curiosity}"
+    );
+    // Scored and trained on the two rollouts learned from; the last is only scored.
+    assert_eq!(curiosity.lines().count(), 1 + 2, "{curiosity}");
+
     // DQN hands over 4 steps at a time and gets new weights after each gradient step.
     let cartpole = dir.join("dqn.yaml");
     std::fs::write(
