@@ -222,7 +222,29 @@ fn preset_with_overrides() {
         "the preset's other values stay"
     );
     assert_eq!(c.algorithm.label, "icm_a09");
+    assert_eq!(
+        p.curiosity.as_ref().unwrap().epochs,
+        None,
+        "PPO's n_epochs by default"
+    );
     assert_eq!(c.seeds, [1]);
+    let c = load_str(
+        "world: {kind: jellybean}\nalgorithm: {preset: ppo_icm, curiosity: {epochs: 3}}\nchangepoint: {detector: bocpd}\n",
+        "t",
+        "t",
+        &Overrides::default(),
+    )
+    .unwrap();
+    let AlgorithmConfig::Ppo(p) = &c.algorithm.config else {
+        panic!()
+    };
+    assert_eq!(p.curiosity.as_ref().unwrap().epochs, Some(3));
+    assert_eq!(c.changepoint.detector, lifelong_config::DetectorKind::Bocpd);
+    let json = serde_json::to_string(&c.to_json()).unwrap();
+    assert_eq!(
+        load_str(&json, "r.json", "x", &Overrides::default()).unwrap(),
+        c
+    );
     assert_eq!(
         c.ros.networks,
         [std::net::Ipv4Addr::LOCALHOST],
@@ -233,6 +255,18 @@ fn preset_with_overrides() {
 #[test]
 fn each_kind_of_broken_config_has_its_own_message() {
     let cases: &[(&str, &str)] = &[
+        (
+            "world: {kind: jellybean}\nalgorithm: {preset: ppo_icm, curiosity: {epochs: 0}}\n",
+            "algorithm.curiosity.epochs: found 0: expected a whole number >= 1",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nchangepoint: {detector: cusum}\n",
+            "changepoint.detector: found \"cusum\": expected one of page_hinkley, bocpd",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\nchangepoint: {max_delay: 0}\n",
+            "changepoint.max_delay: found 0: expected a whole number >= 1",
+        ),
         (
             "world: {kind: jellybean}\nalgorithm: {kind: ppo, n_step: 128}\n",
             "t.yaml:2:24: algorithm.n_step: unknown key \"n_step\" (did you mean \"n_steps\"?): expected one of",

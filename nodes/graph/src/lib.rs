@@ -4,6 +4,7 @@
 //! shift_scheduler <-ShiftCommand/CommandResult (ROS)-> users, rclpy, `lifelong inject`
 //! shift_scheduler --injections--> env --observations--> actor --actions--> env   (per step)
 //! actor --rollouts--> learner, curiosity                                           (per rollout)
+//! curiosity --intrinsic rewards--> learner               (per rollout, with Reactive Exploration)
 //! learner --policy versions--> actor
 //! env --ShiftEvent, Progress (ROS)--> anyone;  curiosity --Changepoint (ROS)--> anyone
 //! ```

@@ -38,6 +38,10 @@ pub enum Target {
     /// PPO and DQN end to end in the multi-process graph, against Stable-Baselines3's measured
     /// speed, with each node's peak memory; and a full million-transition replay buffer.
     Agents,
+    /// The wall time Reactive Exploration adds to PPO on JellyBean in the multi-process graph
+    /// (target: at most 30%), for the ICM at the paper's 10 passes per rollout and fewer, RND
+    /// and the ICM with the reward model.
+    Curiosity,
 }
 
 fn rate(steps: u64, f: impl FnOnce()) -> f64 {
@@ -53,7 +57,49 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         Target::Graph => graph(args.steps.min(1_000_000)),
         Target::Links => links(),
         Target::Agents => agents(),
+        Target::Curiosity => curiosity(),
     }
+}
+
+fn curiosity() -> Result<()> {
+    let out = std::env::temp_dir().join(format!("lifelong-bench-curiosity-{}", std::process::id()));
+    std::fs::create_dir_all(&out)?;
+    let variants = [
+        ("ppo", "ppo"),
+        ("ppo_icm (10 passes, the paper's schedule)", "ppo_icm"),
+        (
+            "ppo_icm, 3 passes",
+            "{preset: ppo_icm, curiosity: {epochs: 3}}",
+        ),
+        (
+            "ppo_icm, 2 passes",
+            "{preset: ppo_icm, curiosity: {epochs: 2}}",
+        ),
+        ("ppo_icm_rm (ICM + reward model, 10 passes)", "ppo_icm_rm"),
+        ("ppo_rnd (10 passes)", "ppo_rnd"),
+    ];
+    println!(
+        "lifelong bench curiosity: PPO on JellyBean-Base, multi-process graph, 30,720 steps each; wall time against PPO (target: PPO+ICM at most 1.30x)"
+    );
+    let mut ppo_rate = None;
+    for (i, (name, algorithm)) in variants.iter().enumerate() {
+        let config = out.join(format!("variant{i}.yaml"));
+        std::fs::write(
+            &config,
+            format!(
+                "name: bench_curiosity_{i}\nworld: {{kind: jellybean}}\nalgorithm: {algorithm}\n"
+            ),
+        )?;
+        let path = config.display().to_string();
+        let (rate, _) = run_child(&[path.as_str(), "--steps", "30720"], &out)?;
+        let base = *ppo_rate.get_or_insert(rate);
+        println!(
+            "  {name:<46} {rate:>7.0} steps/s  wall time {:.2}x PPO's",
+            base / rate
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
 }
 
 /// One `lifelong run` as a child process; returns its steps/s and its run directory.

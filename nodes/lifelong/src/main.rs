@@ -56,12 +56,36 @@ enum Command {
     /// against Stable-Baselines3 (agents).
     Bench(bench::BenchArgs),
     /// The main job: validate every preset, run the node graph under reward inversions, let PPO
-    /// learn JellyBean-Base, walk both worlds under their shifts, and print where the results are.
+    /// learn JellyBean-Base, let PPO+ICM see a colour swap, walk both worlds under their shifts,
+    /// and print where the results are.
     Demo {
         /// Directory for the run directories.
         #[arg(long, default_value = "runs")]
         out: PathBuf,
     },
+    /// Statistics of the run directories under DIR: per experiment and algorithm the reward after
+    /// the first shift (median and IQR across seeds), pairwise Wilcoxon rank-sum tests as in the
+    /// paper, and how each signal detected the shifts. Writes DIR/report.md and prints it.
+    Report {
+        /// A directory of run directories (or one run directory).
+        dir: PathBuf,
+    },
+}
+
+fn report(dir: &std::path::Path) -> Result<ExitCode> {
+    let runs = lifelong_report::find_runs(dir)?;
+    if runs.is_empty() {
+        anyhow::bail!(
+            "{}: no run directory (a directory with config.resolved.json and metrics.csv) here or two levels below",
+            dir.display()
+        );
+    }
+    let text = lifelong_report::report::markdown(&runs);
+    let path = dir.join("report.md");
+    std::fs::write(&path, &text).with_context(|| format!("cannot write {}", path.display()))?;
+    print!("{text}");
+    println!("\nreport: {}", path.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 fn main() -> ExitCode {
@@ -115,6 +139,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Walk(args) => walk::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Demo { out } => demo(&out),
+        Command::Report { dir } => report(&dir),
     }
 }
 
@@ -304,11 +329,38 @@ fn demo(out: &Path) -> Result<ExitCode> {
         );
     }
     dirs.push(ppo_dir);
+    println!(
+        "\n== 4. Reactive Exploration: PPO+ICM (the paper's settings), the colours swap at step 20,480"
+    );
+    std::fs::create_dir_all(out)?;
+    let config = out.join("demo_colour_swap.yaml");
+    std::fs::write(
+        &config,
+        "name: demo_colour_swap\ndescription: \"One colour swap at step 20480 that stays.\"\nworld: {kind: jellybean}\nshifts:\n  - kind: colour_swap\n    schedule: {kind: once, at: 20480}\nalgorithm: ppo_icm\n",
+    )?;
+    let icm_dir = demo_run(&config.display().to_string(), "ppo_icm", 32_768, out)?;
+    let curiosity = std::fs::read_to_string(icm_dir.join("curiosity.csv")).unwrap_or_default();
+    println!("ICM forward-model error per rollout, before it trains on the rollout:");
+    for line in curiosity.lines().skip(1).skip(6) {
+        let f: Vec<&str> = line.split(',').collect();
+        let step: u64 = f[0].parse().unwrap_or(0);
+        println!(
+            "  steps {:>6}..{step:<6} {:>9.3}{}",
+            f[1],
+            f[3].parse::<f64>().unwrap_or(f64::NAN),
+            if step > 20_480 && step <= 22_528 {
+                "   <- the first rollout after the swap"
+            } else {
+                ""
+            }
+        );
+    }
+    dirs.push(icm_dir);
     for (preset, steps) in [
         ("jbw_reward_inversion_gw_swap_rotation", 60_000),
         ("cartpole_inverted_dynamics", 30_000),
     ] {
-        println!("\n== 4. Walk: {preset}, schedules compressed 100x, a scripted policy");
+        println!("\n== 5. Walk: {preset}, schedules compressed 100x, a scripted policy");
         let args = walk::WalkArgs {
             config: preset.to_string(),
             steps: Some(steps),

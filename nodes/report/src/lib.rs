@@ -1,0 +1,10 @@
+//! From run directories to the paper's statistics (SPEC section 5): Wilcoxon rank-sum tests
+//! ([`stats`]), run directories as data ([`runs`]) and the `report.md` tables ([`report`]).
+//! Pure: reads files, computes, returns text; the `lifelong report` command writes it.
+#![warn(missing_docs)]
+
+pub mod report;
+pub mod runs;
+pub mod stats;
+
+pub use runs::{ReportError, RunData, find_runs, load_run};

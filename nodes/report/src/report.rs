@@ -1,0 +1,236 @@
+//! The statistics table of a set of runs: per experiment, each algorithm's reward after the first
+//! shift across seeds, pairwise Wilcoxon rank-sum tests as in the paper (per-1000-step rewards
+//! after the first shift, every 10th, seeds pooled), and how each signal detected the shifts.
+
+use crate::runs::RunData;
+use crate::stats::{RankSum, median, quantile, rank_sum};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// Every 10th per-1000-step reward enters the tests (SPEC section 5).
+pub const SUBSAMPLE: usize = 10;
+
+/// One algorithm's runs of one experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    /// Algorithm label.
+    pub label: String,
+    /// Seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Mean reward per step after the first shift, per seed.
+    pub means: Vec<f64>,
+    /// The test samples of all seeds.
+    pub samples: Vec<f64>,
+}
+
+/// One experiment's algorithms and their pairwise tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// Experiment name.
+    pub experiment: String,
+    /// Algorithms, by label.
+    pub groups: Vec<Group>,
+    /// (a, b, test of a against b) for every pair.
+    pub tests: Vec<(String, String, RankSum)>,
+}
+
+/// Groups finished runs by experiment and algorithm and tests every pair.
+pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
+    let mut by: BTreeMap<String, BTreeMap<String, Vec<&RunData>>> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.status == "finished") {
+        by.entry(r.experiment.clone())
+            .or_default()
+            .entry(r.label.clone())
+            .or_default()
+            .push(r);
+    }
+    by.into_iter()
+        .map(|(experiment, labels)| {
+            let groups: Vec<Group> = labels
+                .into_iter()
+                .map(|(label, mut rs)| {
+                    rs.sort_by_key(|r| r.seed);
+                    Group {
+                        label,
+                        seeds: rs.iter().map(|r| r.seed).collect(),
+                        means: rs.iter().map(|r| r.mean_after_first_shift()).collect(),
+                        samples: rs
+                            .iter()
+                            .flat_map(|r| r.samples_after_first_shift(SUBSAMPLE))
+                            .collect(),
+                    }
+                })
+                .collect();
+            let mut tests = Vec::new();
+            for i in 0..groups.len() {
+                for j in i + 1..groups.len() {
+                    if let Some(t) = rank_sum(&groups[i].samples, &groups[j].samples) {
+                        tests.push((groups[i].label.clone(), groups[j].label.clone(), t));
+                    }
+                }
+            }
+            Comparison {
+                experiment,
+                groups,
+                tests,
+            }
+        })
+        .collect()
+}
+
+/// One signal's detections summed over the seeds of an algorithm.
+#[derive(Debug, Default)]
+struct Tally {
+    found: u64,
+    total: u64,
+    /// Median delay of each seed that detected something.
+    delays: Vec<f64>,
+    /// False alarms per million steps of each seed.
+    false_alarms: Vec<f64>,
+}
+
+/// `report.md`: the tables of [`compare`] and the detection summary.
+pub fn markdown(runs: &[RunData]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "# lifelong report\n");
+    let finished = runs.iter().filter(|r| r.status == "finished").count();
+    let _ = writeln!(
+        out,
+        "{} run directories, {finished} finished (only finished runs enter the tables).\n",
+        runs.len()
+    );
+    for r in runs.iter().filter(|r| r.status != "finished") {
+        let _ = writeln!(out, "- not finished ({}): `{}`", r.status, r.dir.display());
+    }
+    for c in compare(runs) {
+        let _ = writeln!(out, "\n## {}\n", c.experiment);
+        let _ = writeln!(
+            out,
+            "Mean reward per step after the first shift, across seeds: median [interquartile range].\n"
+        );
+        let _ = writeln!(out, "| algorithm | seeds | median | IQR | samples |");
+        let _ = writeln!(out, "|---|---|---|---|---|");
+        for g in &c.groups {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {:.4} | [{:.4}, {:.4}] | {} |",
+                g.label,
+                g.seeds.len(),
+                median(&g.means),
+                quantile(&g.means, 0.25),
+                quantile(&g.means, 0.75),
+                g.samples.len()
+            );
+        }
+        if !c.tests.is_empty() {
+            let _ = writeln!(
+                out,
+                "\nWilcoxon rank-sum tests (two-sided) on every {SUBSAMPLE}th per-row reward after the first shift, seeds pooled:\n"
+            );
+            let _ = writeln!(out, "| a | b | z | p | at level 0.05 |");
+            let _ = writeln!(out, "|---|---|---|---|---|");
+            for (a, b, t) in &c.tests {
+                let verdict = if t.p_value >= 0.05 {
+                    "no significant difference".to_string()
+                } else if t.statistic > 0.0 {
+                    format!("{a} > {b}")
+                } else {
+                    format!("{b} > {a}")
+                };
+                let _ = writeln!(
+                    out,
+                    "| {a} | {b} | {:.3} | {:.3e} | {verdict} |",
+                    t.statistic, t.p_value
+                );
+            }
+        }
+        // Detection: per algorithm and signal, over its seeds.
+        let mut det: BTreeMap<(String, String, String), Tally> = BTreeMap::new();
+        for r in runs
+            .iter()
+            .filter(|r| r.status == "finished" && r.experiment == c.experiment)
+        {
+            for d in &r.detection {
+                let e = det
+                    .entry((r.label.clone(), d.detector.clone(), d.component.clone()))
+                    .or_default();
+                e.found += d.detected;
+                e.total += d.shifts;
+                if d.median_delay.is_finite() {
+                    e.delays.push(d.median_delay);
+                }
+                e.false_alarms.push(d.false_alarms_per_million);
+            }
+        }
+        if !det.is_empty() {
+            let _ = writeln!(
+                out,
+                "\nChangepoint detection against the true shifts (detection.csv of each run):\n"
+            );
+            let _ = writeln!(
+                out,
+                "| algorithm | detector | signal | shifts found | median delay (steps) | false alarms per 1e6 steps |"
+            );
+            let _ = writeln!(out, "|---|---|---|---|---|---|");
+            for ((label, detector, component), t) in det {
+                let _ = writeln!(
+                    out,
+                    "| {label} | {detector} | {component} | {}/{} | {:.0} | {:.1} |",
+                    t.found,
+                    t.total,
+                    median(&t.delays),
+                    t.false_alarms.iter().sum::<f64>() / t.false_alarms.len().max(1) as f64
+                );
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(label: &str, seed: u64, rewards: &[f64]) -> RunData {
+        RunData {
+            dir: format!("/r/{label}-{seed}").into(),
+            experiment: "e".into(),
+            label: label.into(),
+            seed,
+            status: "finished".into(),
+            rewards: rewards
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| ((i as u64 + 1) * 1000, r))
+                .collect(),
+            shifts: vec![2000],
+            detection: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn samples_after_the_first_shift_every_tenth_and_pooled() {
+        // Rows at 1000..=25000; after the shift at 2000: rows 3000.. (23 rows), every 10th:
+        // the rows at 3000, 13000, 23000.
+        let a: Vec<f64> = (0..25).map(|i| i as f64).collect();
+        let b: Vec<f64> = (0..25).map(|i| -(i as f64)).collect();
+        let runs = vec![run("a", 1, &a), run("a", 2, &a), run("b", 1, &b)];
+        assert_eq!(runs[0].samples_after_first_shift(10), vec![2.0, 12.0, 22.0]);
+        let c = &compare(&runs)[0];
+        assert_eq!(c.groups[0].samples, vec![2.0, 12.0, 22.0, 2.0, 12.0, 22.0]);
+        assert_eq!(c.groups[0].seeds, vec![1, 2]);
+        // Mean of 2..=24.
+        assert_eq!(c.groups[0].means, vec![13.0, 13.0]);
+        let (x, y, t) = &c.tests[0];
+        assert_eq!((x.as_str(), y.as_str()), ("a", "b"));
+        let want = rank_sum(&c.groups[0].samples, &c.groups[1].samples).unwrap();
+        assert_eq!(*t, want);
+        assert!(t.statistic > 0.0);
+        let md = markdown(&runs);
+        assert!(md.contains("| a | 2 | 13.0000 |"), "{md}");
+        assert!(
+            md.contains("a > b") || md.contains("no significant difference"),
+            "{md}"
+        );
+    }
+}

@@ -1,0 +1,252 @@
+//! Run directories as data: which experiment, algorithm and seed, the reward curve
+//! (`metrics.csv`), the true shifts (`shifts.csv`) and the detection scores (`detection.csv`).
+
+use std::path::{Path, PathBuf};
+
+/// Why a run directory could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file's content is not what lifelong writes.
+    #[error("{path}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the line.
+        reason: String,
+    },
+}
+
+/// One run, read from its directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    /// The directory.
+    pub dir: PathBuf,
+    /// Experiment name.
+    pub experiment: String,
+    /// Algorithm label.
+    pub label: String,
+    /// Seed.
+    pub seed: u64,
+    /// Status in `run.json` (`finished`, `failed`, ...; `unknown` without the file).
+    pub status: String,
+    /// (end step, mean reward per step) per metrics row.
+    pub rewards: Vec<(u64, f64)>,
+    /// Steps of the true shift events.
+    pub shifts: Vec<u64>,
+    /// Rows of `detection.csv`; empty without the file.
+    pub detection: Vec<DetectionSummary>,
+}
+
+/// One row of a run's `detection.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectionSummary {
+    /// Detector name.
+    pub detector: String,
+    /// Signal name.
+    pub component: String,
+    /// Shifts detected.
+    pub detected: u64,
+    /// True shifts.
+    pub shifts: u64,
+    /// Median delay in steps (NaN without detections).
+    pub median_delay: f64,
+    /// False alarms per million steps.
+    pub false_alarms_per_million: f64,
+}
+
+fn read(path: &Path) -> Result<String, ReportError> {
+    std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn format_error(path: &Path, reason: String) -> ReportError {
+    ReportError::Format {
+        path: path.to_path_buf(),
+        reason,
+    }
+}
+
+/// The named columns of a CSV text, each row checked to have every column.
+fn columns(path: &Path, text: &str, wanted: &[&str]) -> Result<Vec<Vec<String>>, ReportError> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format_error(path, "empty file, expected a header".into()))?
+        .split(',')
+        .collect();
+    let idx: Vec<usize> = wanted
+        .iter()
+        .map(|w| {
+            header
+                .iter()
+                .position(|h| h == w)
+                .ok_or_else(|| format_error(path, format!("no column {w:?} in the header")))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        if line.is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() < header.len() {
+            return Err(format_error(
+                path,
+                format!(
+                    "line {}: {} fields, expected {} (a truncated file?)",
+                    i + 2,
+                    f.len(),
+                    header.len()
+                ),
+            ));
+        }
+        rows.push(idx.iter().map(|&k| f[k].to_string()).collect());
+    }
+    Ok(rows)
+}
+
+fn number<T: std::str::FromStr>(path: &Path, field: &str, what: &str) -> Result<T, ReportError> {
+    field
+        .parse()
+        .map_err(|_| format_error(path, format!("{what} {field:?} is not a number")))
+}
+
+/// Reads one run directory.
+pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
+    let config_path = dir.join("config.resolved.json");
+    let config: serde_json::Value = serde_json::from_str(&read(&config_path)?)
+        .map_err(|e| format_error(&config_path, e.to_string()))?;
+    let text = |v: &serde_json::Value, what: &str| {
+        v.as_str()
+            .map(str::to_string)
+            .ok_or_else(|| format_error(&config_path, format!("no {what}")))
+    };
+    let experiment = text(&config["name"], "name")?;
+    let label = text(&config["algorithm"]["label"], "algorithm.label")?;
+    let seed = config["run"]["seed"]
+        .as_u64()
+        .ok_or_else(|| format_error(&config_path, "no run.seed".into()))?;
+    let status = match std::fs::read_to_string(dir.join("run.json")) {
+        Ok(t) => serde_json::from_str::<serde_json::Value>(&t)
+            .ok()
+            .and_then(|v| v["status"].as_str().map(str::to_string))
+            .unwrap_or_else(|| "unknown".into()),
+        Err(_) => "unknown".into(),
+    };
+    let metrics_path = dir.join("metrics.csv");
+    let rewards = columns(
+        &metrics_path,
+        &read(&metrics_path)?,
+        &["step", "reward_mean"],
+    )?
+    .iter()
+    .map(|r| {
+        Ok((
+            number(&metrics_path, &r[0], "step")?,
+            number(&metrics_path, &r[1], "reward_mean")?,
+        ))
+    })
+    .collect::<Result<_, ReportError>>()?;
+    let shifts_path = dir.join("shifts.csv");
+    let mut shifts: Vec<u64> = columns(&shifts_path, &read(&shifts_path)?, &["step"])?
+        .iter()
+        .map(|r| number(&shifts_path, &r[0], "step"))
+        .collect::<Result<_, _>>()?;
+    shifts.dedup();
+    let det_path = dir.join("detection.csv");
+    let detection = match std::fs::read_to_string(&det_path) {
+        Ok(t) => columns(
+            &det_path,
+            &t,
+            &[
+                "detector",
+                "component",
+                "detected",
+                "shifts",
+                "median_delay",
+                "false_alarms_per_million",
+            ],
+        )?
+        .iter()
+        .map(|r| {
+            Ok(DetectionSummary {
+                detector: r[0].clone(),
+                component: r[1].clone(),
+                detected: number(&det_path, &r[2], "detected")?,
+                shifts: number(&det_path, &r[3], "shifts")?,
+                median_delay: number(&det_path, &r[4], "median_delay")?,
+                false_alarms_per_million: number(&det_path, &r[5], "false_alarms_per_million")?,
+            })
+        })
+        .collect::<Result<_, ReportError>>()?,
+        Err(_) => Vec::new(),
+    };
+    Ok(RunData {
+        dir: dir.to_path_buf(),
+        experiment,
+        label,
+        seed,
+        status,
+        rewards,
+        shifts,
+        detection,
+    })
+}
+
+/// Every run directory at or below `root` (two levels deep), in path order.
+pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
+    let mut dirs = Vec::new();
+    let mut visit = |d: &Path| {
+        if d.join("config.resolved.json").is_file() && d.join("metrics.csv").is_file() {
+            dirs.push(d.to_path_buf());
+        }
+    };
+    visit(root);
+    let list = |d: &Path| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .collect();
+        v.sort();
+        v
+    };
+    for a in list(root) {
+        visit(&a);
+        for b in list(&a) {
+            visit(&b);
+        }
+    }
+    dirs.iter().map(|d| load_run(d)).collect()
+}
+
+impl RunData {
+    /// The per-row mean rewards after the first shift (all rows without shifts), every
+    /// `every`-th one: the samples of the paper's Wilcoxon tests (SPEC section 5, every 10th).
+    pub fn samples_after_first_shift(&self, every: usize) -> Vec<f64> {
+        let first = self.shifts.first().copied().unwrap_or(0);
+        self.rewards
+            .iter()
+            .filter(|(step, _)| *step > first)
+            .step_by(every.max(1))
+            .map(|(_, r)| *r)
+            .collect()
+    }
+
+    /// Mean reward per step after the first shift.
+    pub fn mean_after_first_shift(&self) -> f64 {
+        let v = self.samples_after_first_shift(1);
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    }
+}
