@@ -7,6 +7,11 @@
 //! that began a few samples ago than under the long one before it. The prior comes from the first
 //! `warmup` samples (their mean; twice their variance as predictive scale), so the detector needs
 //! no units; after a detection it starts afresh, like [`crate::PageHinkley`].
+//!
+//! BOCPD looks for a new regime, so a lasting level shift (a colour histogram after a swap, the
+//! reward per item colour after an inversion) is its case; a one-rollout spike that the models
+//! learn away at once (the ICM's forward error after a swap back) can read as an outlier under
+//! the Student-t's heavy tails. Page-Hinkley, the default, accumulates such spikes.
 
 use crate::detector::Detection;
 
@@ -142,11 +147,12 @@ impl Bocpd {
         *self = Bocpd::new(self.config);
     }
 
-    /// The posterior mass on runs of at most `short_run` samples.
+    /// The posterior mass on runs of at most `short_run` samples that began after the (re)start
+    /// (the run that began with it, `seen` samples long, is no change).
     fn short_mass(&self) -> f64 {
         self.log_runs
             .iter()
-            .take(self.config.short_run + 1)
+            .take((self.config.short_run + 1).min(self.seen))
             .map(|l| l.exp())
             .sum()
     }
@@ -211,7 +217,7 @@ impl Bocpd {
         self.seen += 1;
         let score = self.short_mass();
         let rise_ok = !self.config.rises_only || before.is_none_or(|mu| x > mu);
-        if self.seen > self.config.short_run && score > threshold && rise_ok {
+        if score > threshold && rise_ok {
             self.reset();
             self.update(x);
             return Detection {

@@ -332,16 +332,17 @@ algorithm: {preset: ppo_icm, curiosity: {epochs: 1, alpha: 0.5, beta: 0.2}}
 
 #[test]
 fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
-    // PPO under a reward inversion, a checkpoint every 4096 steps. The learner is killed
-    // (SIGKILL) once its checkpoint at 8192 exists; `--resume` replays the logged actions up to
-    // the newest checkpoint the action log covers and goes on. Every file must equal the
+    // PPO+ICM (with the reward model) under a reward inversion, a checkpoint every 4096 steps.
+    // The learner is killed (SIGKILL) once its checkpoint at 8192 exists; `--resume` replays the
+    // logged actions up to the newest checkpoint the action log covers and goes on (the
+    // curiosity models and the detectors are rebuilt by the replay). Every file must equal the
     // uninterrupted run's: no row twice, none missing, the same learning.
     let _one = serial();
     let dir = temp_dir("resume");
     let config = dir.join("resume.yaml");
     std::fs::write(
         &config,
-        "name: resume\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 6000}\nalgorithm: ppo\ncheckpoint_interval: 4096\n",
+        "name: resume\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 6000}\nalgorithm: {preset: ppo_icm, label: ppo, curiosity: {epochs: 1, alpha: 0.3, beta: 0.2}}\ncheckpoint_interval: 4096\n",
     )
     .unwrap();
     let common = ["--steps", "16384", "--no-ros"];
@@ -402,6 +403,7 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
             "train.csv",
             "detector_signals.csv",
             "changepoints.csv",
+            "curiosity.csv",
         ],
     );
     // A finished run has nothing left to resume.
