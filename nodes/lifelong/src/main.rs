@@ -80,11 +80,13 @@ fn report(dir: &std::path::Path) -> Result<ExitCode> {
             dir.display()
         );
     }
-    let text = lifelong_report::report::markdown(&runs);
-    let path = dir.join("report.md");
-    std::fs::write(&path, &text).with_context(|| format!("cannot write {}", path.display()))?;
+    let (text, files) =
+        lifelong_report::report::write(dir, &runs).map_err(|e| anyhow::anyhow!(e))?;
     print!("{text}");
-    println!("\nreport: {}", path.display());
+    println!();
+    for f in files {
+        println!("wrote {}", f.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -192,3 +192,77 @@ fn walk_writes_shifts_metrics_and_views() {
     assert_eq!(resolved["walk"]["compress"], 1000);
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+/// Width and height of a PNG from its IHDR chunk, after checking the signature.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    (be(&bytes[16..20]), be(&bytes[20..24]))
+}
+
+#[test]
+fn report_from_two_real_runs_has_tables_and_figures() {
+    let dir = temp_dir("report");
+    let config = dir.join("r.yaml");
+    std::fs::write(
+        &config,
+        "name: tiny\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: once, at: 10000}\nalgorithm: random\n",
+    )
+    .unwrap();
+    for seed in ["1", "2"] {
+        let o = lifelong()
+            .arg("run")
+            .arg(&config)
+            .args([
+                "--steps",
+                "30000",
+                "--in-process",
+                "--no-ros",
+                "--seed",
+                seed,
+                "--out",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let run = dir.join(format!("tiny-random-seed{seed}"));
+        let detection = read(&run, "detection.csv");
+        assert!(
+            detection.starts_with("detector,component,shifts,detected,missed,mean_delay"),
+            "{detection}"
+        );
+    }
+    let o = lifelong().arg("report").arg(&dir).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report = read(&dir, "report.md");
+    assert!(report.contains("## tiny"), "{report}");
+    assert!(report.contains("| random | 2 |"), "{report}");
+    assert!(
+        report.contains("![learning curves](tiny_rewards.png)"),
+        "{report}"
+    );
+    // Rows after the shift at 10000: 20 per seed, every 10th: 2 per seed.
+    assert!(report.contains("| 4 |"), "{report}");
+    let png = std::fs::read(dir.join("tiny_rewards.png")).unwrap();
+    assert_eq!(png_size(&png), (1000, 520));
+    let svg = read(&dir, "tiny_rewards.svg");
+    assert!(
+        svg.starts_with("<svg") && svg.contains("random (2 seeds)"),
+        "{}",
+        &svg[..200.min(svg.len())]
+    );
+    // Nothing to report is an error that says what was looked for.
+    let empty = temp_dir("report-empty");
+    let o = lifelong().arg("report").arg(&empty).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no run directory"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&empty);
+}

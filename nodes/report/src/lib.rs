@@ -1,8 +1,10 @@
 //! From run directories to the paper's statistics (SPEC section 5): Wilcoxon rank-sum tests
-//! ([`stats`]), run directories as data ([`runs`]) and the `report.md` tables ([`report`]).
+//! ([`stats`]), run directories as data ([`runs`]), learning curves ([`plots`]) and the
+//! `report.md` tables ([`report`]).
 //! Pure: reads files, computes, returns text; the `lifelong report` command writes it.
 #![warn(missing_docs)]
 
+pub mod plots;
 pub mod report;
 pub mod runs;
 pub mod stats;

@@ -78,6 +78,45 @@ pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
         .collect()
 }
 
+/// File name of an experiment's learning-curve figure.
+pub fn image_name(experiment: &str, extension: &str) -> String {
+    let safe: String = experiment
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{safe}_rewards.{extension}")
+}
+
+/// Writes `report.md` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
+/// the report's text and the files written.
+pub fn write(
+    dir: &std::path::Path,
+    runs: &[RunData],
+) -> Result<(String, Vec<std::path::PathBuf>), String> {
+    let mut files = Vec::new();
+    for c in compare(runs) {
+        let of: Vec<&RunData> = runs
+            .iter()
+            .filter(|r| r.status == "finished" && r.experiment == c.experiment)
+            .collect();
+        let stem = dir.join(image_name(&c.experiment, "png"));
+        let (png, svg) = crate::plots::learning_curves(&of, &c.experiment, &stem)?;
+        files.push(png);
+        files.push(svg);
+    }
+    let text = markdown(runs);
+    let path = dir.join("report.md");
+    std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+    files.push(path);
+    Ok((text, files))
+}
+
 /// One signal's detections summed over the seeds of an algorithm.
 #[derive(Debug, Default)]
 struct Tally {
@@ -104,6 +143,13 @@ pub fn markdown(runs: &[RunData]) -> String {
     }
     for c in compare(runs) {
         let _ = writeln!(out, "\n## {}\n", c.experiment);
+        let _ = writeln!(
+            out,
+            "![learning curves]({}) ([SVG]({}))\n\nMedian across seeds (lines) and interquartile range (bands) of the reward per step, each seed smoothed by an exponential moving average (weight {}); grey: shift periods.\n",
+            image_name(&c.experiment, "png"),
+            image_name(&c.experiment, "svg"),
+            crate::plots::EMA_ALPHA
+        );
         let _ = writeln!(
             out,
             "Mean reward per step after the first shift, across seeds: median [interquartile range].\n"
@@ -204,6 +250,7 @@ mod tests {
                 .map(|(i, &r)| ((i as u64 + 1) * 1000, r))
                 .collect(),
             shifts: vec![2000],
+            shift_events: vec![(2000, "s".into(), 1.0)],
             detection: Vec::new(),
         }
     }

@@ -41,6 +41,8 @@ pub struct RunData {
     pub rewards: Vec<(u64, f64)>,
     /// Steps of the true shift events.
     pub shifts: Vec<u64>,
+    /// Every shift event as (step, shift name, intensity), in file order.
+    pub shift_events: Vec<(u64, String, f64)>,
     /// Rows of `detection.csv`; empty without the file.
     pub detection: Vec<DetectionSummary>,
 }
@@ -158,10 +160,21 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     })
     .collect::<Result<_, ReportError>>()?;
     let shifts_path = dir.join("shifts.csv");
-    let mut shifts: Vec<u64> = columns(&shifts_path, &read(&shifts_path)?, &["step"])?
-        .iter()
-        .map(|r| number(&shifts_path, &r[0], "step"))
-        .collect::<Result<_, _>>()?;
+    let shift_events: Vec<(u64, String, f64)> = columns(
+        &shifts_path,
+        &read(&shifts_path)?,
+        &["step", "name", "intensity"],
+    )?
+    .iter()
+    .map(|r| {
+        Ok((
+            number(&shifts_path, &r[0], "step")?,
+            r[1].clone(),
+            number(&shifts_path, &r[2], "intensity")?,
+        ))
+    })
+    .collect::<Result<_, ReportError>>()?;
+    let mut shifts: Vec<u64> = shift_events.iter().map(|e| e.0).collect();
     shifts.dedup();
     let det_path = dir.join("detection.csv");
     let detection = match std::fs::read_to_string(&det_path) {
@@ -199,6 +212,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         status,
         rewards,
         shifts,
+        shift_events,
         detection,
     })
 }
@@ -242,6 +256,29 @@ impl RunData {
             .step_by(every.max(1))
             .map(|(_, r)| *r)
             .collect()
+    }
+
+    /// The intervals `[start, end)` in which some shift is on (intensity above 0), up to the
+    /// last metrics row.
+    pub fn shift_intervals(&self) -> Vec<(u64, u64)> {
+        let end = self.rewards.last().map_or(0, |r| r.0);
+        let mut on: std::collections::BTreeMap<&str, u64> = Default::default();
+        let mut out = Vec::new();
+        for (step, name, intensity) in &self.shift_events {
+            match (on.get(name.as_str()).copied(), *intensity > 0.0) {
+                (None, true) => {
+                    on.insert(name, *step);
+                }
+                (Some(start), false) => {
+                    out.push((start, *step));
+                    on.remove(name.as_str());
+                }
+                _ => {}
+            }
+        }
+        out.extend(on.values().map(|&start| (start, end)));
+        out.sort_unstable();
+        out
     }
 
     /// Mean reward per step after the first shift.
