@@ -10,8 +10,9 @@
 # quick: one swap at 1.5e5 that stays, 3e5 steps, same seeds and algorithms: the first
 #        interval after the swap is what the test compares (about 30 min in all on 2 cores).
 #
-# Runs go one after another (each run's five processes fill the cores); finished runs are
-# skipped when the script is run again. Then `lifelong report` writes OUT/report.md with the
+# Runs go one after another (each run's five processes fill the cores). Run the script again
+# after an interruption: finished runs are skipped, interrupted ones resume from their last
+# checkpoint (every 1e5 steps). Then `lifelong report` writes OUT/report.md with the
 # medians, the rank-sum tests and the detection summary.
 set -euo pipefail
 scale=${1:-quick}
@@ -45,6 +46,11 @@ for algo in ppo ppo_icm; do
     dir="$out/$name-$algo-seed$seed"
     if grep -q '"status": "finished"' "$dir/run.json" 2>/dev/null; then
       echo "== $algo seed $seed: finished before, skipped"; continue
+    fi
+    if ls "$dir"/checkpoints/learner-*.ckpt > /dev/null 2>&1; then
+      echo "== $algo seed $seed: resumed from its last checkpoint"
+      if "$bin" run --resume "$dir" --no-ros | tail -n 3; then continue; fi
+      echo "== $algo seed $seed: could not resume; starting afresh"
     fi
     echo "== $algo seed $seed"
     "$bin" run "$config" --algo $algo --seed $seed --no-ros --out "$out" --force | tail -n 3
