@@ -252,6 +252,13 @@ fn report_from_two_real_runs_has_tables_and_figures() {
     assert!(report.contains("| 4 |"), "{report}");
     let png = std::fs::read(dir.join("tiny_rewards.png")).unwrap();
     assert_eq!(png_size(&png), (1000, 520));
+    // The changepoint figure of the first seed: four signals (no curiosity models), 200 px each.
+    assert!(
+        report.contains("![changepoints](tiny_random_seed1_changepoints.png)"),
+        "{report}"
+    );
+    let png = std::fs::read(dir.join("tiny_random_seed1_changepoints.png")).unwrap();
+    assert_eq!(png_size(&png), (1000, 60 + 4 * 200));
     let svg = read(&dir, "tiny_rewards.svg");
     assert!(
         svg.starts_with("<svg") && svg.contains("random (2 seeds)"),

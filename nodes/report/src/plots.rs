@@ -197,3 +197,167 @@ pub fn learning_curves(
     .map_err(|e| format!("{}: {e}", svg.display()))?;
     Ok((png, svg))
 }
+
+/// The signals a changepoint figure shows: the curiosity models' errors when the run has them,
+/// else the first four of the cheap statistics.
+pub fn changepoint_signals(run: &RunData) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for s in &run.signals {
+        if !names.contains(&s.component) {
+            names.push(s.component.clone());
+        }
+    }
+    let models: Vec<String> = names
+        .iter()
+        .filter(|n| {
+            n.contains('/')
+                && !n.starts_with("colour_histogram")
+                && !n.starts_with("reward_per_item")
+        })
+        .cloned()
+        .collect();
+    if models.is_empty() {
+        names.into_iter().take(4).collect()
+    } else {
+        models
+    }
+}
+
+/// A short axis label: plain between 0.01 and 10^4, else one digit and an exponent.
+fn compact(y: f64) -> String {
+    if y == 0.0 || (0.01..1e4).contains(&y.abs()) {
+        let s = format!("{y:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{y:.0e}")
+    }
+}
+
+fn draw_changepoints<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    run: &RunData,
+    names: &[String],
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let x_max = run.rewards.last().map_or(1, |r| r.0).max(1) as f64;
+    let panels = root.split_evenly((names.len().max(1), 1));
+    for (panel, name) in panels.into_iter().zip(names) {
+        let points: Vec<(f64, f64, bool)> = run
+            .signals
+            .iter()
+            .filter(|s| &s.component == name && s.value.is_finite())
+            .map(|s| (s.step as f64, s.value, s.detected))
+            .collect();
+        // Errors span orders of magnitude (1 before a swap, hundreds after): log scale when all
+        // are positive.
+        let positive = points.iter().all(|p| p.1 > 0.0) && !points.is_empty();
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                (l.min(p.1), h.max(p.1))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo, hi)
+        } else {
+            (0.0, 1.0)
+        };
+        let detector = run
+            .signals
+            .iter()
+            .find(|s| &s.component == name)
+            .map_or("", |s| s.detector.as_str());
+        let caption =
+            format!("{name} ({detector}): value per window, detections (dots), true shifts (red)");
+        macro_rules! body {
+            ($chart:expr, $lo:expr, $hi:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_label_formatter(&|x| format!("{:.1e}", x))
+                    .y_label_formatter(&|y| compact(*y))
+                    .max_light_lines(0)
+                    .draw()
+                    .map_err(err)?;
+                for &s in &run.shifts {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(s as f64, $lo), (s as f64, $hi)],
+                            RED.stroke_width(1),
+                        )))
+                        .map_err(err)?;
+                }
+                chart
+                    .draw_series(LineSeries::new(
+                        points.iter().map(|p| (p.0, p.1)),
+                        BLUE.stroke_width(1),
+                    ))
+                    .map_err(err)?;
+                chart
+                    .draw_series(
+                        points
+                            .iter()
+                            .filter(|p| p.2)
+                            .map(|p| Circle::new((p.0, p.1), 4, BLACK.filled())),
+                    )
+                    .map_err(err)?;
+            }};
+        }
+        if positive {
+            let chart = ChartBuilder::on(&panel)
+                .caption(&caption, ("sans-serif", 14))
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0f64..x_max, (lo * 0.8..hi * 1.25).log_scale())
+                .map_err(err)?;
+            body!(chart, lo * 0.8, hi * 1.25);
+        } else {
+            let pad = 0.05 * (hi - lo);
+            let chart = ChartBuilder::on(&panel)
+                .caption(&caption, ("sans-serif", 14))
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0f64..x_max, lo - pad..hi + pad)
+                .map_err(err)?;
+            body!(chart, lo - pad, hi + pad);
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Draws one run's changepoint figure (each signal of [`changepoint_signals`] with its
+/// detections and the true shift steps) to `<stem>.png` and `<stem>.svg`.
+pub fn changepoints(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), String> {
+    let names = changepoint_signals(run);
+    let size = (SIZE.0, 60 + 200 * names.len().max(1) as u32);
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    draw_changepoints(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        run,
+        &names,
+    )
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    draw_changepoints(SVGBackend::new(&svg, size).into_drawing_area(), run, &names)
+        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    Ok((png, svg))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_labels_stay_short() {
+        assert_eq!(compact(100.0), "100");
+        assert_eq!(compact(0.25), "0.25");
+        assert_eq!(compact(1e-5), "1e-5");
+        assert_eq!(compact(0.0), "0");
+    }
+}

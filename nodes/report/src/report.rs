@@ -93,6 +93,12 @@ pub fn image_name(experiment: &str, extension: &str) -> String {
     format!("{safe}_rewards.{extension}")
 }
 
+/// File name of a run's changepoint figure.
+pub fn changepoint_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
+    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
+    stem.replace("_rewards.", "_changepoints.")
+}
+
 /// Writes `report.md` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
 /// the report's text and the files written.
 pub fn write(
@@ -109,6 +115,24 @@ pub fn write(
         let (png, svg) = crate::plots::learning_curves(&of, &c.experiment, &stem)?;
         files.push(png);
         files.push(svg);
+        // The changepoint figure of each algorithm's first seed.
+        for g in &c.groups {
+            if let Some(run) = of
+                .iter()
+                .find(|r| r.label == g.label && Some(&r.seed) == g.seeds.first())
+                && !run.signals.is_empty()
+            {
+                let stem = dir.join(changepoint_image_name(
+                    &c.experiment,
+                    &g.label,
+                    run.seed,
+                    "png",
+                ));
+                let (png, svg) = crate::plots::changepoints(run, &stem)?;
+                files.push(png);
+                files.push(svg);
+            }
+        }
     }
     let text = markdown(runs);
     let path = dir.join("report.md");
@@ -190,6 +214,23 @@ pub fn markdown(runs: &[RunData]) -> String {
                 );
             }
         }
+        for g in &c.groups {
+            if let Some(run) = runs.iter().find(|r| {
+                r.status == "finished"
+                    && r.experiment == c.experiment
+                    && r.label == g.label
+                    && Some(&r.seed) == g.seeds.first()
+                    && !r.signals.is_empty()
+            }) {
+                let _ = writeln!(
+                    out,
+                    "\n{} seed {}: ![changepoints]({})",
+                    g.label,
+                    run.seed,
+                    changepoint_image_name(&c.experiment, &g.label, run.seed, "png")
+                );
+            }
+        }
         // Detection: per algorithm and signal, over its seeds.
         let mut det: BTreeMap<(String, String, String), Tally> = BTreeMap::new();
         for r in runs
@@ -252,6 +293,7 @@ mod tests {
             shifts: vec![2000],
             shift_events: vec![(2000, "s".into(), 1.0)],
             detection: Vec::new(),
+            signals: Vec::new(),
         }
     }
 

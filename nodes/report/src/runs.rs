@@ -45,6 +45,23 @@ pub struct RunData {
     pub shift_events: Vec<(u64, String, f64)>,
     /// Rows of `detection.csv`; empty without the file.
     pub detection: Vec<DetectionSummary>,
+    /// Every detector evaluation of `detector_signals.csv`; empty without the file.
+    pub signals: Vec<Signal>,
+}
+
+/// One detector evaluation (a row of `detector_signals.csv`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    /// Step the window ended at.
+    pub step: u64,
+    /// Detector name.
+    pub detector: String,
+    /// Signal name.
+    pub component: String,
+    /// The signal's value.
+    pub value: f64,
+    /// Whether a change was declared.
+    pub detected: bool,
 }
 
 /// One row of a run's `detection.csv`.
@@ -176,6 +193,26 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     .collect::<Result<_, ReportError>>()?;
     let mut shifts: Vec<u64> = shift_events.iter().map(|e| e.0).collect();
     shifts.dedup();
+    let sig_path = dir.join("detector_signals.csv");
+    let signals = match std::fs::read_to_string(&sig_path) {
+        Ok(t) => columns(
+            &sig_path,
+            &t,
+            &["step", "detector", "component", "value", "detected"],
+        )?
+        .iter()
+        .map(|r| {
+            Ok(Signal {
+                step: number(&sig_path, &r[0], "step")?,
+                detector: r[1].clone(),
+                component: r[2].clone(),
+                value: number(&sig_path, &r[3], "value")?,
+                detected: r[4] == "1",
+            })
+        })
+        .collect::<Result<_, ReportError>>()?,
+        Err(_) => Vec::new(),
+    };
     let det_path = dir.join("detection.csv");
     let detection = match std::fs::read_to_string(&det_path) {
         Ok(t) => columns(
@@ -214,6 +251,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         shifts,
         shift_events,
         detection,
+        signals,
     })
 }
 
