@@ -231,6 +231,56 @@ pub fn markdown(runs: &[RunData]) -> String {
                 );
             }
         }
+        // Recovery per shift, over each algorithm's seeds.
+        let mut rows = Vec::new();
+        for g in &c.groups {
+            let per_seed: Vec<Vec<crate::recovery::ShiftRecovery>> = runs
+                .iter()
+                .filter(|r| {
+                    r.status == "finished" && r.experiment == c.experiment && r.label == g.label
+                })
+                .map(crate::recovery::recoveries)
+                .collect();
+            let shifts = per_seed.iter().map(Vec::len).min().unwrap_or(0);
+            for k in 0..shifts {
+                let of = |f: &dyn Fn(&crate::recovery::ShiftRecovery) -> Option<f64>| {
+                    per_seed
+                        .iter()
+                        .filter_map(|s| f(&s[k]))
+                        .collect::<Vec<f64>>()
+                };
+                let recovered = of(&|m| m.recovery_steps.map(|x| x as f64));
+                rows.push(format!(
+                    "| {} | {} | {} | {}/{} | {:.0} | {:.0} | {:+.4} | {:.0} |",
+                    g.label,
+                    k + 1,
+                    per_seed[0][k].step,
+                    recovered.len(),
+                    per_seed.len(),
+                    median(&recovered),
+                    median(&of(&|m| Some(m.reward_lost))),
+                    median(&of(&|m| Some(m.forward_transfer))),
+                    median(&of(&|m| m.detection_delay.map(|x| x as f64))),
+                ));
+            }
+        }
+        if !rows.is_empty() {
+            let _ = writeln!(
+                out,
+                "\nRecovery per shift (medians across seeds; recovered: the smoothed reward regains {}% of its level over the {} rows before the shift; reward lost until then; forward transfer: reward per step over the first {} rows after the shift minus over the run's first rows; detection: first detection of any signal):\n",
+                (crate::recovery::RECOVERED * 100.0).round(),
+                crate::recovery::LEVEL_ROWS,
+                crate::recovery::TRANSFER_ROWS
+            );
+            let _ = writeln!(
+                out,
+                "| algorithm | shift | step | recovered | recovery (steps) | reward lost | forward transfer | detection delay (steps) |"
+            );
+            let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
+            for r in rows {
+                let _ = writeln!(out, "{r}");
+            }
+        }
         // Detection: per algorithm and signal, over its seeds.
         let mut det: BTreeMap<(String, String, String), Tally> = BTreeMap::new();
         for r in runs
