@@ -4,6 +4,7 @@ mod bench;
 mod ros_tools;
 mod run;
 mod supervise;
+mod sweep;
 mod walk;
 
 use anyhow::{Context, Result, bail};
@@ -63,6 +64,10 @@ enum Command {
         #[arg(long, default_value = "runs")]
         out: PathBuf,
     },
+    /// Every (algorithm, seed) of an experiment as its own run process, --jobs at a time, each
+    /// on its own ROS domain and namespace; finished runs are skipped and interrupted ones
+    /// resumed when the sweep is run again. Writes OUT/sweep.csv.
+    Sweep(sweep::SweepArgs),
     /// Statistics of the run directories under DIR: per experiment and algorithm the reward after
     /// the first shift (median and IQR across seeds), pairwise Wilcoxon rank-sum tests as in the
     /// paper, and how each signal detected the shifts. Writes DIR/report.md and prints it.
@@ -142,6 +147,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Demo { out } => demo(&out),
         Command::Report { dir } => report(&dir),
+        Command::Sweep(args) => sweep::sweep(&args).map(|ok| {
+            if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }),
     }
 }
 

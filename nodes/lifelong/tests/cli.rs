@@ -274,3 +274,63 @@ fn report_from_two_real_runs_has_tables_and_figures() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&empty);
 }
+
+#[test]
+fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
+    let dir = temp_dir("sweep");
+    let config = dir.join("s.yaml");
+    std::fs::write(
+        &config,
+        "name: sw\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: once, at: 2000}\nalgorithm: random\n",
+    )
+    .unwrap();
+    let sweep = || {
+        let o = lifelong()
+            .arg("sweep")
+            .arg(&config)
+            .args(["--seeds", "1..2", "--algos", "random", "--steps", "4000"])
+            .args(["--jobs", "2", "--in-process", "--no-ros", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(
+            o.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        stdout
+    };
+    let first = sweep();
+    assert!(first.contains("2 run(s), 0 failed"), "{first}");
+    let csv = read(&dir, "sweep.csv");
+    assert!(csv.contains("random,1,finished,"), "{csv}");
+    assert!(csv.contains("random,2,finished,"), "{csv}");
+    // Seed 2 "interrupted": its run.json is gone. Seed 1 must not run again.
+    let kept = dir.join("sw-random-seed1/metrics.csv");
+    let before = std::fs::metadata(&kept).unwrap().modified().unwrap();
+    std::fs::remove_file(dir.join("sw-random-seed2/run.json")).unwrap();
+    let second = sweep();
+    assert!(
+        second.contains("random seed 1: finished before, skipped"),
+        "{second}"
+    );
+    assert!(second.contains("random seed 2: finished in"), "{second}");
+    assert_eq!(
+        std::fs::metadata(&kept).unwrap().modified().unwrap(),
+        before
+    );
+    let csv = read(&dir, "sweep.csv");
+    assert!(csv.contains("random,1,skipped,"), "{csv}");
+    assert!(dir.join("sw-random-seed2/run.json").exists());
+    // Bad seeds are refused before anything runs.
+    let o = lifelong()
+        .arg("sweep")
+        .arg(&config)
+        .args(["--seeds", "5..1", "--algos", "random"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds \"5..1\""));
+    let _ = std::fs::remove_dir_all(&dir);
+}

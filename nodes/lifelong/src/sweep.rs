@@ -1,0 +1,394 @@
+//! `lifelong sweep`: every (algorithm, seed) of an experiment as its own `lifelong run` process
+//! (and so its own process group of five nodes), `--jobs` at a time, each on its own ROS domain
+//! and namespace with its own iceoryx2 prefix. Finished runs are skipped, interrupted ones resume
+//! from their last checkpoint; a failed run is reported and the others go on.
+
+use anyhow::{Context, Result, bail};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use lifelong_config::Overrides;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// `lifelong sweep` arguments.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Experiment config file, or the name of an experiment preset.
+    pub config: String,
+    /// Seeds: an inclusive range `1..5` or a list `1,2,7`.
+    #[arg(long, default_value = "1..5")]
+    pub seeds: String,
+    /// Algorithm presets, comma-separated (e.g. `ppo,ppo_icm,dqn`).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub algos: Vec<String>,
+    /// Runs at a time.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Environment steps per run (default: the config's total_steps).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Directory for the run directories (default: the config's output_dir).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Runs without ROS 2 (files only).
+    #[arg(long)]
+    pub no_ros: bool,
+    /// Each run's nodes as threads of its process.
+    #[arg(long)]
+    pub in_process: bool,
+    /// ROS domain of the first job slot; slot k uses this plus k.
+    #[arg(long, default_value_t = 40)]
+    pub domain_base: u16,
+}
+
+/// Set by Ctrl-C or SIGTERM: running runs are asked to stop (SIGINT to their launchers, which
+/// stop their nodes and mark the run interrupted) and no new run starts.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// One (algorithm, seed) of the sweep.
+#[derive(Debug, Clone)]
+struct Job {
+    algo: String,
+    seed: u64,
+    dir: PathBuf,
+}
+
+/// How a job ended.
+#[derive(Debug, Clone)]
+enum Outcome {
+    Skipped,
+    Finished { seconds: f64, resumed: bool },
+    Failed(String),
+}
+
+/// Seeds from `1..5` (inclusive) or `1,2,7`.
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>> {
+    let bad = || {
+        anyhow::anyhow!(
+            "--seeds {s:?}: expected an inclusive range such as 1..5 or a list such as 1,2,7"
+        )
+    };
+    let seeds: Vec<u64> = if let Some((a, b)) = s.split_once("..") {
+        let (a, b): (u64, u64) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
+        if a > b {
+            return Err(bad());
+        }
+        (a..=b).collect()
+    } else {
+        s.split(',')
+            .map(|x| x.trim().parse().map_err(|_| bad()))
+            .collect::<Result<_>>()?
+    };
+    if seeds.is_empty() {
+        return Err(bad());
+    }
+    Ok(seeds)
+}
+
+fn status(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["status"].as_str().map(str::to_string)
+}
+
+fn has_checkpoint(dir: &Path) -> bool {
+    !lifelong_graph::nodes::checkpoint_steps(dir).is_empty()
+}
+
+/// The last `n` lines of a file, for a failure message.
+fn tail(path: &Path, n: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    lines[lines.len().saturating_sub(n)..].join(" | ")
+}
+
+/// The step of the last row of a run's metrics.csv.
+fn progress(dir: &Path) -> u64 {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .last()
+                .and_then(|l| l.split(',').next()?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+fn run_job(
+    args: &SweepArgs,
+    job: &Job,
+    slot: usize,
+    total_steps: u64,
+    logs: &Path,
+    bar: &ProgressBar,
+) -> Outcome {
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => return Outcome::Failed(format!("cannot find this program: {e}")),
+    };
+    let log_path = logs.join(format!(
+        "{}.log",
+        job.dir.file_name().unwrap_or_default().to_string_lossy()
+    ));
+    let attempt = |resume: bool| -> Result<bool> {
+        let log = std::fs::File::create(&log_path)
+            .with_context(|| format!("cannot create {}", log_path.display()))?;
+        let mut c = Command::new(&exe);
+        c.arg("run");
+        if resume {
+            c.arg("--resume").arg(&job.dir);
+        } else {
+            c.arg(&args.config)
+                .args([
+                    "--algo",
+                    &job.algo,
+                    "--seed",
+                    &job.seed.to_string(),
+                    "--force",
+                ])
+                .arg("--out")
+                .arg(job.dir.parent().unwrap_or(Path::new(".")));
+            if let Some(s) = args.steps {
+                c.args(["--steps", &s.to_string()]);
+            }
+            if args.in_process {
+                c.arg("--in-process");
+            }
+            // Each run its own namespace; each job slot its own DDS domain.
+            let name = job.dir.file_name().unwrap_or_default().to_string_lossy();
+            let ns: String = name
+                .chars()
+                .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' })
+                .collect();
+            c.args(["--ns", &format!("/sweep/{ns}")]);
+            c.args(["--domain", &(args.domain_base as usize + slot).to_string()]);
+        }
+        if args.no_ros {
+            c.arg("--no-ros");
+        }
+        {
+            use std::os::unix::process::CommandExt;
+            // Its own process group: a terminal's Ctrl-C reaches the sweep, which stops the
+            // runs it started (their launchers stop their nodes).
+            c.process_group(0);
+        }
+        let mut child = c
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .spawn()
+            .context("cannot start lifelong run")?;
+        let mut asked = false;
+        loop {
+            if let Some(s) = child.try_wait()? {
+                return Ok(s.success());
+            }
+            if STOP.load(Ordering::Relaxed) && !asked {
+                // SAFETY: kill(2) on our own child, which has not been reaped yet.
+                unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+                asked = true;
+            }
+            bar.set_position(progress(&job.dir).min(total_steps));
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    };
+    let started = Instant::now();
+    bar.set_message(format!("{} seed {}", job.algo, job.seed));
+    let mut resumed = false;
+    if has_checkpoint(&job.dir) && status(&job.dir).as_deref() != Some("finished") {
+        resumed = true;
+        match attempt(true) {
+            Ok(true) => {
+                return Outcome::Finished {
+                    seconds: started.elapsed().as_secs_f64(),
+                    resumed,
+                };
+            }
+            Ok(false) | Err(_) => resumed = false,
+        }
+    }
+    match attempt(false) {
+        Ok(true) => Outcome::Finished {
+            seconds: started.elapsed().as_secs_f64(),
+            resumed,
+        },
+        Ok(false) => Outcome::Failed(format!("{} ({})", tail(&log_path, 2), log_path.display())),
+        Err(e) => Outcome::Failed(format!("{e:#}")),
+    }
+}
+
+/// Runs the sweep. Returns whether every run finished.
+pub fn sweep(args: &SweepArgs) -> Result<bool> {
+    let seeds = parse_seeds(&args.seeds)?;
+    if args.jobs == 0 {
+        bail!("--jobs 0: expected at least 1");
+    }
+    let mut jobs = Vec::new();
+    let mut total_steps = 0;
+    let mut out_dir = PathBuf::new();
+    for algo in &args.algos {
+        let config = crate::load_experiment(
+            &args.config,
+            &Overrides {
+                algorithm_preset: Some(algo.clone()),
+            },
+        )
+        .with_context(|| format!("--algos {algo}"))?;
+        if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
+            bail!("--algos {algo}: {reason}");
+        }
+        total_steps = args.steps.unwrap_or(config.total_steps);
+        out_dir = args
+            .out
+            .clone()
+            .unwrap_or_else(|| config.output_dir.clone());
+        for &seed in &seeds {
+            jobs.push(Job {
+                algo: algo.clone(),
+                seed,
+                dir: out_dir.join(format!(
+                    "{}-{}-seed{seed}",
+                    config.name, config.algorithm.label
+                )),
+            });
+        }
+    }
+    let logs = out_dir.join("sweep-logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    println!(
+        "sweep {}: {} run(s) ({} algorithm(s) x {} seed(s)), {} at a time, into {}",
+        args.config,
+        jobs.len(),
+        args.algos.len(),
+        seeds.len(),
+        args.jobs,
+        out_dir.display()
+    );
+    let multi = MultiProgress::new();
+    let overall = multi.add(ProgressBar::new(jobs.len() as u64));
+    overall.set_style(
+        ProgressStyle::with_template("{bar:32} {pos}/{len} runs  {elapsed}  {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    // Popped from the back: reversed, the runs start in order.
+    let queue = Arc::new(Mutex::new(
+        jobs.iter().cloned().enumerate().rev().collect::<Vec<_>>(),
+    ));
+    let results: Arc<Mutex<Vec<Option<Outcome>>>> = Arc::new(Mutex::new(vec![None; jobs.len()]));
+    std::thread::scope(|scope| {
+        for slot in 0..args.jobs.min(jobs.len()) {
+            let (queue, results, multi, overall, logs) =
+                (queue.clone(), results.clone(), &multi, &overall, &logs);
+            scope.spawn(move || {
+                let bar = multi.add(ProgressBar::new(total_steps));
+                bar.set_style(
+                    ProgressStyle::with_template("  slot {prefix}: {bar:24} {pos}/{len} {msg}")
+                        .expect("a valid template")
+                        .progress_chars("=> "),
+                );
+                bar.set_prefix(slot.to_string());
+                loop {
+                    if STOP.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let Some((i, job)) = queue.lock().expect("not poisoned").pop() else {
+                        break;
+                    };
+                    let outcome = if status(&job.dir).as_deref() == Some("finished") {
+                        Outcome::Skipped
+                    } else {
+                        bar.set_position(0);
+                        run_job(args, &job, slot, total_steps, logs, &bar)
+                    };
+                    let line = match &outcome {
+                        Outcome::Skipped => {
+                            format!("{} seed {}: finished before, skipped", job.algo, job.seed)
+                        }
+                        Outcome::Finished { seconds, resumed } => format!(
+                            "{} seed {}: finished in {seconds:.0} s{}",
+                            job.algo,
+                            job.seed,
+                            if *resumed { " (resumed)" } else { "" }
+                        ),
+                        Outcome::Failed(e) => {
+                            format!("{} seed {}: FAILED: {e}", job.algo, job.seed)
+                        }
+                    };
+                    if overall.is_hidden() {
+                        println!("{line}");
+                    } else {
+                        overall.println(line);
+                    }
+                    overall.inc(1);
+                    results.lock().expect("not poisoned")[i] = Some(outcome);
+                }
+                bar.finish_and_clear();
+            });
+        }
+    });
+    overall.finish_and_clear();
+    let results = results.lock().expect("not poisoned").clone();
+    let mut csv = String::from("algorithm,seed,status,seconds,run_dir\n");
+    let mut failed = 0;
+    for (job, r) in jobs.iter().zip(&results) {
+        let (state, seconds) = match r {
+            Some(Outcome::Skipped) => ("skipped".to_string(), String::new()),
+            Some(Outcome::Finished { seconds, resumed }) => (
+                if *resumed { "resumed" } else { "finished" }.to_string(),
+                format!("{seconds:.1}"),
+            ),
+            Some(Outcome::Failed(_)) => {
+                failed += 1;
+                ("failed".to_string(), String::new())
+            }
+            None => {
+                failed += 1;
+                ("not run (stopped)".to_string(), String::new())
+            }
+        };
+        csv.push_str(&format!(
+            "{},{},{state},{seconds},{}\n",
+            job.algo,
+            job.seed,
+            job.dir.display()
+        ));
+    }
+    let path = out_dir.join("sweep.csv");
+    std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    println!(
+        "{} run(s), {failed} failed; status per run: {}",
+        jobs.len(),
+        path.display()
+    );
+    if failed == 0 {
+        println!("next: lifelong report {}", out_dir.display());
+    }
+    Ok(failed == 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_as_ranges_and_lists() {
+        assert_eq!(parse_seeds("1..5").unwrap(), vec![1, 2, 3, 4, 5]);
+        assert_eq!(parse_seeds("3,1,7").unwrap(), vec![3, 1, 7]);
+        for bad in ["5..1", "a..3", "", "1,,2"] {
+            assert!(
+                parse_seeds(bad)
+                    .unwrap_err()
+                    .to_string()
+                    .contains("--seeds"),
+                "{bad}"
+            );
+        }
+    }
+}
