@@ -253,6 +253,11 @@ fn report_from_two_real_runs_has_tables_and_figures() {
     let png = std::fs::read(dir.join("tiny_rewards.png")).unwrap();
     assert_eq!(png_size(&png), (1000, 520));
     assert!(report.contains("| random | 1 | 10000 |"), "{report}");
+    let html = read(&dir, "report.html");
+    assert!(
+        html.contains("<img src=\"tiny_rewards.png\"") && html.contains("<table>"),
+        "{html}"
+    );
     // The changepoint figure of the first seed: four signals (no curiosity models), 200 px each.
     assert!(
         report.contains("![changepoints](tiny_random_seed1_changepoints.png)"),

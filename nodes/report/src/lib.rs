@@ -4,6 +4,7 @@
 //! Pure: reads files, computes, returns text; the `lifelong report` command writes it.
 #![warn(missing_docs)]
 
+pub mod html;
 pub mod plots;
 pub mod recovery;
 pub mod report;

@@ -99,7 +99,7 @@ pub fn changepoint_image_name(experiment: &str, label: &str, seed: u64, extensio
     stem.replace("_rewards.", "_changepoints.")
 }
 
-/// Writes `report.md` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
+/// Writes `report.md`, `report.html` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
 /// the report's text and the files written.
 pub fn write(
     dir: &std::path::Path,
@@ -137,6 +137,10 @@ pub fn write(
     let text = markdown(runs);
     let path = dir.join("report.md");
     std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
+    files.push(path);
+    let path = dir.join("report.html");
+    std::fs::write(&path, crate::html::from_markdown(&text))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     files.push(path);
     Ok((text, files))
 }
