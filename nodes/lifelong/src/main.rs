@@ -157,6 +157,25 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// Plays `config` `factor` times faster (`--compress`): shift schedules and the step budget
+/// divided by `factor`, the name suffixed `_x<factor>`. A factor of 1 changes nothing.
+pub fn compress_experiment(config: &mut ExperimentConfig, factor: u64) -> Result<()> {
+    if factor <= 1 {
+        return Ok(());
+    }
+    for s in &mut config.shifts {
+        s.schedule = s.schedule.compressed(factor).with_context(|| {
+            format!(
+                "--compress {factor} leaves shift {:?} without a schedule",
+                s.name
+            )
+        })?;
+    }
+    config.total_steps = (config.total_steps / factor).max(1);
+    config.name = format!("{}_x{factor}", config.name);
+    Ok(())
+}
+
 /// A config named on the command line: a file, or the name of an experiment preset.
 pub fn load_experiment(name_or_path: &str, overrides: &Overrides) -> Result<ExperimentConfig> {
     let path = Path::new(name_or_path);
@@ -408,6 +427,7 @@ fn demo_run(config: &str, algo: &str, steps: u64, out: &Path) -> Result<PathBuf>
         force: true,
         no_ros: false,
         patience: 60,
+        compress: 1,
     })
 }
 

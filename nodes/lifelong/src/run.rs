@@ -19,7 +19,7 @@ pub struct RunArgs {
     pub config: Option<String>,
     /// Continue the run in this directory from its last checkpoint (its config, seed and steps
     /// come from its config.resolved.json).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "steps", "seed", "out", "ns", "force"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "steps", "seed", "out", "ns", "force", "compress"])]
     pub resume: Option<PathBuf>,
     /// Run the five nodes as threads of this process (default: as processes, per the config's
     /// transport.mode).
@@ -52,6 +52,10 @@ pub struct RunArgs {
     /// Seconds a node waits for a peer before declaring it stuck.
     #[arg(long, default_value_t = 60)]
     pub patience: u64,
+    /// Play the experiment N times faster: every shift period and step and the step budget
+    /// divided by N; the experiment is renamed `<name>_x<N>` so its runs stay apart.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub compress: u64,
 }
 
 /// Runs and returns the run directory.
@@ -66,7 +70,8 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .config
         .as_deref()
         .expect("clap requires CONFIG without --resume");
-    let config = crate::load_experiment(name, &overrides)?;
+    let mut config = crate::load_experiment(name, &overrides)?;
+    crate::compress_experiment(&mut config, args.compress)?;
     if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
         bail!("{reason}");
     }
@@ -348,7 +353,7 @@ fn execute(
     // The signal that found the most shifts soonest, for the one-line summary.
     if let Some(best) = detection
         .iter()
-        .filter(|r| r.score.shifts > 0)
+        .filter(|r| r.score.shifts > 0 && r.score.detected > 0)
         .max_by(|a, b| {
             (a.score.detected, -a.score.median_delay())
                 .partial_cmp(&(b.score.detected, -b.score.median_delay()))

@@ -41,6 +41,30 @@ pub struct SweepArgs {
     /// ROS domain of the first job slot; slot k uses this plus k.
     #[arg(long, default_value_t = 40)]
     pub domain_base: u16,
+    /// `paper`: the experiment as configured; `quick`: ten times faster (every shift period and
+    /// step and the budget divided by 10, as `lifelong run --compress 10`), to see an effect in
+    /// minutes.
+    #[arg(long, value_enum, default_value_t = Scale::Paper)]
+    pub scale: Scale,
+}
+
+/// How long a sweep's experiment runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Scale {
+    /// As configured.
+    Paper,
+    /// Ten times faster.
+    Quick,
+}
+
+impl Scale {
+    /// The compression factor.
+    pub fn factor(self) -> u64 {
+        match self {
+            Scale::Paper => 1,
+            Scale::Quick => 10,
+        }
+    }
 }
 
 /// Set by Ctrl-C or SIGTERM: running runs are asked to stop (SIGINT to their launchers, which
@@ -159,6 +183,7 @@ fn run_job(
             if args.in_process {
                 c.arg("--in-process");
             }
+            c.args(["--compress", &args.scale.factor().to_string()]);
             // Each run its own namespace; each job slot its own DDS domain.
             let name = job.dir.file_name().unwrap_or_default().to_string_lossy();
             let ns: String = name
@@ -232,13 +257,14 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     let mut total_steps = 0;
     let mut out_dir = PathBuf::new();
     for algo in &args.algos {
-        let config = crate::load_experiment(
+        let mut config = crate::load_experiment(
             &args.config,
             &Overrides {
                 algorithm_preset: Some(algo.clone()),
             },
         )
         .with_context(|| format!("--algos {algo}"))?;
+        crate::compress_experiment(&mut config, args.scale.factor())?;
         if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
             bail!("--algos {algo}: {reason}");
         }

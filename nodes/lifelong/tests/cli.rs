@@ -328,6 +328,20 @@ fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
     let csv = read(&dir, "sweep.csv");
     assert!(csv.contains("random,1,skipped,"), "{csv}");
     assert!(dir.join("sw-random-seed2/run.json").exists());
+    // The quick scale: schedules and budget ten times shorter, the experiment renamed.
+    let o = lifelong()
+        .arg("sweep")
+        .arg(&config)
+        .args(["--seeds", "1", "--algos", "random", "--scale", "quick"])
+        .args(["--in-process", "--no-ros", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let quick = dir.join("sw_x10-random-seed1");
+    // The shift at 2000 comes at 200; the default budget of 2e6 steps becomes 2e5.
+    assert!(read(&quick, "shifts.csv").contains("\n200,reward_inversion,"));
+    assert!(read(&quick, "metrics.csv").contains("\n200000,"));
     // Bad seeds are refused before anything runs.
     let o = lifelong()
         .arg("sweep")
