@@ -428,8 +428,9 @@ fn publish_progress(
     });
 }
 
-fn mean_reward(r: &RolloutMsg) -> f64 {
-    r.rewards.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64
+/// Mean of `v` (0 when empty; `+ 0.0` because an empty sum of floats is -0).
+fn mean_of(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0
 }
 
 /// The next rollout, which must come from the policy version the learner last sent.
@@ -610,7 +611,7 @@ fn learn_random(
         let r = next_rollout(&mut ports, ctx, version)?;
         let replay = replayed(ctx, r.end_step());
         if !replay {
-            let mean = mean_reward(&r);
+            let mean = mean_of(&r.rewards);
             let ends = r.dones.iter().filter(|&&d| d == 1).count();
             train.row(&format!(
                 "{},{},{},{mean},{ends}",
@@ -664,10 +665,8 @@ fn learn_ppo(
     ports
         .policy
         .send(&policy(version, &ppo, replaying_from_start(ctx)))?;
-    let curiosity = agents::curiosity(&ctx.spec.config).map(|(c, _)| c.clone());
-    let mut mixer = curiosity
-        .as_ref()
-        .map(|c| lifelong_curiosity::Mixer::new(c.alpha, c.beta, c.auto_balance));
+    let mut mixer = agents::curiosity(&ctx.spec.config)
+        .map(|(c, _)| lifelong_curiosity::Mixer::new(c.alpha, c.beta, c.auto_balance));
     let mut header = "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps".to_string();
     if mixer.is_some() {
         header.push_str(",state_reward_mean,model_reward_mean,mixed_reward_mean");
@@ -722,7 +721,7 @@ fn learn_ppo(
                 .send(&policy(version, &ppo, replayed(ctx, r.end_step() + 1)))?;
             continue;
         };
-        let mean = mean_reward(&r);
+        let mean = mean_of(&r.rewards);
         let started = std::time::Instant::now();
         let s = ppo.learn_evaluated(
             &Rollout {
@@ -749,10 +748,12 @@ fn learn_ppo(
             s.gradient_steps
         );
         if let Some((i, m)) = &mixed {
-            // (An empty sum of floats is -0.)
-            let avg =
-                |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0;
-            row.push_str(&format!(",{},{},{}", avg(&i.state), avg(&i.reward), avg(m)));
+            row.push_str(&format!(
+                ",{},{},{}",
+                mean_of(&i.state),
+                mean_of(&i.reward),
+                mean_of(m)
+            ));
         }
         train.row(&row)?;
         publish_progress(
@@ -966,32 +967,32 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         .iter()
         .map(|_| Detector::new(kind, false))
         .collect();
-    let mut reactive = agents::curiosity(config).map(|(c, p)| {
-        Reactive::new(
-            c.clone(),
-            Input::for_world(&config.world),
-            config.world.n_actions(),
-            c.epochs.unwrap_or(p.n_epochs),
-            p.batch_size as usize,
-            lifelong_env::rng::mix64(ctx.spec.seed ^ 0xC021_0517),
-        )
-    });
-    let model_components = reactive
-        .as_ref()
-        .map(Reactive::components)
-        .unwrap_or_default();
-    let mut model_detectors: Vec<Detector> = model_components
-        .iter()
-        .map(|_| Detector::new(kind, true))
-        .collect();
-    let mut curiosity_csv = match &reactive {
-        Some(_) => Some(ctx.csv(
-            "curiosity.csv",
-            &format!(
-                "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss",
-                model_components.join(",")
-            ),
-        )?),
+    // With Reactive Exploration: the models, a rise-only detector per error signal, and
+    // `curiosity.csv`.
+    let mut models = match agents::curiosity(config) {
+        Some((c, p)) => {
+            let reactive = Reactive::new(
+                c.clone(),
+                Input::for_world(&config.world),
+                config.world.n_actions(),
+                c.epochs.unwrap_or(p.n_epochs),
+                p.batch_size as usize,
+                lifelong_env::rng::mix64(ctx.spec.seed ^ 0xC021_0517),
+            );
+            let components = reactive.components();
+            let detectors: Vec<Detector> = components
+                .iter()
+                .map(|_| Detector::new(kind, true))
+                .collect();
+            let csv = ctx.csv(
+                "curiosity.csv",
+                &format!(
+                    "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss",
+                    components.join(",")
+                ),
+            )?;
+            Some((reactive, detectors, csv))
+        }
         None => None,
     };
     let mut signals = Signals {
@@ -1015,11 +1016,9 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     // length (DQN hands over 4 steps at a time).
     const WINDOW: usize = 2048;
     let mut window: Option<RolloutMsg> = None;
-    // (+ 0.0: an empty sum of floats is -0.)
-    let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0;
     loop {
         let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
-        if let Some(re) = reactive.as_mut()
+        if let Some((reactive, detectors, csv)) = models.as_mut()
             && !next.is_empty()
         {
             let t = Transitions {
@@ -1027,45 +1026,43 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                 actions: &next.actions,
                 rewards: &next.rewards,
             };
-            let scores = re.score(&t);
+            let scores = reactive.score(&t);
+            let (state_mean, reward_mean) = (mean_of(&scores.state), mean_of(&scores.reward));
+            // The learner waits for these: sent before anything else.
             if !next.last
                 && let Some(tx) = ports.intrinsic.as_mut()
             {
                 tx.send(&IntrinsicMsg {
                     first_step: next.first_step,
-                    state: scores.state.clone(),
-                    reward: scores.reward.clone(),
+                    state: scores.state,
+                    reward: scores.reward,
                 })?;
             }
             let step = next.end_step();
-            for ((component, value), detector) in scores.errors.iter().zip(&mut model_detectors) {
+            for ((component, value), detector) in scores.errors.iter().zip(detectors.iter_mut()) {
                 let d = detector.update(*value);
                 signals.report(step, detector, component, *value, d)?;
             }
             if !next.last {
                 let started = std::time::Instant::now();
-                let l = re.train(&t);
+                let l = reactive.train(&t);
                 tracing::debug!(
                     step,
                     "curiosity models trained in {:.3} s",
                     started.elapsed().as_secs_f64()
                 );
-                if let Some(csv) = curiosity_csv.as_mut() {
-                    let errors: Vec<String> =
-                        scores.errors.iter().map(|(_, v)| v.to_string()).collect();
-                    csv.row(&format!(
-                        "{step},{},{},{},{},{},{},{},{},{}",
-                        next.first_step,
-                        next.len(),
-                        errors.join(","),
-                        mean(&scores.state),
-                        mean(&scores.reward),
-                        l.forward,
-                        l.inverse,
-                        l.rnd,
-                        l.reward
-                    ))?;
-                }
+                let errors: Vec<String> =
+                    scores.errors.iter().map(|(_, v)| v.to_string()).collect();
+                csv.row(&format!(
+                    "{step},{},{},{},{state_mean},{reward_mean},{},{},{},{}",
+                    next.first_step,
+                    next.len(),
+                    errors.join(","),
+                    l.forward,
+                    l.inverse,
+                    l.rnd,
+                    l.reward
+                ))?;
             }
         }
         let r = match window.take() {
@@ -1109,7 +1106,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         if r.last {
             signals.all.flush()?;
             signals.found.flush()?;
-            if let Some(csv) = curiosity_csv.as_mut() {
+            if let Some((_, _, csv)) = models.as_mut() {
                 csv.flush()?;
             }
             return Ok(signals.detections);

@@ -163,6 +163,14 @@ pub fn compress_experiment(config: &mut ExperimentConfig, factor: u64) -> Result
     if factor <= 1 {
         return Ok(());
     }
+    compress_shifts(config, factor)?;
+    config.total_steps = (config.total_steps / factor).max(1);
+    config.name = format!("{}_x{factor}", config.name);
+    Ok(())
+}
+
+/// Every shift schedule of `config` played `factor` times faster (`walk` and `run --compress`).
+pub fn compress_shifts(config: &mut ExperimentConfig, factor: u64) -> Result<()> {
     for s in &mut config.shifts {
         s.schedule = s.schedule.compressed(factor).with_context(|| {
             format!(
@@ -171,8 +179,6 @@ pub fn compress_experiment(config: &mut ExperimentConfig, factor: u64) -> Result
             )
         })?;
     }
-    config.total_steps = (config.total_steps / factor).max(1);
-    config.name = format!("{}_x{factor}", config.name);
     Ok(())
 }
 

@@ -58,6 +58,11 @@ pub struct RunArgs {
     pub compress: u64,
 }
 
+/// The name of a run's directory: `<experiment>-<algorithm label>-seed<seed>`.
+pub fn run_dir_name(config: &lifelong_config::ExperimentConfig, seed: u64) -> String {
+    format!("{}-{}-seed{seed}", config.name, config.algorithm.label)
+}
+
 /// Runs and returns the run directory.
 pub fn run(args: &RunArgs) -> Result<PathBuf> {
     if let Some(dir) = &args.resume {
@@ -92,10 +97,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .out
         .clone()
         .unwrap_or_else(|| config.output_dir.clone());
-    let run_dir = out.join(format!(
-        "{}-{}-seed{seed}",
-        config.name, config.algorithm.label
-    ));
+    let run_dir = out.join(run_dir_name(&config, seed));
     if run_dir.exists() {
         if !args.force {
             bail!(

@@ -277,10 +277,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
             jobs.push(Job {
                 algo: algo.clone(),
                 seed,
-                dir: out_dir.join(format!(
-                    "{}-{}-seed{seed}",
-                    config.name, config.algorithm.label
-                )),
+                dir: out_dir.join(crate::run::run_dir_name(&config, seed)),
             });
         }
     }

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use lifelong_config::Overrides;
 use lifelong_env::scripted::{GreenSeeker, PoleBalancer, RandomPolicy};
 use lifelong_env::{Env, WorldConfig};
-use lifelong_shift::{ScheduledShift, ShiftEvent, ShiftPlan, ShiftedEnv};
+use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -75,23 +75,7 @@ struct Phase {
 /// Walks and returns the run directory.
 pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     let mut config = crate::load_experiment(&args.config, &Overrides::default())?;
-    let shifts = config
-        .shifts
-        .iter()
-        .map(|s| {
-            let schedule = s.schedule.compressed(args.compress).with_context(|| {
-                format!(
-                    "--compress {} leaves shift {:?} without a schedule",
-                    args.compress, s.name
-                )
-            })?;
-            Ok(ScheduledShift {
-                schedule,
-                ..s.clone()
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    config.shifts = shifts;
+    crate::compress_shifts(&mut config, args.compress)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let steps = args
         .steps

@@ -141,19 +141,6 @@ mod tests {
 
     fn run(rewards: &[f64], shifts: &[u64], detections: &[u64]) -> RunData {
         RunData {
-            dir: "/r".into(),
-            experiment: "e".into(),
-            label: "a".into(),
-            seed: 1,
-            status: "finished".into(),
-            rewards: rewards
-                .iter()
-                .enumerate()
-                .map(|(i, &r)| ((i as u64 + 1) * 1000, r))
-                .collect(),
-            shifts: shifts.to_vec(),
-            shift_events: Vec::new(),
-            detection: Vec::new(),
             signals: detections
                 .iter()
                 .map(|&step| Signal {
@@ -164,6 +151,7 @@ mod tests {
                     detected: true,
                 })
                 .collect(),
+            ..RunData::for_test("a", 1, rewards, shifts)
         }
     }
 

@@ -106,7 +106,8 @@ pub fn write(
     runs: &[RunData],
 ) -> Result<(String, Vec<std::path::PathBuf>), String> {
     let mut files = Vec::new();
-    for c in compare(runs) {
+    let comparisons = compare(runs);
+    for c in &comparisons {
         let of: Vec<&RunData> = runs
             .iter()
             .filter(|r| r.status == "finished" && r.experiment == c.experiment)
@@ -134,7 +135,7 @@ pub fn write(
             }
         }
     }
-    let text = markdown(runs);
+    let text = render(runs, &comparisons);
     let path = dir.join("report.md");
     std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
     files.push(path);
@@ -158,6 +159,11 @@ struct Tally {
 
 /// `report.md`: the tables of [`compare`] and the detection summary.
 pub fn markdown(runs: &[RunData]) -> String {
+    render(runs, &compare(runs))
+}
+
+/// `report.md` from the runs and their [`compare`] result.
+fn render(runs: &[RunData], comparisons: &[Comparison]) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# lifelong report\n");
     let finished = runs.iter().filter(|r| r.status == "finished").count();
@@ -169,7 +175,7 @@ pub fn markdown(runs: &[RunData]) -> String {
     for r in runs.iter().filter(|r| r.status != "finished") {
         let _ = writeln!(out, "- not finished ({}): `{}`", r.status, r.dir.display());
     }
-    for c in compare(runs) {
+    for c in comparisons {
         let _ = writeln!(out, "\n## {}\n", c.experiment);
         let _ = writeln!(
             out,
@@ -333,22 +339,7 @@ mod tests {
     use super::*;
 
     fn run(label: &str, seed: u64, rewards: &[f64]) -> RunData {
-        RunData {
-            dir: format!("/r/{label}-{seed}").into(),
-            experiment: "e".into(),
-            label: label.into(),
-            seed,
-            status: "finished".into(),
-            rewards: rewards
-                .iter()
-                .enumerate()
-                .map(|(i, &r)| ((i as u64 + 1) * 1000, r))
-                .collect(),
-            shifts: vec![2000],
-            shift_events: vec![(2000, "s".into(), 1.0)],
-            detection: Vec::new(),
-            signals: Vec::new(),
-        }
+        RunData::for_test(label, seed, rewards, &[2000])
     }
 
     #[test]

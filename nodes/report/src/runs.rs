@@ -284,6 +284,27 @@ pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
 }
 
 impl RunData {
+    /// A finished run of experiment `e` with one metrics row per 1000 steps, for tests.
+    #[cfg(test)]
+    pub(crate) fn for_test(label: &str, seed: u64, rewards: &[f64], shifts: &[u64]) -> RunData {
+        RunData {
+            dir: format!("/r/{label}-{seed}").into(),
+            experiment: "e".into(),
+            label: label.into(),
+            seed,
+            status: "finished".into(),
+            rewards: rewards
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| ((i as u64 + 1) * 1000, r))
+                .collect(),
+            shifts: shifts.to_vec(),
+            shift_events: shifts.iter().map(|&s| (s, "s".into(), 1.0)).collect(),
+            detection: Vec::new(),
+            signals: Vec::new(),
+        }
+    }
+
     /// The per-row mean rewards after the first shift (all rows without shifts), every
     /// `every`-th one: the samples of the paper's Wilcoxon tests (SPEC section 5, every 10th).
     pub fn samples_after_first_shift(&self, every: usize) -> Vec<f64> {
