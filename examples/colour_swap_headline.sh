@@ -6,7 +6,8 @@
 #
 # paper: jbw_colour_swap as published: colours swap every 5e5 steps, 2e6 steps, seeds 1..5,
 #        PPO and PPO+ICM (alpha 0.85, scale_s 0.01, the ICM trained 10 passes per rollout).
-#        On a 2-core machine: about 10 min per PPO run and 30 min per PPO+ICM run.
+#        On a 2-core machine with nothing else running: about 10 min per PPO run and 28 min
+#        per PPO+ICM run (3,300 and 1,200 steps/s), about 3 h for all ten.
 # quick: one swap at 1.5e5 that stays, 3e5 steps, same seeds and algorithms: the first
 #        interval after the swap is what the test compares (about 30 min in all on 2 cores).
 #
@@ -40,8 +41,9 @@ YAML
     ;;
   *) echo "usage: $0 [paper|quick] [OUT]" >&2; exit 2 ;;
 esac
-for algo in ppo ppo_icm; do
-  for seed in 1 2 3 4 5; do
+# Seed by seed, both algorithms, so an interrupted sweep still leaves paired results.
+for seed in 1 2 3 4 5; do
+  for algo in ppo ppo_icm; do
     name=$( [ "$scale" = paper ] && echo jbw_colour_swap || echo jbw_colour_swap_quick )
     dir="$out/$name-$algo-seed$seed"
     if grep -q '"status": "finished"' "$dir/run.json" 2>/dev/null; then

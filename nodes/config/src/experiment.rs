@@ -656,7 +656,7 @@ fn read_schedule(node: &Node<'_>, ctx: &mut Ctx) -> Option<Schedule> {
     schedule
 }
 
-fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
+pub(crate) fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
     let seeds: Vec<u64> = if node.is_str() {
         // "1..5": an inclusive range, as `lifelong sweep --seeds 1..5` takes.
         let text = node.str(ctx)?;

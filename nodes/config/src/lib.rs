@@ -26,6 +26,7 @@
 
 pub mod algorithm;
 mod experiment;
+pub mod figure;
 pub mod presets;
 pub mod yaml;
 

@@ -15,6 +15,7 @@ pub const ALGORITHMS: &[(&str, &str)] = presets!("algorithms":
     "dqn_buffer_1e5",
     "dqn_buffer_5e3",
     "dqn_informed",
+    "dqn_informed_buffer_1e5",
     "dqn_informed_buffer_5e3",
     "dqn_per",
     "dqn_stochastic",
@@ -23,6 +24,7 @@ pub const ALGORITHMS: &[(&str, &str)] = presets!("algorithms":
     "ppo_icm_a05",
     "ppo_icm_a09",
     "ppo_icm_a095",
+    "ppo_icm_me",
     "ppo_icm_rm",
     "ppo_icm_rm_cartpole",
     "ppo_lstm",
@@ -56,6 +58,31 @@ pub const EXPERIMENTS: &[(&str, &str)] = presets!("experiments":
     "jbw_rotation",
     "jbw_stationary",
 );
+
+/// Figure presets (one figure of the paper as a sweep): (name, YAML text).
+pub const FIGURES: &[(&str, &str)] = presets!("figures":
+    "fig_alpha_sweep",
+    "fig_cartpole_breaking_ppo",
+    "fig_cartpole_ppo_dqn",
+    "fig_changepoints",
+    "fig_dqn_buffer_observation_shifts",
+    "fig_dqn_buffer_sizes",
+    "fig_max_entropy",
+    "fig_observation_shifts",
+    "fig_other_exploration",
+    "fig_per_soft_q",
+    "fig_reward_cap",
+    "fig_reward_inversions",
+    "fig_reward_inversions_icm",
+    "fig_reward_model_predictions",
+    "fig_stacking_observation",
+    "fig_stacking_reward",
+);
+
+/// The text of figure preset `name`.
+pub fn figure(name: &str) -> Option<&'static str> {
+    FIGURES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
 
 /// The text of algorithm preset `name`.
 pub fn algorithm(name: &str) -> Option<&'static str> {

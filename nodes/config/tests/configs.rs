@@ -31,6 +31,7 @@ fn presets_match_the_directory() {
     for (dir, list) in [
         ("algorithms", presets::ALGORITHMS),
         ("experiments", presets::EXPERIMENTS),
+        ("figures", presets::FIGURES),
     ] {
         let mut on_disk: Vec<String> = std::fs::read_dir(launch_configs().join(dir))
             .unwrap()

@@ -64,9 +64,10 @@ enum Command {
         #[arg(long, default_value = "runs")]
         out: PathBuf,
     },
-    /// Every (algorithm, seed) of an experiment as its own run process, --jobs at a time, each
-    /// on its own ROS domain and namespace; finished runs are skipped and interrupted ones
-    /// resumed when the sweep is run again. Writes OUT/sweep.csv.
+    /// Every (algorithm, seed) of an experiment, or every (experiment, algorithm, seed) of a
+    /// figure preset, as its own run process, --jobs at a time, each on its own ROS domain and
+    /// namespace; finished runs are skipped and interrupted ones resumed when the sweep is run
+    /// again. Writes OUT/sweep.csv.
     Sweep(sweep::SweepArgs),
     /// Statistics of the run directories under DIR: per experiment and algorithm the reward after
     /// the first shift (median and IQR across seeds), pairwise Wilcoxon rank-sum tests as in the
@@ -283,6 +284,19 @@ fn list_presets() {
     println!("\nAlgorithms (launch_configs/algorithms/), for `algorithm: NAME` or `--algo NAME`:");
     for (name, text) in presets::ALGORITHMS {
         println!("  {name:<40} {}", first_comment_or_description(text));
+    }
+    println!("\nFigures of the paper (launch_configs/figures/), for `lifelong sweep NAME`:");
+    for (name, _) in presets::FIGURES {
+        match lifelong_config::figure::figure_preset(name) {
+            Some(Ok(f)) => println!(
+                "  {name:<40} {}: {} run(s); {}",
+                f.paper,
+                f.runs(),
+                f.description
+            ),
+            Some(Err(e)) => println!("  {name:<40} (does not load: {e})"),
+            None => {}
+        }
     }
 }
 

@@ -1,11 +1,13 @@
-//! `lifelong sweep`: every (algorithm, seed) of an experiment as its own `lifelong run` process
-//! (and so its own process group of five nodes), `--jobs` at a time, each on its own ROS domain
-//! and namespace with its own iceoryx2 prefix. Finished runs are skipped, interrupted ones resume
-//! from their last checkpoint; a failed run is reported and the others go on.
+//! `lifelong sweep`: every (experiment, algorithm, seed) of an experiment or of a figure preset
+//! as its own `lifelong run` process (and so its own process group of five nodes), `--jobs` at a
+//! time, each on its own ROS domain and namespace with its own iceoryx2 prefix. Finished runs are
+//! skipped, interrupted ones resume from their last checkpoint; a failed run is reported and the
+//! others go on.
 
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lifelong_config::Overrides;
+use lifelong_config::figure::{Figure, figure_preset};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,21 +17,25 @@ use std::time::{Duration, Instant};
 /// `lifelong sweep` arguments.
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// Experiment config file, or the name of an experiment preset.
+    /// Experiment config file, the name of an experiment preset, or the name of a figure preset
+    /// (`fig_...`, see `lifelong presets`): a figure runs each of its experiments with its
+    /// algorithms and seeds.
     pub config: String,
-    /// Seeds: an inclusive range `1..5` or a list `1,2,7`.
-    #[arg(long, default_value = "1..5")]
-    pub seeds: String,
-    /// Algorithm presets, comma-separated (e.g. `ppo,ppo_icm,dqn`).
-    #[arg(long, value_delimiter = ',', required = true)]
+    /// Seeds: an inclusive range `1..5` or a list `1,2,7` (default: the figure's, else 1..5).
+    #[arg(long)]
+    pub seeds: Option<String>,
+    /// Algorithm presets, comma-separated (e.g. `ppo,ppo_icm,dqn`); required for an experiment,
+    /// replaces a figure's.
+    #[arg(long, value_delimiter = ',')]
     pub algos: Vec<String>,
     /// Runs at a time.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
-    /// Environment steps per run (default: the config's total_steps).
+    /// Environment steps per run (default: the figure's, else each config's total_steps).
     #[arg(long)]
     pub steps: Option<u64>,
-    /// Directory for the run directories (default: the config's output_dir).
+    /// Directory for the run directories (default: the config's output_dir, and for a figure
+    /// `<output_dir>/<figure>` with `_x10` at the quick scale).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Runs without ROS 2 (files only).
@@ -46,6 +52,9 @@ pub struct SweepArgs {
     /// minutes.
     #[arg(long, value_enum, default_value_t = Scale::Paper)]
     pub scale: Scale,
+    /// Prints the runs and their steps, and starts nothing.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// How long a sweep's experiment runs.
@@ -71,12 +80,114 @@ impl Scale {
 /// stop their nodes and mark the run interrupted) and no new run starts.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-/// One (algorithm, seed) of the sweep.
+/// One (experiment, algorithm, seed) of the sweep.
 #[derive(Debug, Clone)]
 struct Job {
+    /// The experiment as given to `lifelong run`: a file or a preset name.
+    config: String,
     algo: String,
     seed: u64,
+    steps: u64,
     dir: PathBuf,
+}
+
+impl Job {
+    fn label(&self) -> String {
+        let experiment = self.dir.file_name().unwrap_or_default().to_string_lossy();
+        let experiment = experiment
+            .strip_suffix(&format!("-{}-seed{}", self.algo, self.seed))
+            .unwrap_or(&experiment)
+            .to_string();
+        format!("{experiment} {} seed {}", self.algo, self.seed)
+    }
+}
+
+/// What a sweep runs.
+#[derive(Debug)]
+struct Plan {
+    jobs: Vec<Job>,
+    out_dir: PathBuf,
+    /// `N experiment(s) x M algorithm(s) x K seed(s)`.
+    shape: String,
+    /// The figure preset swept, if one was.
+    figure: Option<Figure>,
+}
+
+/// The jobs of `args`: for an experiment its algorithms and seeds, for a figure preset its
+/// experiments, algorithms and seeds (the command line's `--algos`, `--seeds` and `--steps` win).
+fn plan(args: &SweepArgs) -> Result<Plan> {
+    let figure: Option<Figure> = match figure_preset(&args.config) {
+        Some(f) => Some(f.with_context(|| format!("figure preset {}", args.config))?),
+        None => None,
+    };
+    let experiments = match &figure {
+        Some(f) => f.experiments.clone(),
+        None => vec![args.config.clone()],
+    };
+    let algos = match (&figure, args.algos.is_empty()) {
+        (_, false) => args.algos.clone(),
+        (Some(f), true) => f.algorithms.clone(),
+        (None, true) => bail!(
+            "--algos is missing: expected algorithm presets for experiment {}, e.g. --algos ppo,ppo_icm",
+            args.config
+        ),
+    };
+    let seeds = match (&args.seeds, &figure) {
+        (Some(s), _) => parse_seeds(s)?,
+        (None, Some(f)) => f.seeds.clone(),
+        (None, None) => (1..=5).collect(),
+    };
+    let figure_steps = figure.as_ref().and_then(|f| f.total_steps);
+    let factor = args.scale.factor();
+    let mut jobs = Vec::new();
+    let mut out_dir = args.out.clone();
+    for experiment in &experiments {
+        for algo in &algos {
+            let mut config = crate::load_experiment(
+                experiment,
+                &Overrides {
+                    algorithm_preset: Some(algo.clone()),
+                },
+            )
+            .with_context(|| format!("{experiment} with --algos {algo}"))?;
+            crate::compress_experiment(&mut config, factor)?;
+            if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
+                bail!("{experiment} with --algos {algo}: {reason}");
+            }
+            let out = out_dir.get_or_insert_with(|| match &figure {
+                Some(f) if factor > 1 => config.output_dir.join(format!("{}_x{factor}", f.name)),
+                Some(f) => config.output_dir.join(&f.name),
+                None => config.output_dir.clone(),
+            });
+            // A figure's own budget is the paper's; it shrinks with the scale like the
+            // experiment's.
+            let steps = match (args.steps, figure_steps) {
+                (Some(s), _) => s,
+                (None, Some(s)) => (s / factor).max(1),
+                (None, None) => config.total_steps,
+            };
+            for &seed in &seeds {
+                jobs.push(Job {
+                    config: experiment.clone(),
+                    algo: algo.clone(),
+                    seed,
+                    steps,
+                    dir: out.join(crate::run::run_dir_name(&config, seed)),
+                });
+            }
+        }
+    }
+    Ok(Plan {
+        jobs,
+        out_dir: out_dir.unwrap_or_default(),
+        shape: format!(
+            "{} experiment(s) x {} algorithm(s) x {} seed(s)",
+            experiments.len(),
+            algos.len(),
+            seeds.len()
+        ),
+        figure,
+    })
 }
 
 /// How a job ended.
@@ -143,14 +254,7 @@ fn progress(dir: &Path) -> u64 {
         .unwrap_or(0)
 }
 
-fn run_job(
-    args: &SweepArgs,
-    job: &Job,
-    slot: usize,
-    total_steps: u64,
-    logs: &Path,
-    bar: &ProgressBar,
-) -> Outcome {
+fn run_job(args: &SweepArgs, job: &Job, slot: usize, logs: &Path, bar: &ProgressBar) -> Outcome {
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => return Outcome::Failed(format!("cannot find this program: {e}")),
@@ -167,7 +271,7 @@ fn run_job(
         if resume {
             c.arg("--resume").arg(&job.dir);
         } else {
-            c.arg(&args.config)
+            c.arg(&job.config)
                 .args([
                     "--algo",
                     &job.algo,
@@ -177,9 +281,7 @@ fn run_job(
                 ])
                 .arg("--out")
                 .arg(job.dir.parent().unwrap_or(Path::new(".")));
-            if let Some(s) = args.steps {
-                c.args(["--steps", &s.to_string()]);
-            }
+            c.args(["--steps", &job.steps.to_string()]);
             if args.in_process {
                 c.arg("--in-process");
             }
@@ -218,12 +320,12 @@ fn run_job(
                 unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
                 asked = true;
             }
-            bar.set_position(progress(&job.dir).min(total_steps));
+            bar.set_position(progress(&job.dir).min(job.steps));
             std::thread::sleep(Duration::from_millis(200));
         }
     };
     let started = Instant::now();
-    bar.set_message(format!("{} seed {}", job.algo, job.seed));
+    bar.set_message(job.label());
     let mut resumed = false;
     if has_checkpoint(&job.dir) && status(&job.dir).as_deref() != Some("finished") {
         resumed = true;
@@ -249,49 +351,39 @@ fn run_job(
 
 /// Runs the sweep. Returns whether every run finished.
 pub fn sweep(args: &SweepArgs) -> Result<bool> {
-    let seeds = parse_seeds(&args.seeds)?;
     if args.jobs == 0 {
         bail!("--jobs 0: expected at least 1");
     }
-    let mut jobs = Vec::new();
-    let mut total_steps = 0;
-    let mut out_dir = PathBuf::new();
-    for algo in &args.algos {
-        let mut config = crate::load_experiment(
-            &args.config,
-            &Overrides {
-                algorithm_preset: Some(algo.clone()),
-            },
-        )
-        .with_context(|| format!("--algos {algo}"))?;
-        crate::compress_experiment(&mut config, args.scale.factor())?;
-        if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
-            bail!("--algos {algo}: {reason}");
-        }
-        total_steps = args.steps.unwrap_or(config.total_steps);
-        out_dir = args
-            .out
-            .clone()
-            .unwrap_or_else(|| config.output_dir.clone());
-        for &seed in &seeds {
-            jobs.push(Job {
-                algo: algo.clone(),
-                seed,
-                dir: out_dir.join(crate::run::run_dir_name(&config, seed)),
-            });
-        }
-    }
-    let logs = out_dir.join("sweep-logs");
-    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    let sweep_started = Instant::now();
+    let Plan {
+        jobs,
+        out_dir,
+        shape,
+        figure,
+    } = plan(args)?;
     println!(
-        "sweep {}: {} run(s) ({} algorithm(s) x {} seed(s)), {} at a time, into {}",
+        "sweep {}: {} run(s) ({shape}), {} at a time, into {}",
         args.config,
         jobs.len(),
-        args.algos.len(),
-        seeds.len(),
         args.jobs,
         out_dir.display()
     );
+    if args.dry_run {
+        let mut total = 0;
+        for job in &jobs {
+            println!(
+                "  {}: {} steps -> {}",
+                job.label(),
+                job.steps,
+                job.dir.display()
+            );
+            total += job.steps;
+        }
+        println!("{total} environment steps in all; nothing started (--dry-run)");
+        return Ok(true);
+    }
+    let logs = out_dir.join("sweep-logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(jobs.len() as u64));
     overall.set_style(
@@ -310,7 +402,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
             let (queue, results, multi, overall, logs) =
                 (queue.clone(), results.clone(), &multi, &overall, &logs);
             scope.spawn(move || {
-                let bar = multi.add(ProgressBar::new(total_steps));
+                let bar = multi.add(ProgressBar::new(0));
                 bar.set_style(
                     ProgressStyle::with_template("  slot {prefix}: {bar:24} {pos}/{len} {msg}")
                         .expect("a valid template")
@@ -327,22 +419,18 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
                     let outcome = if status(&job.dir).as_deref() == Some("finished") {
                         Outcome::Skipped
                     } else {
+                        bar.set_length(job.steps);
                         bar.set_position(0);
-                        run_job(args, &job, slot, total_steps, logs, &bar)
+                        run_job(args, &job, slot, logs, &bar)
                     };
                     let line = match &outcome {
-                        Outcome::Skipped => {
-                            format!("{} seed {}: finished before, skipped", job.algo, job.seed)
-                        }
+                        Outcome::Skipped => format!("{}: finished before, skipped", job.label()),
                         Outcome::Finished { seconds, resumed } => format!(
-                            "{} seed {}: finished in {seconds:.0} s{}",
-                            job.algo,
-                            job.seed,
+                            "{}: finished in {seconds:.0} s{}",
+                            job.label(),
                             if *resumed { " (resumed)" } else { "" }
                         ),
-                        Outcome::Failed(e) => {
-                            format!("{} seed {}: FAILED: {e}", job.algo, job.seed)
-                        }
+                        Outcome::Failed(e) => format!("{}: FAILED: {e}", job.label()),
                     };
                     if overall.is_hidden() {
                         println!("{line}");
@@ -358,7 +446,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     });
     overall.finish_and_clear();
     let results = results.lock().expect("not poisoned").clone();
-    let mut csv = String::from("algorithm,seed,status,seconds,run_dir\n");
+    let mut csv = String::from("experiment,algorithm,seed,status,seconds,run_dir\n");
     let mut failed = 0;
     for (job, r) in jobs.iter().zip(&results) {
         let (state, seconds) = match r {
@@ -377,7 +465,8 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
             }
         };
         csv.push_str(&format!(
-            "{},{},{state},{seconds},{}\n",
+            "{},{},{},{state},{seconds},{}\n",
+            job.config,
             job.algo,
             job.seed,
             job.dir.display()
@@ -385,6 +474,28 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     }
     let path = out_dir.join("sweep.csv");
     std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    // What `lifelong report` puts at the top: which figure this is and what it cost, summed
+    // over every invocation (a re-run adds the time it spent finishing the missing runs).
+    let json_path = out_dir.join("sweep.json");
+    let before: f64 = std::fs::read_to_string(&json_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["wall_seconds"].as_f64())
+        .unwrap_or(0.0);
+    let summary = serde_json::json!({
+        "config": args.config,
+        "figure": figure.as_ref().map(|f| serde_json::json!({
+            "name": f.name, "paper": f.paper, "description": f.description,
+        })),
+        "scale": format!("{:?}", args.scale).to_lowercase(),
+        "runs": jobs.len(),
+        "failed": failed,
+        "jobs": args.jobs,
+        "wall_seconds": before + sweep_started.elapsed().as_secs_f64(),
+        "host_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    });
+    std::fs::write(&json_path, format!("{summary:#}\n"))
+        .with_context(|| format!("cannot write {}", json_path.display()))?;
     println!(
         "{} run(s), {failed} failed; status per run: {}",
         jobs.len(),
@@ -399,6 +510,73 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        sweep: SweepArgs,
+    }
+
+    fn args(line: &[&str]) -> SweepArgs {
+        Cli::try_parse_from(std::iter::once("sweep").chain(line.iter().copied()))
+            .unwrap()
+            .sweep
+    }
+
+    #[test]
+    fn every_figure_preset_plans_every_run_at_both_scales() {
+        for (name, _) in lifelong_config::presets::FIGURES {
+            let figure = figure_preset(name).unwrap().unwrap();
+            for scale in ["paper", "quick"] {
+                let p = plan(&args(&[name, "--scale", scale]))
+                    .unwrap_or_else(|e| panic!("{name} {scale}: {e:#}"));
+                assert_eq!(p.jobs.len(), figure.runs(), "{name}");
+                let suffix = if scale == "quick" { "_x10" } else { "" };
+                assert_eq!(p.out_dir, Path::new("runs").join(format!("{name}{suffix}")));
+                for job in &p.jobs {
+                    assert!(job.dir.starts_with(&p.out_dir));
+                    assert!(job.steps > 0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_figure_plan_follows_its_preset_and_the_command_line_wins() {
+        // fig_reward_cap runs 5e6 steps (4e6 after the swap at 1e6), a tenth at the quick scale.
+        let p = plan(&args(&["fig_reward_cap"])).unwrap();
+        assert_eq!(p.jobs.len(), 2 * 5);
+        assert!(p.jobs.iter().all(|j| j.steps == 5_000_000));
+        let p = plan(&args(&["fig_reward_cap", "--scale", "quick"])).unwrap();
+        assert!(p.jobs.iter().all(|j| j.steps == 500_000));
+        let p = plan(&args(&[
+            "fig_stacking_observation",
+            "--seeds",
+            "2",
+            "--algos",
+            "random",
+        ]))
+        .unwrap();
+        let labels: Vec<String> = p.jobs.iter().map(Job::label).collect();
+        assert_eq!(
+            labels,
+            [
+                "jbw_stationary random seed 2",
+                "jbw_gw_swap random seed 2",
+                "jbw_gw_swap_rotation random seed 2"
+            ]
+        );
+        assert_eq!(
+            plan(&args(&["fig_stacking_observation"]))
+                .unwrap()
+                .jobs
+                .len(),
+            3 * 8
+        );
+        let e = plan(&args(&["jbw_rotation"])).unwrap_err().to_string();
+        assert!(e.contains("--algos is missing"), "{e}");
+    }
 
     #[test]
     fn seeds_as_ranges_and_lists() {

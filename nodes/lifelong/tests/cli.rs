@@ -281,6 +281,54 @@ fn report_from_two_real_runs_has_tables_and_figures() {
 }
 
 #[test]
+fn a_figure_preset_sweeps_each_of_its_experiments_and_heads_its_report() {
+    let dir = temp_dir("figure");
+    let o = lifelong()
+        .args([
+            "sweep",
+            "fig_stacking_observation",
+            "--algos",
+            "random",
+            "--seeds",
+            "1",
+        ])
+        .args(["--steps", "3000", "--in-process", "--no-ros", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("3 run(s) (3 experiment(s) x 1 algorithm(s) x 1 seed(s))"),
+        "{stdout}"
+    );
+    for experiment in ["jbw_stationary", "jbw_gw_swap", "jbw_gw_swap_rotation"] {
+        let run = dir.join(format!("{experiment}-random-seed1"));
+        assert!(
+            read(&run, "metrics.csv").contains("\n3000,"),
+            "{experiment}"
+        );
+    }
+    let summary: serde_json::Value = serde_json::from_str(&read(&dir, "sweep.json")).unwrap();
+    assert_eq!(summary["figure"]["name"], "fig_stacking_observation");
+    let o = lifelong().arg("report").arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = read(&dir, "report.md");
+    assert!(
+        report.contains("**Figure 17 (fig:stacking_non-stationarity)** (`lifelong sweep fig_stacking_observation`)"),
+        "{report}"
+    );
+    for experiment in ["jbw_stationary", "jbw_gw_swap", "jbw_gw_swap_rotation"] {
+        assert!(report.contains(&format!("## {experiment}\n")), "{report}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
     let dir = temp_dir("sweep");
     let config = dir.join("s.yaml");
@@ -308,6 +356,9 @@ fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
     };
     let first = sweep();
     assert!(first.contains("2 run(s), 0 failed"), "{first}");
+    let summary: serde_json::Value = serde_json::from_str(&read(&dir, "sweep.json")).unwrap();
+    assert_eq!(summary["runs"], 2);
+    assert!(summary["figure"].is_null());
     let csv = read(&dir, "sweep.csv");
     assert!(csv.contains("random,1,finished,"), "{csv}");
     assert!(csv.contains("random,2,finished,"), "{csv}");

@@ -135,7 +135,7 @@ pub fn write(
             }
         }
     }
-    let text = render(runs, &comparisons);
+    let text = render(runs, &comparisons, &sweep_heading(dir));
     let path = dir.join("report.md");
     std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
     files.push(path);
@@ -144,6 +144,43 @@ pub fn write(
         .map_err(|e| format!("{}: {e}", path.display()))?;
     files.push(path);
     Ok((text, files))
+}
+
+/// What `lifelong sweep` left in `dir/sweep.json` (the figure preset, the scale, the wall time),
+/// as lines for the top of `report.md`; nothing when the runs did not come from a sweep.
+pub fn sweep_heading(dir: &std::path::Path) -> String {
+    let Some(v) = std::fs::read_to_string(dir.join("sweep.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return String::new();
+    };
+    let mut out = String::new();
+    let scale = v["scale"].as_str().unwrap_or("paper");
+    if let Some(f) = v["figure"].as_object() {
+        let _ = writeln!(
+            out,
+            "**{}** (`lifelong sweep {}{}`): {}\n",
+            f.get("paper").and_then(|p| p.as_str()).unwrap_or(""),
+            f.get("name").and_then(|p| p.as_str()).unwrap_or(""),
+            if scale == "paper" {
+                ""
+            } else {
+                " --scale quick"
+            },
+            f.get("description").and_then(|p| p.as_str()).unwrap_or("")
+        );
+    }
+    if let (Some(runs), Some(wall)) = (v["runs"].as_u64(), v["wall_seconds"].as_f64()) {
+        let _ = writeln!(
+            out,
+            "Sweep of {runs} run(s) at the {scale} scale, {} at a time on {} CPU(s): {:.1} min of wall time in all.\n",
+            v["jobs"].as_u64().unwrap_or(1),
+            v["host_cpus"].as_u64().unwrap_or(1),
+            wall / 60.0
+        );
+    }
+    out
 }
 
 /// One signal's detections summed over the seeds of an algorithm.
@@ -159,13 +196,14 @@ struct Tally {
 
 /// `report.md`: the tables of [`compare`] and the detection summary.
 pub fn markdown(runs: &[RunData]) -> String {
-    render(runs, &compare(runs))
+    render(runs, &compare(runs), "")
 }
 
-/// `report.md` from the runs and their [`compare`] result.
-fn render(runs: &[RunData], comparisons: &[Comparison]) -> String {
+/// `report.md` from the runs and their [`compare`] result, `preamble` below the title.
+fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# lifelong report\n");
+    out.push_str(preamble);
     let finished = runs.iter().filter(|r| r.status == "finished").count();
     let _ = writeln!(
         out,
@@ -366,5 +404,27 @@ mod tests {
             md.contains("a > b") || md.contains("no significant difference"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn a_sweep_of_a_figure_heads_the_report() {
+        let dir = std::env::temp_dir().join(format!("lifelong-heading-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(sweep_heading(&dir), "");
+        std::fs::write(
+            dir.join("sweep.json"),
+            r#"{"figure": {"name": "fig_x", "paper": "Figure 5 (fig:x)", "description": "what it shows"},
+                "scale": "quick", "runs": 20, "jobs": 2, "host_cpus": 2, "wall_seconds": 1800.0}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            sweep_heading(&dir),
+            "**Figure 5 (fig:x)** (`lifelong sweep fig_x --scale quick`): what it shows\n\n\
+             Sweep of 20 run(s) at the quick scale, 2 at a time on 2 CPU(s): 30.0 min of wall time in all.\n\n"
+        );
+        // A file that is not JSON is no heading, not an error.
+        std::fs::write(dir.join("sweep.json"), "{trunc").unwrap();
+        assert_eq!(sweep_heading(&dir), "");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
