@@ -187,6 +187,7 @@ impl ShmNode {
             _service: service,
             subscriber,
             waiting,
+            quiet_since: None,
             _t: PhantomData,
         })
     }
@@ -237,24 +238,32 @@ pub struct ShmReceiver<T> {
     _service: PortFactory<Service, [u8], ()>,
     subscriber: iceoryx2::port::subscriber::Subscriber<Service, [u8], ()>,
     waiting: Waiting,
+    /// Since when the link has been quiet: the back-off carries across `recv_timeout` calls
+    /// (a node waits in short calls so that it can check its stop flag in between).
+    quiet_since: Option<Instant>,
     _t: PhantomData<fn() -> T>,
 }
 
 /// How a receiver waits between polls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Waiting {
-    /// Yield the core between polls for up to 2 ms, then sleep: for lock-step links whose answer
-    /// comes within microseconds (observations, actions).
+    /// Yield the core between polls for up to 2 ms, then sleep 50 us, and after 20 ms 1 ms: for
+    /// lock-step links whose answer comes within microseconds (observations, actions), but
+    /// which also wait out a policy update once per rollout, when polling every 50 us would take
+    /// a tenth of a core from the nodes doing the work.
     Eager,
     /// Sleep 1 ms between polls: for links that are quiet most of the time (rollouts, policy,
     /// control), so that their readers leave the cores to the lock-step pair.
     Patient,
 }
 
-fn pause(waiting: Waiting, started: Instant) {
+fn pause(waiting: Waiting, quiet_since: Instant) {
     match waiting {
-        Waiting::Eager if started.elapsed() < Duration::from_millis(2) => std::thread::yield_now(),
-        Waiting::Eager => std::thread::sleep(Duration::from_micros(50)),
+        Waiting::Eager => match quiet_since.elapsed() {
+            t if t < Duration::from_millis(2) => std::thread::yield_now(),
+            t if t < Duration::from_millis(20) => std::thread::sleep(Duration::from_micros(50)),
+            _ => std::thread::sleep(Duration::from_millis(1)),
+        },
         Waiting::Patient => std::thread::sleep(Duration::from_millis(1)),
     }
 }
@@ -301,6 +310,7 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
+                    self.quiet_since = None;
                     let mut d = Decoder::new(sample.payload());
                     let m = T::decode(&mut d).map_err(|e| LinkError::Transport {
                         link: self.name.clone(),
@@ -319,7 +329,7 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
             if started.elapsed() >= timeout {
                 return Ok(None);
             }
-            pause(self.waiting, started);
+            pause(self.waiting, *self.quiet_since.get_or_insert(started));
         }
     }
 }

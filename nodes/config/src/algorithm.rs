@@ -119,6 +119,25 @@ pub enum CuriosityMethod {
     Noveld,
 }
 
+/// How the curiosity models' minibatches are drawn from a rollout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Minibatches {
+    /// Transitions shuffled across the rollout, as PPO's (and the reference's) minibatches.
+    #[default]
+    Shuffled,
+    /// Runs of consecutive transitions (the order of the runs and where they start drawn anew
+    /// each pass): a run of b transitions holds b + 1 observations, so the encoder sees about
+    /// half the images of a shuffled minibatch, which holds 2b. Beyond the paper, for speed.
+    Consecutive,
+}
+
+impl Minibatches {
+    fn is_default(&self) -> bool {
+        *self == Minibatches::Shuffled
+    }
+}
+
 /// Reactive Exploration: `r = alpha * r_s + beta * r_r + (1 - alpha - beta) * r_e` (SPEC
 /// section 4). Defaults: the paper's JellyBean observation-shift preset.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -142,6 +161,9 @@ pub struct CuriosityConfig {
     /// notes the models may train on their own timescale: fewer passes cost less wall time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub epochs: Option<u64>,
+    /// How the minibatches are drawn. Paper: shuffled.
+    #[serde(skip_serializing_if = "Minibatches::is_default")]
+    pub minibatches: Minibatches,
 }
 
 impl Default for CuriosityConfig {
@@ -155,6 +177,7 @@ impl Default for CuriosityConfig {
             forward_loss_weight: 0.2,
             auto_balance: false,
             epochs: None,
+            minibatches: Minibatches::Shuffled,
         }
     }
 }
@@ -340,6 +363,15 @@ fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
         Range::Probability,
     );
     m.bool_into(ctx, "auto_balance", &mut c.auto_balance);
+    m.choice_into(
+        ctx,
+        "minibatches",
+        &mut c.minibatches,
+        &[
+            ("shuffled", Minibatches::Shuffled),
+            ("consecutive", Minibatches::Consecutive),
+        ],
+    );
     if let Some(node) = m.take("epochs")
         && let Some(v) = node.u64(ctx)
     {

@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release -p lifelong-curiosity --example curiosity_speed`
 
-use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
+use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod, Minibatches};
 use lifelong_curiosity::models::Input;
 use lifelong_curiosity::{Reactive, Transitions};
 use lifelong_env::jellybean::JellyBeanConfig;
@@ -33,14 +33,16 @@ fn main() {
         actions: &actions,
         rewards: &rewards,
     };
-    for (method, beta) in [
-        (CuriosityMethod::Icm, 0.0),
-        (CuriosityMethod::Icm, 0.15),
-        (CuriosityMethod::Rnd, 0.0),
+    for (method, beta, minibatches) in [
+        (CuriosityMethod::Icm, 0.0, Minibatches::Shuffled),
+        (CuriosityMethod::Icm, 0.0, Minibatches::Consecutive),
+        (CuriosityMethod::Icm, 0.15, Minibatches::Shuffled),
+        (CuriosityMethod::Rnd, 0.0, Minibatches::Shuffled),
     ] {
         let config = CuriosityConfig {
             method,
             beta,
+            minibatches,
             ..CuriosityConfig::default()
         };
         let mut r = Reactive::new(config, Input::Image { side: 11 }, 3, 10, 64, 1);
@@ -52,7 +54,7 @@ fn main() {
         let l = r.train(&t);
         let train = started.elapsed().as_secs_f64();
         println!(
-            "{method:?} beta {beta}: score {:.1} ms, train {:.3} s ({} minibatches, {:.2} ms each); {} state rewards",
+            "{method:?} beta {beta} {minibatches:?}: score {:.1} ms, train {:.3} s ({} minibatches, {:.2} ms each); {} state rewards",
             score * 1e3,
             train,
             l.steps,

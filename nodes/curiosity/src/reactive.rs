@@ -6,6 +6,8 @@
 //! k - 1, and training on rollout k happens while the policy learns from it. Training follows
 //! PPO's schedule (the reference adds the curiosity losses to each PPO minibatch): `epochs`
 //! passes of shuffled minibatches of `batch_size` true consecutive pairs `(s_t, a_t, s_t+1)`.
+//! With `minibatches: consecutive` each minibatch is instead a run of consecutive transitions,
+//! whose `b + 1` observations the encoder sees once each (a shuffled minibatch has `2b`).
 //!
 //! State rewards per method (SPEC section 4), each times `scale_s / 2`:
 //! - ICM: `||phi_hat(s, a) - e(s')||^2`, the forward model's error;
@@ -19,10 +21,12 @@
 
 use crate::models::{Icm, Input, RewardModel, Rnd, squared_distances};
 use burn::tensor::{Device, Tensor, TensorData};
+use lifelong_config::algorithm::Minibatches;
 use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_learner::params::to_vec;
 use lifelong_learner::ppo::shuffle;
+use std::borrow::Cow;
 use std::collections::HashMap;
 
 /// Adam's step size for the curiosity models (the paper's one Adam, lr 3e-4).
@@ -259,15 +263,40 @@ impl Reactive {
         let w = self.config.forward_loss_weight;
         let mut order: Vec<usize> = (0..n).collect();
         for _ in 0..self.epochs {
-            shuffle(&mut order, &mut self.rng);
-            for chunk in order.chunks(self.batch_size) {
-                let b = chunk.len();
-                let mut s = Vec::with_capacity(b * obs_len);
-                let mut next = Vec::with_capacity(b * obs_len);
-                for &i in chunk {
-                    s.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
-                    next.extend_from_slice(&t.obs[(i + 1) * obs_len..(i + 2) * obs_len]);
+            let batches: Vec<Vec<usize>> = match self.config.minibatches {
+                Minibatches::Shuffled => {
+                    shuffle(&mut order, &mut self.rng);
+                    order
+                        .chunks(self.batch_size)
+                        .map(<[usize]>::to_vec)
+                        .collect()
                 }
+                Minibatches::Consecutive => consecutive_runs(n, self.batch_size, &mut self.rng)
+                    .into_iter()
+                    .map(|r| r.collect())
+                    .collect(),
+            };
+            for chunk in &batches {
+                let b = chunk.len();
+                // A run of consecutive transitions reads its b + 1 observations in place;
+                // shuffled ones are gathered.
+                let run = (self.config.minibatches == Minibatches::Consecutive)
+                    .then(|| &t.obs[chunk[0] * obs_len..(chunk[b - 1] + 2) * obs_len]);
+                let (s, next): (Cow<'_, [f32]>, Cow<'_, [f32]>) = match run {
+                    Some(run) => (
+                        Cow::Borrowed(&run[..b * obs_len]),
+                        Cow::Borrowed(&run[obs_len..]),
+                    ),
+                    None => {
+                        let mut s = Vec::with_capacity(b * obs_len);
+                        let mut next = Vec::with_capacity(b * obs_len);
+                        for &i in chunk {
+                            s.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
+                            next.extend_from_slice(&t.obs[(i + 1) * obs_len..(i + 2) * obs_len]);
+                        }
+                        (Cow::Owned(s), Cow::Owned(next))
+                    }
+                };
                 let actions: Vec<u32> = chunk.iter().map(|&i| t.actions[i]).collect();
                 let mut total: Option<Tensor<1>> = None;
                 let mut add = |l: Tensor<1>| {
@@ -278,9 +307,10 @@ impl Reactive {
                 };
                 let icm_p = self.icm.as_ref().map(|icm| {
                     let p = icm.net.params.to_tensors(&d, true);
-                    let mut both = s.clone();
-                    both.extend_from_slice(&next);
-                    let out = icm.forward(&p, &both, &actions, &d);
+                    let out = match run {
+                        Some(run) => icm.forward_consecutive(&p, run, &actions, &d),
+                        None => icm.forward(&p, &[&s[..], &next[..]].concat(), &actions, &d),
+                    };
                     let (l, fwd, inv) = icm.loss(&out, &actions, w, &d);
                     losses.forward += scalar(fwd);
                     losses.inverse += scalar(inv);
@@ -362,9 +392,61 @@ fn fnv1a(values: &[f32]) -> u64 {
     h
 }
 
+/// The runs of consecutive transitions that cover `0..n` in minibatches of at most `b`: the
+/// first full one starts at a random offset in `0..b` (the part before it is a run of its own),
+/// so the runs differ from pass to pass, and their order is shuffled. A rollout of at most `b`
+/// transitions is one run.
+pub fn consecutive_runs(
+    n: usize,
+    b: usize,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Vec<std::ops::Range<usize>> {
+    let b = b.max(1);
+    let offset = if n > b {
+        rng.below(b as u64) as usize
+    } else {
+        0
+    };
+    let mut runs = Vec::with_capacity(n / b + 2);
+    if offset > 0 {
+        runs.push(0..offset);
+    }
+    let mut start = offset;
+    while start < n {
+        runs.push(start..(start + b).min(n));
+        start += b;
+    }
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    shuffle(&mut order, rng);
+    order.into_iter().map(|i| runs[i].clone()).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::BTreeSet;
+
+    #[test]
+    fn consecutive_runs_cover_the_rollout_once_and_change_from_pass_to_pass() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let (mut heads, mut firsts) = (BTreeSet::new(), BTreeSet::new());
+        for _ in 0..20 {
+            let runs = consecutive_runs(2048, 64, &mut rng);
+            assert!(runs.iter().all(|r| !r.is_empty() && r.len() <= 64));
+            let mut covered: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
+            covered.sort_unstable();
+            assert_eq!(covered, (0..2048).collect::<Vec<_>>());
+            // The run from 0 is the offset long (64 when the offset is 0): 32 or 33 runs.
+            let head = runs.iter().find(|r| r.start == 0).unwrap().len();
+            assert_eq!(runs.len(), if head == 64 { 32 } else { 33 });
+            heads.insert(head);
+            firsts.insert(runs[0].start);
+        }
+        // Where the runs start and the order they come in both vary from pass to pass.
+        assert!(heads.len() > 5 && firsts.len() > 5, "{heads:?} {firsts:?}");
+        // A rollout shorter than a minibatch is one run.
+        assert_eq!(consecutive_runs(5, 64, &mut rng), vec![0..5]);
+    }
 
     #[test]
     fn counts_key_on_the_exact_observation() {

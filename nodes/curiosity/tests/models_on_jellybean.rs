@@ -2,7 +2,7 @@
 //! forward error jumps when the colours swap, and the reward model learns the item rewards and
 //! flips after a reward inversion (SPEC section 6, claim 7).
 
-use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
+use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod, Minibatches};
 use lifelong_curiosity::models::Input;
 use lifelong_curiosity::{Reactive, Transitions};
 use lifelong_env::jellybean::JellyBeanConfig;
@@ -86,8 +86,19 @@ fn error(r: &Reactive, b: &Batch, name: &str) -> f64 {
 
 #[test]
 fn icm_forward_error_jumps_after_a_colour_swap() {
+    forward_error_jumps(Minibatches::Shuffled);
+}
+
+#[test]
+fn icm_trained_on_consecutive_runs_sees_the_colour_swap_as_well() {
+    forward_error_jumps(Minibatches::Consecutive);
+}
+
+fn forward_error_jumps(minibatches: Minibatches) {
+    lifelong_learner::adam::flush_subnormals();
     let config = CuriosityConfig {
         method: CuriosityMethod::Icm,
+        minibatches,
         ..CuriosityConfig::default()
     };
     let mut icm = Reactive::new(config, Input::Image { side: 11 }, 3, 10, 64, 1);
@@ -104,7 +115,9 @@ fn icm_forward_error_jumps_after_a_colour_swap() {
     // The first 2048 steps after the swap, scored before the ICM has seen any of them.
     let after = walker.rollout(&with(ShiftKind::ColourSwap));
     let swapped = error(&icm, &after, "icm/forward_error");
-    eprintln!("forward error: stationary {stationary:.4}, after the swap {swapped:.4}");
+    eprintln!(
+        "{minibatches:?}: forward error: stationary {stationary:.4}, after the swap {swapped:.4}"
+    );
     assert!(
         swapped > 10.0 * stationary,
         "forward error {stationary} before the swap, {swapped} in the 2048 steps after it: expected more than 10x"
@@ -129,6 +142,7 @@ fn sign_agreement(r: &Reactive, b: &Batch) -> (f64, usize) {
 
 #[test]
 fn reward_model_learns_item_rewards_and_flips_after_an_inversion() {
+    lifelong_learner::adam::flush_subnormals();
     let config = CuriosityConfig {
         method: CuriosityMethod::Icm,
         alpha: 0.15,

@@ -26,15 +26,22 @@ use std::time::Duration;
 /// How often a waiting node checks the stop flag.
 const POLL: Duration = Duration::from_millis(50);
 
-/// Waits for a message, checking the stop flag, up to the run's patience.
+/// Waits for a message, checking the stop flag, up to the run's patience. Time the process did
+/// not run (suspended with SIGSTOP, a laptop asleep: a poll that came back far later than asked)
+/// does not count, so a graph stopped and continued as a whole goes on where it was.
 fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T, NodeError> {
-    let deadline = std::time::Instant::now() + ctx.spec.patience;
+    let mut deadline = std::time::Instant::now() + ctx.spec.patience;
     loop {
         if ctx.live.stopped() {
             return Err(NodeError::Stopped);
         }
+        let asked = std::time::Instant::now();
         if let Some(m) = rx.recv_timeout(POLL)? {
             return Ok(m);
+        }
+        let overshoot = asked.elapsed().saturating_sub(POLL);
+        if overshoot > Duration::from_secs(1) {
+            deadline += overshoot;
         }
         if std::time::Instant::now() > deadline {
             return Err(lifelong_bus::link::LinkError::Timeout {
@@ -948,6 +955,9 @@ impl Signals<'_> {
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
     let mut ros = ctx.ros_node("curiosity")?;
     let config = &ctx.spec.config;
+    // The curiosity models train with Adam too: without this their updates slow down by a
+    // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
+    lifelong_learner::adam::flush_subnormals();
     enum Stats {
         JellyBean(JellyBeanStats),
         CartPole(CartPoleStats),

@@ -3,8 +3,8 @@
 //! - JellyBean CNN: Conv(3->32, k3, s2) ReLU, Conv(32->64, k3, s2) ReLU, flatten (256),
 //!   Linear(256->128) ReLU. The convolutions run as im2col, one matmul per layer (DEPENDENCIES.md:
 //!   about 3x faster than burn's `Conv2d` at these sizes, and it never enters rayon). Layer 1's
-//!   patches are gathered in plain Rust, since the observation needs no gradient; layer 2's are
-//!   four 3x3 slices of layer 1's output, concatenated. Kernels are ordered (kh, kw, channel)
+//!   patches are gathered in plain Rust, since the observation needs no gradient, already in the
+//!   order layer 2 reads them (see [`conv_stack`]). Kernels are ordered (kh, kw, channel)
 //!   and the flatten (position, channel), where PyTorch uses (channel, kh, kw) and (channel,
 //!   position): fixed permutations of the weights' rows, so the function class and the initial
 //!   distribution are PyTorch's.
@@ -166,42 +166,47 @@ pub fn conv_layout(out: &mut Vec<ParamSpec>, side: usize) -> usize {
 
 /// The two convolutions (parameters `p[0..4]`, as [`conv_layout`] lays them out) with ReLU on a
 /// batch of images, flattened: `[batch, 256]` for side 11.
+///
+/// Layer 1 runs on the patches of [`window_patches`]: for each of layer 2's windows, the nine
+/// layer-1 positions it reads, in its (kh, kw) order. Layer 1's output is then layer 2's im2col
+/// as it stands, a reshape away, with no slices or concatenation in the autodiff graph (whose
+/// backward passes would allocate, zero and add a full-size gradient per window). Positions
+/// shared by two windows are computed twice: 36 rows per image where 25 are distinct for side
+/// 11, cheaper than the copies they replace.
 pub fn conv_stack(p: &[Tensor<2>], obs: &[f32], side: usize, device: &Device) -> Tensor<2> {
     let b = obs.len() / (side * side * 3);
-    let (s1, s2) = (conv_out(side), conv_out(conv_out(side)));
+    let s2 = conv_out(conv_out(side));
     let x: Tensor<2> = Tensor::from_data(
-        TensorData::new(patches(obs, side), [b * s1 * s1, 27]),
+        TensorData::new(window_patches(obs, side), [b * s2 * s2 * 9, 27]),
         device,
     );
-    let h: Tensor<4> = relu(dense(x, p, 0)).reshape([b, s1, s1, CONV1]);
-    let mut windows = Vec::with_capacity(s2 * s2);
-    for oh in 0..s2 {
-        for ow in 0..s2 {
-            let w = h
-                .clone()
-                .slice([0..b, 2 * oh..2 * oh + 3, 2 * ow..2 * ow + 3, 0..CONV1]);
-            windows.push(w.reshape([b, 9 * CONV1]));
-        }
-    }
-    let h = Tensor::cat(windows, 1).reshape([b * s2 * s2, 9 * CONV1]);
+    let h = relu(dense(x, p, 0)).reshape([b * s2 * s2, 9 * CONV1]);
     relu(dense(h, p, 2)).reshape([b, s2 * s2 * CONV2])
 }
 
-/// Layer 1's im2col, from the observations themselves: for each image, each output position
-/// (oh, ow) of the `s1 x s1` grid, the 3x3x3 patch in (kh, kw, channel) order. Returns
-/// `[batch * s1 * s1, 27]` values, row-major.
-pub fn patches(obs: &[f32], side: usize) -> Vec<f32> {
-    let s1 = conv_out(side);
+/// Layer 1's im2col for [`conv_stack`], from the observations themselves (which need no
+/// gradient): for each image, each of layer 2's output positions (oh, ow) on its `s2 x s2` grid,
+/// each (kh, kw) of its 3x3 window, the 3x3x3 image patch under layer-1 position
+/// (2 oh + kh, 2 ow + kw), in (kh', kw', channel) order. Returns `[batch * s2 * s2 * 9, 27]`
+/// values, row-major.
+pub fn window_patches(obs: &[f32], side: usize) -> Vec<f32> {
+    let s2 = conv_out(conv_out(side));
     let len = side * side * 3;
     let batch = obs.len() / len;
-    let mut out = Vec::with_capacity(batch * s1 * s1 * 27);
+    let mut out = Vec::with_capacity(batch * s2 * s2 * 9 * 27);
     for image in obs.chunks_exact(len) {
-        for oh in 0..s1 {
-            for ow in 0..s1 {
+        for oh in 0..s2 {
+            for ow in 0..s2 {
                 for kh in 0..3 {
-                    // (kw, channel) is contiguous in a channel-last image row.
-                    let at = ((2 * oh + kh) * side + 2 * ow) * 3;
-                    out.extend_from_slice(&image[at..at + 9]);
+                    for kw in 0..3 {
+                        // Layer-1 position (h1, w1) reads image rows 2 h1 .. 2 h1 + 3.
+                        let (h1, w1) = (2 * oh + kh, 2 * ow + kw);
+                        for r in 0..3 {
+                            // (kw', channel) is contiguous in a channel-last image row.
+                            let at = ((2 * h1 + r) * side + 2 * w1) * 3;
+                            out.extend_from_slice(&image[at..at + 9]);
+                        }
+                    }
                 }
             }
         }

@@ -68,6 +68,10 @@ fn curiosity() -> Result<()> {
         ("ppo", "ppo"),
         ("ppo_icm (10 passes, the paper's schedule)", "ppo_icm"),
         (
+            "ppo_icm, 10 passes of consecutive runs",
+            "{preset: ppo_icm, curiosity: {minibatches: consecutive}}",
+        ),
+        (
             "ppo_icm, 3 passes",
             "{preset: ppo_icm, curiosity: {epochs: 3}}",
         ),
