@@ -64,6 +64,8 @@ pub struct Scores {
     pub state: Vec<f32>,
     /// `r_r` per transition; empty without a reward model.
     pub reward: Vec<f32>,
+    /// The reward model's prediction `g(s, a)` per transition; empty without a reward model.
+    pub predicted: Vec<f32>,
     /// Mean prediction errors per model (the changepoint signals), named as the components of
     /// `changepoints.csv`: `icm/forward_error`, `icm/inverse_error`, `rnd/error`,
     /// `reward_model/error`.
@@ -231,6 +233,7 @@ impl Reactive {
             s.errors.push(("reward_model/error".into(), mean(&err)));
             let half_r = (self.config.scale_r / 2.0) as f32;
             s.reward = err.iter().map(|&e| half_r * e).collect();
+            s.predicted = g;
         }
         s
     }

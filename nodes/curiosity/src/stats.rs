@@ -95,24 +95,33 @@ impl JellyBeanStats {
             .collect();
 
         // Reward of stepping forward onto a cell that looked green or red.
-        let front = centre + 1; // (i = r, j = r + 1): one cell ahead
+        let (green, red) = self.mean_by_item_ahead(r, r.rewards);
+        out.push(green);
+        out.push(red);
+        out.push(self.motion_model_error(r));
+        out
+    }
+
+    /// The mean of `values` (one per transition) over the steps forward onto a cell that looked
+    /// green, and over those onto a cell that looked red; NaN where there is none. With the
+    /// rewards: what an item pays; with the reward model's predictions: what it expects one to.
+    pub fn mean_by_item_ahead(&self, r: &RolloutView<'_>, values: &[f32]) -> (f64, f64) {
+        let side = self.side;
+        let front = (side * side) / 2 + 1; // (i = r, j = r + 1): one cell ahead
         let (mut green, mut red) = ((0.0, 0u64), (0.0, 0u64));
-        for t in 0..r.len() {
+        for (t, &v) in values.iter().enumerate().take(r.len()) {
             if r.actions[t] != 0 {
                 continue;
             }
             let px = &r.obs_at(t)[front * 3..front * 3 + 3];
             if px == [0.0, 1.0, 0.0] {
-                green = (green.0 + r.rewards[t] as f64, green.1 + 1);
+                green = (green.0 + v as f64, green.1 + 1);
             } else if px == [1.0, 0.0, 0.0] {
-                red = (red.0 + r.rewards[t] as f64, red.1 + 1);
+                red = (red.0 + v as f64, red.1 + 1);
             }
         }
         let mean = |(sum, n): (f64, u64)| if n == 0 { f64::NAN } else { sum / n as f64 };
-        out.push(mean(green));
-        out.push(mean(red));
-        out.push(self.motion_model_error(r));
-        out
+        (mean(green), mean(red))
     }
 
     /// Mean share of view cells the fixed motion model gets wrong.

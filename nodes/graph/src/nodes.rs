@@ -994,10 +994,17 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                 .iter()
                 .map(|_| Detector::new(kind, true))
                 .collect();
+            // What the reward model expects a green and a red item to pay (the paper's
+            // Figure 11), on JellyBean.
+            let items = if reactive.reward_model.is_some() && matches!(stats, Stats::JellyBean(_)) {
+                ",reward_model/predicted_green,reward_model/predicted_red"
+            } else {
+                ""
+            };
             let csv = ctx.csv(
                 "curiosity.csv",
                 &format!(
-                    "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss",
+                    "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss{items}",
                     components.join(",")
                 ),
             )?;
@@ -1063,8 +1070,21 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                 );
                 let errors: Vec<String> =
                     scores.errors.iter().map(|(_, v)| v.to_string()).collect();
+                let items = match &stats {
+                    Stats::JellyBean(j) if !scores.predicted.is_empty() => {
+                        let view = RolloutView {
+                            obs: &next.obs,
+                            obs_len: next.obs_len,
+                            actions: &next.actions,
+                            rewards: &next.rewards,
+                        };
+                        let (green, red) = j.mean_by_item_ahead(&view, &scores.predicted);
+                        format!(",{green},{red}")
+                    }
+                    _ => String::new(),
+                };
                 csv.row(&format!(
-                    "{step},{},{},{},{state_mean},{reward_mean},{},{},{},{}",
+                    "{step},{},{},{},{state_mean},{reward_mean},{},{},{},{}{items}",
                     next.first_step,
                     next.len(),
                     errors.join(","),

@@ -281,6 +281,55 @@ fn report_from_two_real_runs_has_tables_and_figures() {
 }
 
 #[test]
+fn the_reward_model_predictions_per_item_colour_reach_the_report() {
+    // The paper's Figure 11 from a short PPO+ICM+RM run (one pass per rollout, to be quick).
+    let dir = temp_dir("predictions");
+    let config = dir.join("p.yaml");
+    std::fs::write(
+        &config,
+        "name: rm\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: once, at: 4096}\nalgorithm: {preset: ppo_icm_rm, curiosity: {epochs: 1}}\n",
+    )
+    .unwrap();
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(["--steps", "8192", "--in-process", "--no-ros", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = read(&dir.join("rm-ppo_icm_rm-seed1"), "curiosity.csv");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let green = header
+        .iter()
+        .position(|h| *h == "reward_model/predicted_green")
+        .unwrap_or_else(|| panic!("{header:?}"));
+    assert_eq!(header[green + 1], "reward_model/predicted_red");
+    // One row per rollout but the last; a 2048-step random-ish walk steps onto green items.
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(
+        rows.iter()
+            .all(|r| r[green].parse::<f64>().unwrap().is_finite()),
+        "{csv}"
+    );
+    let o = lifelong().arg("report").arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = read(&dir, "report.md");
+    assert!(
+        report.contains("![reward model](rm_ppo_icm_rm_seed1_reward_model.png)"),
+        "{report}"
+    );
+    let png = std::fs::read(dir.join("rm_ppo_icm_rm_seed1_reward_model.png")).unwrap();
+    assert_eq!(png_size(&png), (1000, 300));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_figure_preset_sweeps_each_of_its_experiments_and_heads_its_report() {
     let dir = temp_dir("figure");
     let o = lifelong()

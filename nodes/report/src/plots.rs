@@ -349,6 +349,67 @@ pub fn changepoints(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), St
     Ok((png, svg))
 }
 
+fn draw_predictions<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    run: &RunData,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let x_max = run.rewards.last().map_or(1, |r| r.0).max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "reward model: predicted reward of a green item (green) and a red item (red) per rollout; true shifts (grey)",
+            ("sans-serif", 14),
+        )
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0f64..x_max, -1.5f64..1.5)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&|x| format!("{:.1e}", x))
+        .max_light_lines(0)
+        .draw()
+        .map_err(err)?;
+    for &s in &run.shifts {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(s as f64, -1.5), (s as f64, 1.5)],
+                RGBColor(150, 150, 150).stroke_width(1),
+            )))
+            .map_err(err)?;
+    }
+    for (colour, pick) in [(RGBColor(0, 150, 0), 0usize), (RGBColor(200, 0, 0), 1usize)] {
+        // A rollout without a step onto that colour has no prediction: the line skips it.
+        let points = run.predictions.iter().filter_map(|&(step, g, r)| {
+            let v = if pick == 0 { g } else { r };
+            v.is_finite().then_some((step as f64, v.clamp(-1.5, 1.5)))
+        });
+        chart
+            .draw_series(LineSeries::new(points, colour.stroke_width(1)))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Draws one run's reward-model predictions per item colour (the paper's Figure 11) to
+/// `<stem>.png` and `<stem>.svg`.
+pub fn predictions(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), String> {
+    let size = (SIZE.0, 300);
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    draw_predictions(BitMapBackend::new(&png, size).into_drawing_area(), run)
+        .map_err(|e| format!("{}: {e}", png.display()))?;
+    draw_predictions(SVGBackend::new(&svg, size).into_drawing_area(), run)
+        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    Ok((png, svg))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -99,6 +99,12 @@ pub fn changepoint_image_name(experiment: &str, label: &str, seed: u64, extensio
     stem.replace("_rewards.", "_changepoints.")
 }
 
+/// The reward-model figure's file name for one run.
+pub fn predictions_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
+    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
+    stem.replace("_rewards.", "_reward_model.")
+}
+
 /// Writes `report.md`, `report.html` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
 /// the report's text and the files written.
 pub fn write(
@@ -130,6 +136,21 @@ pub fn write(
                     "png",
                 ));
                 let (png, svg) = crate::plots::changepoints(run, &stem)?;
+                files.push(png);
+                files.push(svg);
+            }
+            if let Some(run) = of
+                .iter()
+                .find(|r| r.label == g.label && Some(&r.seed) == g.seeds.first())
+                && !run.predictions.is_empty()
+            {
+                let stem = dir.join(predictions_image_name(
+                    &c.experiment,
+                    &g.label,
+                    run.seed,
+                    "png",
+                ));
+                let (png, svg) = crate::plots::predictions(run, &stem)?;
                 files.push(png);
                 files.push(svg);
             }
@@ -276,6 +297,21 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     g.label,
                     run.seed,
                     changepoint_image_name(&c.experiment, &g.label, run.seed, "png")
+                );
+            }
+            if let Some(run) = runs.iter().find(|r| {
+                r.status == "finished"
+                    && r.experiment == c.experiment
+                    && r.label == g.label
+                    && Some(&r.seed) == g.seeds.first()
+                    && !r.predictions.is_empty()
+            }) {
+                let _ = writeln!(
+                    out,
+                    "\n{} seed {}: what the reward model predicts a green and a red item pay, per rollout: ![reward model]({})",
+                    g.label,
+                    run.seed,
+                    predictions_image_name(&c.experiment, &g.label, run.seed, "png")
                 );
             }
         }

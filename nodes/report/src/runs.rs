@@ -47,6 +47,9 @@ pub struct RunData {
     pub detection: Vec<DetectionSummary>,
     /// Every detector evaluation of `detector_signals.csv`; empty without the file.
     pub signals: Vec<Signal>,
+    /// (step, predicted reward of a green item, of a red item) per rollout, from the reward
+    /// model's columns of `curiosity.csv`; empty without them.
+    pub predictions: Vec<(u64, f64, f64)>,
 }
 
 /// One detector evaluation (a row of `detector_signals.csv`).
@@ -241,6 +244,27 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         .collect::<Result<_, ReportError>>()?,
         Err(_) => Vec::new(),
     };
+    let cur_path = dir.join("curiosity.csv");
+    let predicted = [
+        "step",
+        "reward_model/predicted_green",
+        "reward_model/predicted_red",
+    ];
+    let predictions = match std::fs::read_to_string(&cur_path) {
+        Ok(t) if t.lines().next().is_some_and(|h| h.contains(predicted[1])) => {
+            columns(&cur_path, &t, &predicted)?
+                .iter()
+                .map(|r| {
+                    Ok((
+                        number(&cur_path, &r[0], "step")?,
+                        number(&cur_path, &r[1], predicted[1])?,
+                        number(&cur_path, &r[2], predicted[2])?,
+                    ))
+                })
+                .collect::<Result<_, ReportError>>()?
+        }
+        _ => Vec::new(),
+    };
     Ok(RunData {
         dir: dir.to_path_buf(),
         experiment,
@@ -252,6 +276,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         shift_events,
         detection,
         signals,
+        predictions,
     })
 }
 
@@ -302,6 +327,7 @@ impl RunData {
             shift_events: shifts.iter().map(|&s| (s, "s".into(), 1.0)).collect(),
             detection: Vec::new(),
             signals: Vec::new(),
+            predictions: Vec::new(),
         }
     }
 
