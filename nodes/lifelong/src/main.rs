@@ -118,7 +118,18 @@ fn main() -> ExitCode {
         )
         .with(rosout)
         .init();
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    if matches!(
+        cli.command,
+        Command::Presets | Command::Validate { .. } | Command::Report { .. } | Command::Echo(_)
+    ) {
+        // These only print: a closed pipe (`lifelong echo changepoint | head`) ends them
+        // quietly, as it ends `cat`, where Rust's default would panic in `println!`. Not for
+        // the launcher, sweeps or nodes, which must clean up whatever happens to their terminal.
+        // SAFETY: restoring the default disposition of one signal before any thread starts.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
+    match run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
