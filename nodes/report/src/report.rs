@@ -99,6 +99,16 @@ pub fn changepoint_image_name(experiment: &str, label: &str, seed: u64, extensio
     stem.replace("_rewards.", "_changepoints.")
 }
 
+/// The finished run whose figures stand for algorithm `g` in `experiment`: its first seed.
+fn first_seed<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Option<&'r RunData> {
+    runs.iter().find(|r| {
+        r.status == "finished"
+            && r.experiment == experiment
+            && r.label == g.label
+            && Some(&r.seed) == g.seeds.first()
+    })
+}
+
 /// The reward-model figure's file name for one run.
 pub fn predictions_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
     let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
@@ -122,37 +132,20 @@ pub fn write(
         let (png, svg) = crate::plots::learning_curves(&of, &c.experiment, &stem)?;
         files.push(png);
         files.push(svg);
-        // The changepoint figure of each algorithm's first seed.
+        // The changepoint and reward-model figures of each algorithm's first seed.
         for g in &c.groups {
-            if let Some(run) = of
-                .iter()
-                .find(|r| r.label == g.label && Some(&r.seed) == g.seeds.first())
-                && !run.signals.is_empty()
-            {
-                let stem = dir.join(changepoint_image_name(
-                    &c.experiment,
-                    &g.label,
-                    run.seed,
-                    "png",
-                ));
-                let (png, svg) = crate::plots::changepoints(run, &stem)?;
-                files.push(png);
-                files.push(svg);
+            let Some(run) = first_seed(runs, &c.experiment, g) else {
+                continue;
+            };
+            if !run.signals.is_empty() {
+                let name = changepoint_image_name(&c.experiment, &g.label, run.seed, "png");
+                let (png, svg) = crate::plots::changepoints(run, &dir.join(name))?;
+                files.extend([png, svg]);
             }
-            if let Some(run) = of
-                .iter()
-                .find(|r| r.label == g.label && Some(&r.seed) == g.seeds.first())
-                && !run.predictions.is_empty()
-            {
-                let stem = dir.join(predictions_image_name(
-                    &c.experiment,
-                    &g.label,
-                    run.seed,
-                    "png",
-                ));
-                let (png, svg) = crate::plots::predictions(run, &stem)?;
-                files.push(png);
-                files.push(svg);
+            if !run.predictions.is_empty() {
+                let name = predictions_image_name(&c.experiment, &g.label, run.seed, "png");
+                let (png, svg) = crate::plots::predictions(run, &dir.join(name))?;
+                files.extend([png, svg]);
             }
         }
     }
@@ -284,13 +277,10 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             }
         }
         for g in &c.groups {
-            if let Some(run) = runs.iter().find(|r| {
-                r.status == "finished"
-                    && r.experiment == c.experiment
-                    && r.label == g.label
-                    && Some(&r.seed) == g.seeds.first()
-                    && !r.signals.is_empty()
-            }) {
+            let Some(run) = first_seed(runs, &c.experiment, g) else {
+                continue;
+            };
+            if !run.signals.is_empty() {
                 let _ = writeln!(
                     out,
                     "\n{} seed {}: ![changepoints]({})",
@@ -299,13 +289,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     changepoint_image_name(&c.experiment, &g.label, run.seed, "png")
                 );
             }
-            if let Some(run) = runs.iter().find(|r| {
-                r.status == "finished"
-                    && r.experiment == c.experiment
-                    && r.label == g.label
-                    && Some(&r.seed) == g.seeds.first()
-                    && !r.predictions.is_empty()
-            }) {
+            if !run.predictions.is_empty() {
                 let _ = writeln!(
                     out,
                     "\n{} seed {}: what the reward model predicts a green and a red item pay, per rollout: ![reward model]({})",
