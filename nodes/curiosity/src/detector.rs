@@ -6,7 +6,7 @@
 //! scale). The test accumulates `z - delta` (for rises) and `-z - delta` (for falls) and declares
 //! a change when either sum climbs `threshold` above its running minimum (Page 1954, Hinkley
 //! 1971). After a detection the statistics start afresh, so the next change is measured against
-//! the new regime.
+//! the new regime (in rise-only mode, for prediction errors, without the spike that set it off).
 
 /// Settings of a [`PageHinkley`] detector. Units are standard deviations of the stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,8 +103,15 @@ impl PageHinkley {
             let score = self.score();
             if score > threshold {
                 self.reset();
-                // The sample that revealed the change is the first of the new regime.
-                self.learn(x);
+                // On a level stream the sample that revealed the change is the first of the new
+                // regime. A prediction error's spike is not: it is a model meeting a world it
+                // has not learned, and falls as the model learns it; counted in, one spike of
+                // 1000 against errors near 1 would set the deviation for the whole next regime
+                // and hide the next shift (measured: a swap back with the error 1 -> 19 went
+                // unseen).
+                if !self.config.rises_only {
+                    self.learn(x);
+                }
                 return Detection {
                     score,
                     threshold,
@@ -270,6 +277,35 @@ mod tests {
         }
         // Mean 0.5, sd 0.5 by now: 10 is 19 sd up.
         assert!(ph.update(10.0).detected);
+    }
+
+    #[test]
+    fn a_prediction_error_spike_does_not_hide_the_next_shift() {
+        // The shape of a PPO+ICM run's forward error per rollout on Colour-Swap (seed 1, paper
+        // scale): about 6 before the swap at 5e5, 1048 at it, near 0 for 50 rollouts while the
+        // policy is lost, up to about 3.5 as it recovers, down to about 1.1 by 1e6, and 19 when
+        // the colours come back.
+        let config = PageHinkleyConfig {
+            rises_only: true,
+            ..PageHinkleyConfig::default()
+        };
+        let mut ph = PageHinkley::new(config);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for _ in 0..240 {
+            assert!(!ph.update(6.2 + 0.2 * normal(&mut rng)).detected);
+        }
+        assert!(ph.update(1048.0).detected);
+        let mut stream: Vec<f64> = vec![0.44, 0.05, 0.004, 0.0002];
+        stream.extend((0..46).map(|t| 0.0002 * t as f64));
+        stream.extend((0..10).map(|t| 0.35 * t as f64));
+        stream.extend((0..180).map(|t| 3.5 - 2.4 * t as f64 / 180.0));
+        let mut alarms = 0;
+        for x in stream {
+            alarms += ph.update((x + 0.3 * normal(&mut rng)).max(0.0)).detected as u32;
+        }
+        // The run itself had 2 (the error's climb out of the collapse).
+        assert!(alarms <= 3, "{alarms} alarms before the swap back");
+        assert!(ph.update(19.0).detected, "the swap back");
     }
 
     #[test]
