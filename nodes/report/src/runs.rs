@@ -165,6 +165,61 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
             .unwrap_or_else(|| "unknown".into()),
         Err(_) => "unknown".into(),
     };
+    let data = match load_data(dir) {
+        Ok(data) => data,
+        // A run still going (or killed) may have a file that has no header yet: it is listed,
+        // not an error, as only finished runs enter the tables.
+        Err(e) if status != "finished" => {
+            return Ok(RunData {
+                dir: dir.to_path_buf(),
+                experiment,
+                label,
+                seed,
+                status: format!("{status}, files incomplete: {e}"),
+                rewards: Vec::new(),
+                shifts: Vec::new(),
+                shift_events: Vec::new(),
+                detection: Vec::new(),
+                signals: Vec::new(),
+                predictions: Vec::new(),
+            });
+        }
+        Err(e) => return Err(e),
+    };
+    let RunFiles {
+        rewards,
+        shifts,
+        shift_events,
+        detection,
+        signals,
+        predictions,
+    } = data;
+    Ok(RunData {
+        dir: dir.to_path_buf(),
+        experiment,
+        label,
+        seed,
+        status,
+        rewards,
+        shifts,
+        shift_events,
+        detection,
+        signals,
+        predictions,
+    })
+}
+
+/// The data files of a run directory.
+struct RunFiles {
+    rewards: Vec<(u64, f64)>,
+    shifts: Vec<u64>,
+    shift_events: Vec<(u64, String, f64)>,
+    detection: Vec<DetectionSummary>,
+    signals: Vec<Signal>,
+    predictions: Vec<(u64, f64, f64)>,
+}
+
+fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
     let metrics_path = dir.join("metrics.csv");
     let rewards = columns(
         &metrics_path,
@@ -265,12 +320,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         }
         _ => Vec::new(),
     };
-    Ok(RunData {
-        dir: dir.to_path_buf(),
-        experiment,
-        label,
-        seed,
-        status,
+    Ok(RunFiles {
         rewards,
         shifts,
         shift_events,
@@ -370,5 +420,52 @@ impl RunData {
     pub fn mean_after_first_shift(&self) -> f64 {
         let v = self.samples_after_first_shift(1);
         v.iter().sum::<f64>() / v.len().max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("lifelong-runs-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("config.resolved.json"),
+            r#"{"name": "e", "algorithm": {"label": "ppo"}, "run": {"seed": 3}}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("metrics.csv"),
+            "step,reward_mean\n1000,0.5\n2000,0.25\n",
+        )
+        .unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_run_still_writing_its_files_is_listed_and_a_finished_one_must_be_whole() {
+        let dir = run_dir("incomplete");
+        // shifts.csv created but its header not written yet, no run.json: a run in progress.
+        std::fs::write(dir.join("shifts.csv"), "").unwrap();
+        let r = load_run(&dir).unwrap();
+        assert!(
+            r.status.starts_with("unknown, files incomplete: ")
+                && r.status
+                    .contains("shifts.csv: empty file, expected a header"),
+            "{}",
+            r.status
+        );
+        assert!(r.rewards.is_empty() && r.seed == 3);
+        // The same files in a run that says it finished are an error naming the file.
+        std::fs::write(dir.join("run.json"), r#"{"status": "finished"}"#).unwrap();
+        let e = load_run(&dir).unwrap_err().to_string();
+        assert!(e.contains("shifts.csv") && e.contains("empty file"), "{e}");
+        // With a header it reads.
+        std::fs::write(dir.join("shifts.csv"), "step,name,intensity\n").unwrap();
+        let r = load_run(&dir).unwrap();
+        assert_eq!(r.rewards, vec![(1000, 0.5), (2000, 0.25)]);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
