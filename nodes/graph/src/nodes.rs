@@ -1071,7 +1071,8 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                 let errors: Vec<String> =
                     scores.errors.iter().map(|(_, v)| v.to_string()).collect();
                 let items = match &stats {
-                    Stats::JellyBean(j) if !scores.predicted.is_empty() => {
+                    // The same condition as the header's, so every row has its columns.
+                    Stats::JellyBean(j) if reactive.reward_model.is_some() => {
                         let view = RolloutView {
                             obs: &next.obs,
                             obs_len: next.obs_len,

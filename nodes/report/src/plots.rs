@@ -167,6 +167,26 @@ where
     Ok(())
 }
 
+/// Draws one figure with `$draw` (which takes the drawing area as `$root`) to `<stem>.png` and
+/// `<stem>.svg`, and returns the two paths. A macro, as the two backends are different types.
+macro_rules! png_and_svg {
+    ($stem:expr, $size:expr, |$root:ident| $draw:expr) => {{
+        let png = $stem.with_extension("png");
+        let svg = $stem.with_extension("svg");
+        {
+            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
+            $draw
+        }
+        .map_err(|e| format!("{}: {e}", png.display()))?;
+        {
+            let $root = SVGBackend::new(&svg, $size).into_drawing_area();
+            $draw
+        }
+        .map_err(|e| format!("{}: {e}", svg.display()))?;
+        Ok((png, svg))
+    }};
+}
+
 /// Draws the learning curves of one experiment's runs to `<stem>.png` and `<stem>.svg`.
 /// Returns the two paths.
 pub fn learning_curves(
@@ -179,23 +199,7 @@ pub fn learning_curves(
         .first()
         .map(|r| r.shift_intervals())
         .unwrap_or_default();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    draw(
-        BitMapBackend::new(&png, SIZE).into_drawing_area(),
-        title,
-        &c,
-        &shaded,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw(
-        SVGBackend::new(&svg, SIZE).into_drawing_area(),
-        title,
-        &c,
-        &shaded,
-    )
-    .map_err(|e| format!("{}: {e}", svg.display()))?;
-    Ok((png, svg))
+    png_and_svg!(stem, SIZE, |root| draw(root, title, &c, &shaded))
 }
 
 /// The signals a changepoint figure shows: the curiosity models' errors when the run has them,
@@ -336,17 +340,7 @@ where
 pub fn changepoints(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), String> {
     let names = changepoint_signals(run);
     let size = (SIZE.0, 60 + 200 * names.len().max(1) as u32);
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    draw_changepoints(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        run,
-        &names,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw_changepoints(SVGBackend::new(&svg, size).into_drawing_area(), run, &names)
-        .map_err(|e| format!("{}: {e}", svg.display()))?;
-    Ok((png, svg))
+    png_and_svg!(stem, size, |root| draw_changepoints(root, run, &names))
 }
 
 fn draw_predictions<DB: DrawingBackend>(
@@ -401,13 +395,7 @@ where
 /// `<stem>.png` and `<stem>.svg`.
 pub fn predictions(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), String> {
     let size = (SIZE.0, 300);
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    draw_predictions(BitMapBackend::new(&png, size).into_drawing_area(), run)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw_predictions(SVGBackend::new(&svg, size).into_drawing_area(), run)
-        .map_err(|e| format!("{}: {e}", svg.display()))?;
-    Ok((png, svg))
+    png_and_svg!(stem, size, |root| draw_predictions(root, run))
 }
 
 #[cfg(test)]

@@ -165,51 +165,33 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
             .unwrap_or_else(|| "unknown".into()),
         Err(_) => "unknown".into(),
     };
-    let data = match load_data(dir) {
-        Ok(data) => data,
+    let (status, files) = match load_data(dir) {
+        Ok(files) => (status, files),
         // A run still going (or killed) may have a file that has no header yet: it is listed,
         // not an error, as only finished runs enter the tables.
-        Err(e) if status != "finished" => {
-            return Ok(RunData {
-                dir: dir.to_path_buf(),
-                experiment,
-                label,
-                seed,
-                status: format!("{status}, files incomplete: {e}"),
-                rewards: Vec::new(),
-                shifts: Vec::new(),
-                shift_events: Vec::new(),
-                detection: Vec::new(),
-                signals: Vec::new(),
-                predictions: Vec::new(),
-            });
-        }
+        Err(e) if status != "finished" => (
+            format!("{status}, files incomplete: {e}"),
+            RunFiles::default(),
+        ),
         Err(e) => return Err(e),
     };
-    let RunFiles {
-        rewards,
-        shifts,
-        shift_events,
-        detection,
-        signals,
-        predictions,
-    } = data;
     Ok(RunData {
         dir: dir.to_path_buf(),
         experiment,
         label,
         seed,
         status,
-        rewards,
-        shifts,
-        shift_events,
-        detection,
-        signals,
-        predictions,
+        rewards: files.rewards,
+        shifts: files.shifts,
+        shift_events: files.shift_events,
+        detection: files.detection,
+        signals: files.signals,
+        predictions: files.predictions,
     })
 }
 
 /// The data files of a run directory.
+#[derive(Default)]
 struct RunFiles {
     rewards: Vec<(u64, f64)>,
     shifts: Vec<u64>,
