@@ -130,6 +130,11 @@ pub enum Minibatches {
     /// each pass): a run of b transitions holds b + 1 observations, so the encoder sees about
     /// half the images of a shuffled minibatch, which holds 2b. Beyond the paper, for speed.
     Consecutive,
+    /// The reference code's pairing (SPEC section 4: a bug there, not what the paper
+    /// describes): in each shuffled minibatch, each transition's state and action paired with
+    /// the *next transition in the shuffled order*'s state as its next state. Kept to test
+    /// whether the paper's results depend on it.
+    ReferencePairs,
 }
 
 impl Minibatches {
@@ -370,6 +375,7 @@ fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
         &[
             ("shuffled", Minibatches::Shuffled),
             ("consecutive", Minibatches::Consecutive),
+            ("reference_pairs", Minibatches::ReferencePairs),
         ],
     );
     if let Some(node) = m.take("epochs")

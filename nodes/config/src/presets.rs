@@ -25,6 +25,7 @@ pub const ALGORITHMS: &[(&str, &str)] = presets!("algorithms":
     "ppo_icm_a09",
     "ppo_icm_a095",
     "ppo_icm_me",
+    "ppo_icm_reference_pairs",
     "ppo_icm_rm",
     "ppo_icm_rm_cartpole",
     "ppo_lstm",

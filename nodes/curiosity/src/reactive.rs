@@ -264,42 +264,40 @@ impl Reactive {
         }
         let d = self.train.clone();
         let w = self.config.forward_loss_weight;
+        // Each pass shuffles the previous pass's order.
         let mut order: Vec<usize> = (0..n).collect();
         for _ in 0..self.epochs {
-            let batches: Vec<Vec<usize>> = match self.config.minibatches {
-                Minibatches::Shuffled => {
-                    shuffle(&mut order, &mut self.rng);
-                    order
-                        .chunks(self.batch_size)
-                        .map(<[usize]>::to_vec)
-                        .collect()
-                }
-                Minibatches::Consecutive => consecutive_runs(n, self.batch_size, &mut self.rng)
-                    .into_iter()
-                    .map(|r| r.collect())
-                    .collect(),
-            };
-            for chunk in &batches {
-                let b = chunk.len();
+            let mode = self.config.minibatches;
+            for batch in minibatches(mode, &mut order, self.batch_size, &mut self.rng) {
                 // A run of consecutive transitions reads its b + 1 observations in place;
-                // shuffled ones are gathered.
-                let run = (self.config.minibatches == Minibatches::Consecutive)
-                    .then(|| &t.obs[chunk[0] * obs_len..(chunk[b - 1] + 2) * obs_len]);
-                let (s, next): (Cow<'_, [f32]>, Cow<'_, [f32]>) = match run {
-                    Some(run) => (
-                        Cow::Borrowed(&run[..b * obs_len]),
-                        Cow::Borrowed(&run[obs_len..]),
-                    ),
-                    None => {
-                        let mut s = Vec::with_capacity(b * obs_len);
-                        let mut next = Vec::with_capacity(b * obs_len);
-                        for &i in chunk {
-                            s.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
-                            next.extend_from_slice(&t.obs[(i + 1) * obs_len..(i + 2) * obs_len]);
-                        }
-                        (Cow::Owned(s), Cow::Owned(next))
+                // pairs of indices are gathered. `chunk` holds the transitions whose action
+                // (and reward) each pair carries.
+                let gather = |idx: &[usize]| -> Vec<f32> {
+                    let mut v = Vec::with_capacity(idx.len() * obs_len);
+                    for &i in idx {
+                        v.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
                     }
+                    v
                 };
+                type Images<'a> = Cow<'a, [f32]>;
+                let (run, chunk, s, next): (Option<&[f32]>, Vec<usize>, Images, Images) =
+                    match batch {
+                        Minibatch::Run(r) => {
+                            let run = &t.obs[r.start * obs_len..(r.end + 1) * obs_len];
+                            let b = r.len();
+                            (
+                                Some(run),
+                                r.collect(),
+                                Cow::Borrowed(&run[..b * obs_len]),
+                                Cow::Borrowed(&run[obs_len..]),
+                            )
+                        }
+                        Minibatch::Pairs { from, to } => {
+                            let (s, next) = (gather(&from), gather(&to));
+                            (None, from, Cow::Owned(s), Cow::Owned(next))
+                        }
+                    };
+                let b = chunk.len();
                 let actions: Vec<u32> = chunk.iter().map(|&i| t.actions[i]).collect();
                 let mut total: Option<Tensor<1>> = None;
                 let mut add = |l: Tensor<1>| {
@@ -395,6 +393,66 @@ fn fnv1a(values: &[f32]) -> u64 {
     h
 }
 
+/// One minibatch of transitions for the curiosity models.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Minibatch {
+    /// Transitions `range`, read as the `len + 1` observations from `range.start` on.
+    Run(std::ops::Range<usize>),
+    /// Pairs `(s_from[k], a_from[k], s_to[k])`.
+    Pairs {
+        /// The transitions whose observation, action and reward each pair takes.
+        from: Vec<usize>,
+        /// The observation each pair takes as its next one.
+        to: Vec<usize>,
+    },
+}
+
+/// One pass's minibatches over the rollout's transitions `order` (a permutation of `0..n`,
+/// shuffled in place for the shuffled modes), at most `b` pairs each.
+///
+/// - `Shuffled`: the transitions shuffled and cut into minibatches, each pair `(s_i, a_i,
+///   s_i+1)`, a true transition.
+/// - `Consecutive`: runs of consecutive transitions ([`consecutive_runs`]).
+/// - `ReferencePairs`: the reference's pairing, kept to test what it does: within each shuffled
+///   minibatch `i_1..i_b`, the `b - 1` pairs `(s_i_k, a_i_k, s_i_k+1)` of neighbours in the
+///   shuffled order (its `observations[:-1]` against `observations[1:]`), so a pair's "next"
+///   observation is almost never its successor (SPEC section 4 calls it a bug).
+pub fn minibatches(
+    mode: Minibatches,
+    order: &mut [usize],
+    b: usize,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Vec<Minibatch> {
+    let b = b.max(1);
+    match mode {
+        Minibatches::Consecutive => consecutive_runs(order.len(), b, rng)
+            .into_iter()
+            .map(Minibatch::Run)
+            .collect(),
+        Minibatches::Shuffled => {
+            shuffle(order, rng);
+            order
+                .chunks(b)
+                .map(|c| Minibatch::Pairs {
+                    from: c.to_vec(),
+                    to: c.iter().map(|&i| i + 1).collect(),
+                })
+                .collect()
+        }
+        Minibatches::ReferencePairs => {
+            shuffle(order, rng);
+            order
+                .chunks(b)
+                .filter(|c| c.len() >= 2)
+                .map(|c| Minibatch::Pairs {
+                    from: c[..c.len() - 1].to_vec(),
+                    to: c[1..].to_vec(),
+                })
+                .collect()
+        }
+    }
+}
+
 /// The runs of consecutive transitions that cover `0..n` in minibatches of at most `b`: the
 /// first full one starts at a random offset in `0..b` (the part before it is a run of its own),
 /// so the runs differ from pass to pass, and their order is shuffled. A rollout of at most `b`
@@ -449,6 +507,70 @@ mod tests {
         assert!(heads.len() > 5 && firsts.len() > 5, "{heads:?} {firsts:?}");
         // A rollout shorter than a minibatch is one run.
         assert_eq!(consecutive_runs(5, 64, &mut rng), vec![0..5]);
+    }
+
+    #[test]
+    fn reference_pairs_pair_neighbours_in_the_shuffled_order() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut order: Vec<usize> = (0..2048).collect();
+        let batches = minibatches(Minibatches::ReferencePairs, &mut order, 64, &mut rng);
+        assert_eq!(batches.len(), 32);
+        let (mut pairs, mut successors) = (0, 0);
+        for (batch, chunk) in batches.iter().zip(order.chunks(64)) {
+            let Minibatch::Pairs { from, to } = batch else {
+                panic!("pairs expected, got {batch:?}");
+            };
+            // The reference's observations[:-1] against observations[1:]: 63 pairs per 64.
+            assert_eq!(from[..], chunk[..63]);
+            assert_eq!(to[..], chunk[1..]);
+            pairs += from.len();
+            successors += from.iter().zip(to).filter(|(f, t)| **t == **f + 1).count();
+        }
+        assert_eq!(pairs, 32 * 63);
+        // A pair is a true transition with chance about 1/2048: a handful at most.
+        assert!(successors < 10, "{successors} true transitions of {pairs}");
+        // Shuffled minibatches pair every transition with its successor.
+        let batches = minibatches(Minibatches::Shuffled, &mut order, 64, &mut rng);
+        let mut seen = Vec::new();
+        for batch in &batches {
+            let Minibatch::Pairs { from, to } = batch else {
+                panic!("pairs expected, got {batch:?}");
+            };
+            assert!(from.iter().zip(to).all(|(f, t)| *t == f + 1));
+            seen.extend_from_slice(from);
+        }
+        seen.sort_unstable();
+        assert_eq!(seen, (0..2048).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn the_forward_model_cannot_learn_the_motion_from_reference_pairs() {
+        // On the 1-d walk, true pairs teach the forward model s' = s +- 0.05; the reference's
+        // pairs ask it for a random other state of the rollout, so its error on the true
+        // transitions (what the bonus is) stays far above the true pairs' error.
+        let (obs, actions, rewards) = toy(512);
+        let t = Transitions {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+        };
+        let error_after = |minibatches| {
+            let config = CuriosityConfig {
+                minibatches,
+                ..CuriosityConfig::default()
+            };
+            let mut r = Reactive::new(config, Input::Vector { len: 1 }, 2, 4, 64, 5);
+            for _ in 0..15 {
+                r.train(&t);
+            }
+            r.score(&t).errors[0].1
+        };
+        let true_pairs = error_after(Minibatches::Shuffled);
+        let reference = error_after(Minibatches::ReferencePairs);
+        assert!(
+            reference > 5.0 * true_pairs,
+            "forward error after training: true pairs {true_pairs}, reference pairs {reference}"
+        );
     }
 
     #[test]

@@ -1,0 +1,7 @@
+# PPO + ICM as ppo_icm, but the ICM trained on the reference code's pairs: in each shuffled
+# minibatch, a transition's state and action with the *next one in the shuffled order*'s state
+# (SPEC section 4 calls it a bug; the paper's results came from it). To test what it changes.
+kind: ppo
+curiosity:
+  method: icm
+  minibatches: reference_pairs
