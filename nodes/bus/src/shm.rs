@@ -32,6 +32,52 @@ pub fn config(prefix: &str) -> Result<Config, ShmError> {
     Ok(config)
 }
 
+/// The iceoryx2 prefix of a run launched by process `launcher`: `lifelong_p<pid>_<nonce>_`.
+/// The launcher's pid in the name tells a run whose launcher is gone (killed with SIGKILL, or
+/// ended with its login session) from one that is starting and has no nodes yet.
+pub fn run_prefix(launcher: u32, nonce: u32) -> String {
+    format!("lifelong_p{launcher}_{nonce:08x}_")
+}
+
+/// The launcher pid and run prefix a file name starts with, if it is one of [`run_prefix`]'s.
+fn parse_run_prefix(name: &str) -> Option<(u32, String)> {
+    let (pid, rest) = name.strip_prefix("lifelong_p")?.split_once('_')?;
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let nonce = rest.get(..8)?;
+    if !nonce.bytes().all(|b| b.is_ascii_hexdigit()) || !rest[8..].starts_with('_') {
+        return None;
+    }
+    Some((pid.parse().ok()?, format!("lifelong_p{pid}_{nonce}_")))
+}
+
+/// Removes the shared memory of every run whose launcher process is gone and whose iceoryx2
+/// nodes are all dead; a run with a live launcher or a live node is left alone. Returns each
+/// prefix it tried, with the files removed or why not.
+pub fn remove_abandoned_runs() -> Vec<(String, Result<usize, ShmError>)> {
+    let mut prefixes = std::collections::BTreeSet::new();
+    for root in ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
+        let Ok(entries) = std::fs::read_dir(root) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            if let Some((pid, prefix)) = parse_run_prefix(&entry.file_name().to_string_lossy())
+                && !std::path::Path::new(&format!("/proc/{pid}")).exists()
+            {
+                prefixes.insert(prefix);
+            }
+        }
+    }
+    prefixes
+        .into_iter()
+        .map(|p| {
+            let removed = remove_run(&p);
+            (p, removed)
+        })
+        .collect()
+}
+
 /// Removes the shared-memory resources of dead iceoryx2 nodes under `prefix` (a node killed
 /// before it could clean up). Returns how many dead nodes were cleaned.
 pub fn remove_stale(prefix: &str) -> Result<usize, ShmError> {
@@ -83,6 +129,8 @@ pub fn remove_run(prefix: &str) -> Result<usize, ShmError> {
             };
             match gone {
                 Ok(()) => removed += 1,
+                // Another launcher's sweep removed it first.
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
                 Err(e) => return Err(ShmError(format!("cannot remove {}: {e}", path.display()))),
             }
         }
@@ -330,6 +378,32 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
                 return Ok(None);
             }
             pause(self.waiting, *self.quiet_since.get_or_insert(started));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_prefixes_name_their_launcher() {
+        let prefix = run_prefix(4242, 0x00ab_cdef);
+        assert_eq!(prefix, "lifelong_p4242_00abcdef_");
+        // iceoryx2 appends its own names to the prefix.
+        let file = format!("{prefix}3969_mgmt.data");
+        assert_eq!(parse_run_prefix(&file), Some((4242, prefix.clone())));
+        assert_eq!(parse_run_prefix(&prefix), Some((4242, prefix)));
+        for other in [
+            "lifelong_89344341_0354a2_mgmt.data", // before launchers named themselves
+            "lifelong_p_00abcdef_x",
+            "lifelong_p12x_00abcdef_x",
+            "lifelong_p12_00abcdeg_x",
+            "lifelong_p12_00abcd_x",
+            "lifelong_p12_00abcdef",
+            "iox2_lifelong_p12_00abcdef_",
+        ] {
+            assert_eq!(parse_run_prefix(other), None, "{other}");
         }
     }
 }

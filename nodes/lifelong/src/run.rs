@@ -214,10 +214,8 @@ fn execute(
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        format!(
-            "lifelong_{:08x}_",
-            lifelong_env::rng::mix64(nanos ^ std::process::id() as u64) as u32
-        )
+        let pid = std::process::id();
+        lifelong_bus::shm::run_prefix(pid, lifelong_env::rng::mix64(nanos ^ pid as u64) as u32)
     });
     let launch = Launch {
         mode: if in_process {
@@ -238,6 +236,9 @@ fn execute(
         .into(),
     };
     write_resolved(&spec, &launch)?;
+    if shm_prefix.is_some() {
+        remove_abandoned_shared_memory();
+    }
     let live = Arc::new(Live::default());
     {
         let live = live.clone();
@@ -393,4 +394,18 @@ pub fn show(bar: &ProgressBar, live: &Live) {
         .map(|(s, c)| format!("  last changepoint: {c} at {s}"))
         .unwrap_or_default();
     bar.set_message(format!("reward/step {reward:+.3}{cp}"));
+}
+
+/// Removes what runs whose launcher was killed (SIGKILL, a closed session) left in shared
+/// memory, saying so: their nodes stop with the launcher, but the files that outlive the nodes
+/// would stay in /dev/shm until reboot.
+fn remove_abandoned_shared_memory() {
+    for (prefix, outcome) in lifelong_bus::shm::remove_abandoned_runs() {
+        match outcome {
+            Ok(n) => eprintln!(
+                "removed {n} shared-memory file(s) of run {prefix}, whose launcher is gone"
+            ),
+            Err(e) => tracing::debug!("left the shared memory of {prefix}: {e}"),
+        }
+    }
 }

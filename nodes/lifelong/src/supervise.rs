@@ -52,6 +52,28 @@ fn describe(status: ExitStatus, log: &Path) -> String {
     }
 }
 
+/// Makes the node started by `command` get SIGTERM when the launcher dies, however it dies
+/// (SIGKILL included): a node left running without its launcher would go on writing the run's
+/// files with nobody supervising. A node started by hand has no such tie.
+fn stop_with_this_process(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let launcher = std::process::id();
+    // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid) run, and the
+    // closure allocates nothing.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher died before the prctl: nobody would send the signal.
+            if libc::getppid() as u32 != launcher {
+                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+            }
+            Ok(())
+        });
+    }
+}
+
 fn terminate(children: &[Running]) {
     for c in children.iter().filter(|c| c.exit.is_none()) {
         // SAFETY: kill(2) on a pid we spawned and have not reaped; the worst case is ESRCH.
@@ -95,6 +117,7 @@ pub fn run_processes(
         if std::env::var_os("RAYON_NUM_THREADS").is_none() {
             command.env("RAYON_NUM_THREADS", "1");
         }
+        stop_with_this_process(&mut command);
         let child = command
             .args(["node", name.as_str(), "--run-dir"])
             .arg(run_dir)

@@ -131,6 +131,99 @@ fn pid_of(pattern: &str) -> Option<i32> {
     None
 }
 
+/// Waits until the one run under `out` is under way (the learner has written rollouts) and
+/// returns its directory and its iceoryx2 prefix.
+fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let run = loop {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(mut entries) = std::fs::read_dir(out)
+            && let Some(Ok(e)) = entries.next()
+            && std::fs::read_to_string(e.path().join("train.csv"))
+                .map(|t| t.lines().count() > 3)
+                .unwrap_or(false)
+        {
+            break e.path();
+        }
+    };
+    let resolved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
+            .unwrap();
+    let prefix = resolved["run"]["shm_prefix"].as_str().unwrap().to_string();
+    (run, prefix)
+}
+
+/// The files under `prefix` in /dev/shm and iceoryx2's /tmp directories.
+fn shm_files(prefix: &str) -> Vec<String> {
+    ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"]
+        .iter()
+        .filter_map(|root| std::fs::read_dir(root).ok())
+        .flat_map(|entries| entries.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.starts_with(prefix))
+        .collect()
+}
+
+#[test]
+fn a_killed_launchers_nodes_stop_and_the_next_run_removes_its_shared_memory() {
+    let _one = serial();
+    let dir = temp_dir("launcher");
+    let config = dir.join("mp.yaml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let out = dir.join("runs");
+    let mut launcher = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(["--steps", "100000000", "--no-ros", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (run, prefix) = wait_until_under_way(&out);
+    assert!(
+        prefix.starts_with(&format!("lifelong_p{}_", launcher.id())),
+        "the prefix {prefix} names the launcher {}",
+        launcher.id()
+    );
+    // SAFETY: kill(2) on the launcher we spawned and have not reaped.
+    assert_eq!(
+        unsafe { libc::kill(launcher.id() as i32, libc::SIGKILL) },
+        0
+    );
+    launcher.wait().unwrap();
+    // Its nodes get SIGTERM from the kernel and stop.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while pid_of(&format!("--run-dir {}", run.display())).is_some() {
+        assert!(
+            Instant::now() < deadline,
+            "the nodes of a killed launcher are still running"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let left = shm_files(&prefix);
+    assert!(
+        !left.is_empty(),
+        "with no launcher to clean up, files outlive the nodes"
+    );
+    // The next multi-process run removes them, and says so.
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(["--steps", "2048", "--no-ros", "--out"])
+        .arg(dir.join("next"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains(&format!("of run {prefix}, whose launcher is gone")),
+        "{stderr}"
+    );
+    assert_eq!(shm_files(&prefix), Vec::<String>::new(), "was {left:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() {
     let _one = serial();
@@ -147,33 +240,10 @@ fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() 
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the run is under way: the learner has written rollouts.
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let run = loop {
-        assert!(Instant::now() < deadline, "the run did not start");
-        std::thread::sleep(Duration::from_millis(200));
-        if let Ok(mut entries) = std::fs::read_dir(&out)
-            && let Some(Ok(e)) = entries.next()
-            && std::fs::read_to_string(e.path().join("train.csv"))
-                .map(|t| t.lines().count() > 3)
-                .unwrap_or(false)
-        {
-            break e.path();
-        }
-    };
-    let resolved: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
-            .unwrap();
-    let prefix = resolved["run"]["shm_prefix"].as_str().unwrap().to_string();
+    let (run, prefix) = wait_until_under_way(&out);
     let pattern = format!("node learner --run-dir {}", run.display());
     let learner = pid_of(&pattern).expect("the learner process");
-    let shm_files = || -> Vec<String> {
-        std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with(&prefix))
-            .collect()
-    };
+    let shm_files = || shm_files(&prefix);
     assert!(
         !shm_files().is_empty(),
         "the run should hold shared memory under {prefix}"
