@@ -2,7 +2,8 @@
 # A live run watched and steered by two independent DDS implementations: real rclpy (ROS 2 Jazzy,
 # Fast DDS) and Eclipse Cyclone DDS. Each sees the run's changepoints and shift events, and a
 # shift each injects is applied at a logged step; a bad command is refused with its reason;
-# rclpy also reads the run's /clock (sim time = step) and its nodes' lines on /rosout.
+# rclpy also reads the run's /clock (sim time = step) and its nodes' lines on /rosout, and lists
+# its five nodes and what the env node publishes from the ROS graph (ros2 node list / info).
 # Run inside a private network namespace with the ROS venv and lifelong_msgs sourced
 # (scripts/test.sh does all three).   usage: live_run.sh LIFELONG_BINARY
 set -euo pipefail
@@ -36,6 +37,8 @@ echo_rclpy=$!
 echo_cyclone=$!
 "${py[@]}" "$here/tests/interop/cyclone_peer.py" echo-shifts --ns $ns --count 1 --timeout 90 > "$work/cyclone_shifts.log" 2>&1 &
 shifts_cyclone=$!
+"${py[@]}" "$here/tests/interop/rclpy_graph.py" $ns > "$work/rclpy_graph.log" 2>&1 &
+graph_rclpy=$!
 
 ok() { echo "ok   $*"; passed=$((passed + 1)); }
 fail() { echo "FAIL $*"; failed=$((failed + 1)); }
@@ -51,7 +54,7 @@ expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject 
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" env "shift reward_inversion"
-for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone"; do
+for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
 done

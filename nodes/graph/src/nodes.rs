@@ -299,6 +299,9 @@ enum Acting {
 /// lock-step it waits for the policy that learned from a rollout before acting again, so it never
 /// acts on a stale version.
 pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeError> {
+    // No topics of its own, but on the ROS graph like the other four (`ros2 node list`) and
+    // logging to /rosout.
+    let _ros = ctx.ros_node("actor")?;
     let n_steps = ctx.spec.rollout_steps();
     let n_actions = ctx.spec.config.world.n_actions();
     let adopt = |p: PolicyMsg| match p.kind {
