@@ -50,6 +50,104 @@ impl TransportMode {
     }
 }
 
+/// What one link between node processes travels over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkMedium {
+    /// iceoryx2 shared memory: both ends on one host.
+    Shm,
+    /// ROS 2 topics `<ns>/link/<name>` over DDS: the ends may be on different hosts.
+    Dds,
+}
+
+impl LinkMedium {
+    const TABLE: [(&'static str, LinkMedium); 2] =
+        [("shm", LinkMedium::Shm), ("dds", LinkMedium::Dds)];
+
+    /// The medium's name in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            LinkMedium::Shm => "shm",
+            LinkMedium::Dds => "dds",
+        }
+    }
+}
+
+/// The medium of each link of a multi-process run (`transport.links`): env and actor on a robot
+/// over shared memory, say, with the learner on another host over DDS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkMedia([LinkMedium; 6]);
+
+impl LinkMedia {
+    /// The links, as `transport.links` names them: observations to the actor, actions back,
+    /// rollouts to learner and curiosity, intrinsic rewards to the learner, policy versions to
+    /// the actor, and control between the shift scheduler and the env (both directions).
+    pub const NAMES: [&'static str; 6] = [
+        "steps",
+        "actions",
+        "rollouts",
+        "intrinsic",
+        "policy",
+        "control",
+    ];
+
+    /// Every link over `medium`.
+    pub fn all(medium: LinkMedium) -> Self {
+        LinkMedia([medium; 6])
+    }
+
+    /// The medium of link `name` (one of [`LinkMedia::NAMES`]).
+    pub fn get(&self, name: &str) -> Option<LinkMedium> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.0[i])
+    }
+
+    /// Whether any link uses `medium`.
+    pub fn uses(&self, medium: LinkMedium) -> bool {
+        self.0.contains(&medium)
+    }
+
+    /// `shm` or `dds` when every link uses it, else `steps=shm,actions=shm,...`: the form
+    /// [`LinkMedia::parse`] reads.
+    pub fn describe(&self) -> String {
+        if let Some(m) = [LinkMedium::Shm, LinkMedium::Dds]
+            .into_iter()
+            .find(|&m| *self == LinkMedia::all(m))
+        {
+            return m.name().into();
+        }
+        Self::NAMES
+            .iter()
+            .zip(self.0)
+            .map(|(n, m)| format!("{n}={}", m.name()))
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// Reads [`LinkMedia::describe`]'s form back.
+    pub fn parse(text: &str) -> Option<Self> {
+        let medium = |name: &str| {
+            LinkMedium::TABLE
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|t| t.1)
+        };
+        if let Some(m) = medium(text) {
+            return Some(LinkMedia::all(m));
+        }
+        let mut media = LinkMedia::all(LinkMedium::Shm);
+        let mut seen = 0;
+        for part in text.split(',') {
+            let (name, m) = part.split_once('=')?;
+            let i = Self::NAMES.iter().position(|n| *n == name)?;
+            media.0[i] = medium(m)?;
+            seen |= 1 << i;
+        }
+        (seen == (1 << Self::NAMES.len()) - 1).then_some(media)
+    }
+}
+
 /// Which online changepoint detector the curiosity node runs on each signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DetectorKind {
@@ -144,6 +242,9 @@ pub struct ExperimentConfig {
     pub output_dir: PathBuf,
     /// How nodes talk.
     pub transport: TransportMode,
+    /// Over what each link travels between node processes: all shm for `shm`, all dds for `dds`,
+    /// unless `transport.links` names a link's medium.
+    pub links: LinkMedia,
     /// ROS 2 settings.
     pub ros: RosConfig,
     /// Changepoint detection.
@@ -199,7 +300,7 @@ impl ExperimentConfig {
             "metrics_interval": self.metrics_interval,
             "checkpoint_interval": self.checkpoint_interval,
             "output_dir": self.output_dir.display().to_string(),
-            "transport": { "mode": self.transport.name() },
+            "transport": transport_to_json(self.transport, &self.links),
             "ros": ros,
             "changepoint": {
                 "detector": self.changepoint.detector.name(),
@@ -207,6 +308,26 @@ impl ExperimentConfig {
             },
         })
     }
+}
+
+fn transport_to_json(mode: TransportMode, links: &LinkMedia) -> Value {
+    let default = match mode {
+        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
+        _ => LinkMedia::all(LinkMedium::Shm),
+    };
+    if *links == default {
+        return json!({ "mode": mode.name() });
+    }
+    let named: serde_json::Map<String, Value> = LinkMedia::NAMES
+        .iter()
+        .map(|&n| {
+            (
+                n.to_string(),
+                json!(links.get(n).expect("a link name").name()),
+            )
+        })
+        .collect();
+    json!({ "mode": mode.name(), "links": named })
 }
 
 fn shift_to_json(s: &ScheduledShift) -> Value {
@@ -294,6 +415,28 @@ pub fn load_str(
     }
 }
 
+/// `transport.links`: a medium per named link, the others taking the mode's.
+fn read_links(node: &Node<'_>, mode: TransportMode, ctx: &mut Ctx) -> Option<LinkMedia> {
+    if mode == TransportMode::InProcess {
+        ctx.problem(
+            node,
+            "transport.links: in_process runs every link in memory; links are for the \
+             multi-process modes (shm, dds)",
+        );
+        return None;
+    }
+    let mut m = node.map(ctx)?;
+    let mut media = match mode {
+        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
+        _ => LinkMedia::all(LinkMedium::Shm),
+    };
+    for (i, name) in LinkMedia::NAMES.iter().enumerate() {
+        m.choice_into(ctx, name, &mut media.0[i], &LinkMedium::TABLE);
+    }
+    m.finish(ctx);
+    Some(media)
+}
+
 fn missing(ctx: &mut Ctx, at: &Node<'_>, key: &str, expected: &str) {
     ctx.problem(at, format!("missing key {key:?}: expected {expected}"));
 }
@@ -369,12 +512,20 @@ fn read_experiment(
         .into();
 
     let mut transport = TransportMode::Shm;
+    let mut links = None;
     if let Some(n) = m.take("transport")
         && let Some(mut t) = n.map(ctx)
     {
         t.choice_into(ctx, "mode", &mut transport, &TransportMode::TABLE);
+        if let Some(ln) = t.take("links") {
+            links = Some(read_links(&ln, transport, ctx));
+        }
         t.finish(ctx);
     }
+    let links = links.flatten().unwrap_or(match transport {
+        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
+        _ => LinkMedia::all(LinkMedium::Shm),
+    });
     let ros = m.take("ros").map(|n| read_ros(&n, ctx)).unwrap_or_default();
     let mut changepoint = ChangepointConfig::default();
     if let Some(n) = m.take("changepoint")
@@ -419,6 +570,7 @@ fn read_experiment(
         checkpoint_interval,
         output_dir,
         transport,
+        links,
         ros,
         changepoint,
     })

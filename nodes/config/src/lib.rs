@@ -32,7 +32,7 @@ pub mod yaml;
 
 pub use algorithm::AlgorithmConfig;
 pub use experiment::{
-    Algorithm, ChangepointConfig, ConfigError, DetectorKind, ExperimentConfig, Overrides,
-    RosConfig, TransportMode, load_file, load_str,
+    Algorithm, ChangepointConfig, ConfigError, DetectorKind, ExperimentConfig, LinkMedia,
+    LinkMedium, Overrides, RosConfig, TransportMode, load_file, load_str,
 };
 pub use yaml::Problem;

@@ -210,6 +210,60 @@ fn resolved_config_loads_back_to_itself() {
 }
 
 #[test]
+fn each_link_takes_its_own_medium_or_the_modes() {
+    use lifelong_config::{LinkMedia, LinkMedium};
+    let load = |transport: &str| {
+        load_str(
+            &format!("{BASE}transport: {transport}\n"),
+            "t.yaml",
+            "t",
+            &Overrides::default(),
+        )
+        .unwrap()
+    };
+    // A robot's env and actor over shared memory, the learner and curiosity on another host.
+    let split = load("{mode: shm, links: {rollouts: dds, intrinsic: dds, policy: dds}}");
+    let medium = |c: &lifelong_config::ExperimentConfig, link| c.links.get(link).unwrap();
+    for (link, want) in [
+        ("steps", LinkMedium::Shm),
+        ("actions", LinkMedium::Shm),
+        ("rollouts", LinkMedium::Dds),
+        ("intrinsic", LinkMedium::Dds),
+        ("policy", LinkMedium::Dds),
+        ("control", LinkMedium::Shm),
+    ] {
+        assert_eq!(medium(&split, link), want, "{link}");
+    }
+    let text = split.links.describe();
+    assert_eq!(
+        text,
+        "steps=shm,actions=shm,rollouts=dds,intrinsic=dds,policy=dds,control=shm"
+    );
+    assert_eq!(LinkMedia::parse(&text), Some(split.links));
+    // It survives config.resolved.json.
+    let json = serde_json::to_string(&split.to_json()).unwrap();
+    let back = load_str(&json, "resolved.json", "x", &Overrides::default()).unwrap();
+    assert_eq!(back, split);
+    // Without links every link takes the mode's medium; dds's default is all dds.
+    assert_eq!(load("{mode: shm}").links, LinkMedia::all(LinkMedium::Shm));
+    assert_eq!(load("{mode: dds}").links.describe(), "dds");
+    assert_eq!(
+        medium(&load("{mode: dds, links: {steps: shm, actions: shm}}"), "policy"),
+        LinkMedium::Dds
+    );
+    // What parse refuses: an unknown medium or link, or a link left out.
+    for bad in [
+        "udp",
+        "steps=shm",
+        "steps=shm,actions=shm,rollouts=dds,intrinsic=dds,policy=dds,control=tcp",
+        "steps=shm,actions=shm,rollouts=dds,intrinsic=dds,policy=dds,clock=shm",
+        "",
+    ] {
+        assert_eq!(LinkMedia::parse(bad), None, "{bad:?}");
+    }
+}
+
+#[test]
 fn preset_with_overrides() {
     let c = load_str("world: {kind: jellybean}\nalgorithm: {preset: ppo_icm, curiosity: {alpha: 0.9}, n_epochs: 4, label: icm_a09}\n", "t", "t", &Overrides::default()).unwrap();
     let AlgorithmConfig::Ppo(p) = &c.algorithm.config else {
@@ -376,6 +430,18 @@ fn each_kind_of_broken_config_has_its_own_message() {
         (
             "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {mode: udp}\n",
             "transport.mode: found \"udp\": expected one of shm, dds, in_process",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {links: {rollouts: tcp}}\n",
+            "transport.links.rollouts: found \"tcp\": expected one of shm, dds",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {links: {rollout: dds}}\n",
+            "transport.links.rollout: unknown key \"rollout\" (did you mean \"rollouts\"?)",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {mode: in_process, links: {policy: dds}}\n",
+            "transport.links: in_process runs every link in memory",
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nros: {domain_id: 300}\n",

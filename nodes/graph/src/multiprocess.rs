@@ -1,10 +1,11 @@
-//! Multi-process mode: each node a process of its own, links over iceoryx2 shared memory. The
-//! loops are the ones in-process mode runs; only the links differ.
+//! Multi-process mode: each node a process of its own, each link over iceoryx2 shared memory or
+//! DDS (`transport.links`). The loops are the ones in-process mode runs; only the links differ.
 
 use crate::nodes::*;
 use crate::run::{NodeContext, NodeError};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::shm::{ShmError, ShmNode, Waiting};
+use lifelong_config::{LinkMedia, LinkMedium};
 use std::fmt;
 use std::str::FromStr;
 
@@ -81,31 +82,69 @@ impl From<ShmError> for NodeError {
     }
 }
 
-/// How the links of a multi-process run travel.
+/// How the links of a multi-process run travel: each over iceoryx2 shared memory under the
+/// run's prefix (one host) or over ROS topics `<ns>/link/<name>` (nodes may be on several hosts).
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum LinkTransport {
-    /// iceoryx2 shared memory under this prefix (one host).
-    Shm(String),
-    /// ROS topics `<ns>/link/<name>` over DDS (nodes may be on several hosts).
-    Dds,
+pub struct LinkTransport {
+    /// The run's iceoryx2 prefix; needed when any link uses shared memory.
+    pub shm_prefix: Option<String>,
+    /// Each link's medium.
+    pub media: LinkMedia,
 }
 
-/// Makes the ports of one node, over shared memory or over DDS.
-enum Maker {
-    Shm(ShmNode),
-    Dds(std::sync::Arc<std::sync::Mutex<lifelong_bus::RosNode>>),
+/// Makes the ports of one node, each over its link's medium.
+struct Maker {
+    media: LinkMedia,
+    shm: Option<ShmNode>,
+    dds: Option<std::sync::Arc<std::sync::Mutex<lifelong_bus::RosNode>>>,
 }
 
 impl Maker {
+    fn new(name: NodeName, ctx: &NodeContext, t: &LinkTransport) -> Result<Self, NodeError> {
+        let shm = match (t.media.uses(LinkMedium::Shm), &t.shm_prefix) {
+            (false, _) => None,
+            (true, Some(prefix)) => Some(ShmNode::new(prefix, name.as_str())?),
+            (true, None) => {
+                return Err(transport_error("shared-memory links need the run's prefix"));
+            }
+        };
+        let dds = match t.media.uses(LinkMedium::Dds) {
+            false => None,
+            // Its spinner runs (ros_node starts it): the link writers learn their readers
+            // through it (see DdsSender).
+            true => match ctx.ros_node(&format!("{name}_links"))? {
+                Some(node) => Some(std::sync::Arc::new(std::sync::Mutex::new(node))),
+                None => return Err(transport_error("links over dds need ROS on")),
+            },
+        };
+        Ok(Maker {
+            media: t.media,
+            shm,
+            dds,
+        })
+    }
+
+    /// Link `name` travels over its medium; the two control links share one setting.
+    fn medium(&self, name: &str) -> LinkMedium {
+        let setting = match name {
+            links::TO_ENV | links::TO_SCHEDULER => "control",
+            other => other,
+        };
+        self.media.get(setting).expect("every link has a medium")
+    }
+
     fn sender<T: lifelong_bus::wire::Wire + 'static>(
         &mut self,
         name: &str,
         readers: usize,
         p: std::time::Duration,
     ) -> Result<Box<dyn lifelong_bus::link::Sender<T>>, NodeError> {
-        Ok(match self {
-            Maker::Shm(s) => Box::new(s.sender::<T>(name, readers, p)?),
-            Maker::Dds(n) => Box::new(lifelong_bus::dds_link::sender::<T>(n, name, p)?),
+        Ok(match (self.medium(name), &self.shm, &self.dds) {
+            (LinkMedium::Shm, Some(s), _) => Box::new(s.sender::<T>(name, readers, p)?),
+            (LinkMedium::Dds, _, Some(n)) => {
+                Box::new(lifelong_bus::dds_link::sender::<T>(n, name, p)?)
+            }
+            _ => unreachable!("Maker::new made the ports every medium in use needs"),
         })
     }
 
@@ -114,11 +153,22 @@ impl Maker {
         name: &str,
         waiting: Waiting,
     ) -> Result<Box<dyn lifelong_bus::link::Receiver<T>>, NodeError> {
-        Ok(match self {
-            Maker::Shm(s) => Box::new(s.receiver::<T>(name, waiting)?),
-            Maker::Dds(n) => Box::new(lifelong_bus::dds_link::receiver::<T>(n, name)?),
+        Ok(match (self.medium(name), &self.shm, &self.dds) {
+            (LinkMedium::Shm, Some(s), _) => Box::new(s.receiver::<T>(name, waiting)?),
+            (LinkMedium::Dds, _, Some(n)) => {
+                Box::new(lifelong_bus::dds_link::receiver::<T>(n, name)?)
+            }
+            _ => unreachable!("Maker::new made the ports every medium in use needs"),
         })
     }
+}
+
+fn transport_error(reason: &str) -> NodeError {
+    lifelong_bus::link::LinkError::Transport {
+        link: "transport".into(),
+        reason: reason.into(),
+    }
+    .into()
 }
 
 /// Runs node `name` of the run in this process, its links over `transport`. Returns a one-line
@@ -128,21 +178,7 @@ pub fn run_node(
     ctx: &NodeContext,
     transport: &LinkTransport,
 ) -> Result<String, NodeError> {
-    let mut m = match transport {
-        LinkTransport::Shm(prefix) => Maker::Shm(ShmNode::new(prefix, name.as_str())?),
-        LinkTransport::Dds => match ctx.ros_node(&format!("{name}_links"))? {
-            // Its spinner runs (ros_node starts it): the link writers learn their readers
-            // through it (see DdsSender).
-            Some(node) => Maker::Dds(std::sync::Arc::new(std::sync::Mutex::new(node))),
-            None => {
-                return Err(lifelong_bus::link::LinkError::Transport {
-                    link: "dds".into(),
-                    reason: "transport dds needs ROS on".into(),
-                }
-                .into());
-            }
-        },
-    };
+    let mut m = Maker::new(name, ctx, transport)?;
     let p = ctx.spec.patience;
     // Short rollouts (DQN's 4 steps) put the rollout and policy links on the lock-step path:
     // their readers must answer within microseconds, not after a 1 ms nap.

@@ -314,13 +314,22 @@ fn list_presets() {
 fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
     use std::sync::Arc;
     let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
-    let transport = match (launch.links.as_str(), launch.shm_prefix) {
-        ("shm", Some(prefix)) => lifelong_graph::LinkTransport::Shm(prefix),
-        ("dds", _) => lifelong_graph::LinkTransport::Dds,
-        (links, _) => bail!(
-            "{} is a run with {links} links: its nodes are not separate processes",
+    if launch.links == "memory" {
+        bail!(
+            "{} is an in-process run: its nodes are not separate processes",
             run_dir.display()
-        ),
+        );
+    }
+    let media = lifelong_config::LinkMedia::parse(&launch.links).with_context(|| {
+        format!(
+            "{}: run.links is {:?}; expected shm, dds or steps=shm,actions=shm,... naming every link",
+            run_dir.join("config.resolved.json").display(),
+            launch.links
+        )
+    })?;
+    let transport = lifelong_graph::LinkTransport {
+        shm_prefix: launch.shm_prefix,
+        media,
     };
 
     let ros = match launch.ros_domain_id {

@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use lifelong_bus::RosContext;
 use lifelong_config::Overrides;
-use lifelong_config::TransportMode;
+use lifelong_config::{LinkMedia, LinkMedium, TransportMode};
 use lifelong_graph::{Launch, Live, RunSpec, run_in_process, write_resolved};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -112,10 +112,11 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
 
     let in_process = args.in_process || config.transport == TransportMode::InProcess;
-    let dds_links = !in_process && config.transport == TransportMode::Dds;
-    if dds_links && args.no_ros {
+    let links = (!in_process).then_some(config.links);
+    if links.is_some_and(|l| l.uses(LinkMedium::Dds)) && args.no_ros {
         bail!(
-            "transport.mode dds carries the links over ROS 2 topics: it cannot run with --no-ros"
+            "transport links {} travel over ROS 2 topics (dds): the run cannot go with --no-ros",
+            config.links.describe()
         );
     }
     let domain = if args.no_ros {
@@ -134,7 +135,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         patience: Duration::from_secs(args.patience),
         resume_step: None,
     };
-    execute(spec, in_process, dds_links, domain)
+    execute(spec, links, domain)
 }
 
 /// `lifelong run --resume RUN_DIR`: the newest checkpoint whose steps the action log covers.
@@ -176,9 +177,18 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
     let in_process = args.in_process || launch.mode == "in_process";
-    let dds_links = !in_process && launch.links == "dds";
+    let links = match in_process {
+        true => None,
+        false => Some(LinkMedia::parse(&launch.links).with_context(|| {
+            format!(
+                "{}: run.links is {:?}; expected shm, dds or steps=shm,actions=shm,... naming every link",
+                dir.join("config.resolved.json").display(),
+                launch.links
+            )
+        })?),
+    };
     let domain = if args.no_ros {
-        if dds_links {
+        if links.is_some_and(|l| l.uses(LinkMedium::Dds)) {
             bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
         }
         None
@@ -195,21 +205,18 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
         dir.display(),
         spec.total_steps
     );
-    execute(spec, in_process, dds_links, domain)
+    execute(spec, links, domain)
 }
 
 /// Launches a prepared run, waits for it and writes `run.json`.
-fn execute(
-    spec: RunSpec,
-    in_process: bool,
-    dds_links: bool,
-    domain: Option<u16>,
-) -> Result<PathBuf> {
+/// `links` is `None` for an in-process run (every link in memory).
+fn execute(spec: RunSpec, links: Option<LinkMedia>, domain: Option<u16>) -> Result<PathBuf> {
+    let in_process = links.is_none();
     let config = spec.config.clone();
     let (seed, total_steps) = (spec.seed, spec.total_steps);
     let namespace = spec.namespace.clone();
     let run_dir = spec.run_dir.clone();
-    let shm_prefix = (!in_process && !dds_links).then(|| {
+    let shm_prefix = links.is_some_and(|l| l.uses(LinkMedium::Shm)).then(|| {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
@@ -226,14 +233,10 @@ fn execute(
         .into(),
         ros_domain_id: domain,
         shm_prefix: shm_prefix.clone(),
-        links: if in_process {
-            "memory"
-        } else if dds_links {
-            "dds"
-        } else {
-            "shm"
-        }
-        .into(),
+        links: match links {
+            None => "memory".into(),
+            Some(l) => l.describe(),
+        },
     };
     write_resolved(&spec, &launch)?;
     if shm_prefix.is_some() {

@@ -308,6 +308,51 @@ fn dds_links_give_the_same_files_as_in_process() {
 }
 
 #[test]
+fn links_split_between_shm_and_dds_give_the_same_files_as_in_process() {
+    // Env and actor in lock-step over shared memory; rollouts, intrinsic rewards and PPO's
+    // weights over DDS, as with the learner on another host.
+    let _one = serial();
+    let dir = temp_dir("split");
+    let config = dir.join("split.yaml");
+    std::fs::write(
+        &config,
+        format!("{CONFIG}transport: {{mode: shm, links: {{rollouts: dds, policy: dds}}}}\n"),
+    )
+    .unwrap();
+    let runs = run_both(
+        &dir,
+        &config,
+        &[],
+        &["--steps", "4096", "--domain", "73", "--algo", "ppo"],
+    );
+    let resolved: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        resolved["run"]["links"],
+        "steps=shm,actions=shm,rollouts=dds,intrinsic=shm,policy=dds,control=shm"
+    );
+    assert!(resolved["run"]["shm_prefix"].is_string());
+    assert_same_files(&runs, &["metrics.csv", "train.csv", "detector_signals.csv"]);
+    // Without ROS the DDS links cannot travel: refused before anything starts.
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(["--no-ros", "--out"])
+        .arg(dir.join("no_ros"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("rollouts=dds") && stderr.contains("--no-ros"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn ppo_and_dqn_multi_process_equal_in_process() {
     // The learner's weights cross shared memory to the actor after every update; the actor must
     // act on exactly the version the in-process run acts on, so the files match byte for byte.
