@@ -77,7 +77,7 @@ impl<T> Drop for DdsSender<T> {
         tracing::warn!(
             "{}: readers still there after {} s; leaving anyway",
             self.publisher.topic(),
-            self.patience.as_secs()
+            bound.as_secs()
         );
     }
 }

@@ -248,7 +248,10 @@ fn each_link_takes_its_own_medium_or_the_modes() {
     assert_eq!(load("{mode: shm}").links, LinkMedia::all(LinkMedium::Shm));
     assert_eq!(load("{mode: dds}").links.describe(), "dds");
     assert_eq!(
-        medium(&load("{mode: dds, links: {steps: shm, actions: shm}}"), "policy"),
+        medium(
+            &load("{mode: dds, links: {steps: shm, actions: shm}}"),
+            "policy"
+        ),
         LinkMedium::Dds
     );
     // What parse refuses: an unknown medium or link, or a link left out.

@@ -81,11 +81,7 @@ pub fn run_in_process(
     live: Arc<Live>,
     commands: Option<Box<dyn Receiver<ShiftCommand>>>,
 ) -> GraphReport {
-    let ctx = NodeContext {
-        spec: Arc::new(spec),
-        ros,
-        live: live.clone(),
-    };
+    let ctx = NodeContext::in_process(spec, ros, live.clone());
     let (steps_tx, mut steps_rx) = mem_link::<StepMsg>("steps", 1);
     let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>("actions", 1);
     let (rollouts_tx, mut rollouts_rx) = mem_link::<RolloutMsg>("rollouts", 2);

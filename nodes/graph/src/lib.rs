@@ -25,5 +25,6 @@ pub use inprocess::{GraphReport, run_in_process};
 pub use lifelong_bus::link;
 pub use multiprocess::{LinkTransport, NodeName, run_node};
 pub use run::{
-    Launch, Live, NodeContext, NodeError, RunSpec, read_resolved, topics, write_resolved,
+    Launch, Live, NodeContext, NodeError, RunSpec, SharedRosNode, read_resolved, topics,
+    write_resolved,
 };

@@ -110,10 +110,10 @@ impl Maker {
         };
         let dds = match t.media.uses(LinkMedium::Dds) {
             false => None,
-            // Its spinner runs (ros_node starts it): the link writers learn their readers
-            // through it (see DdsSender).
-            true => match ctx.ros_node(&format!("{name}_links"))? {
-                Some(node) => Some(std::sync::Arc::new(std::sync::Mutex::new(node))),
+            // The process's one ROS node, whose spinner runs (ros_node starts it): the link
+            // writers learn their readers through it (see DdsSender).
+            true => match ctx.ros_node(name.as_str())? {
+                Some(node) => Some(node),
                 None => return Err(transport_error("links over dds need ROS on")),
             },
         };

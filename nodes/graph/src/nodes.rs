@@ -85,14 +85,14 @@ pub struct EnvReport {
 pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, NodeError> {
     let spec = &ctx.spec;
     let config = &spec.config;
-    let mut ros = ctx.ros_node("env")?;
+    let ros = ctx.ros_node("env")?;
     let events_out =
-        MaybePublisher::<msgs::ShiftEvent>::new(&mut ros, topics::SHIFT_EVENTS, qos::signal())?;
+        MaybePublisher::<msgs::ShiftEvent>::new(&ros, topics::SHIFT_EVENTS, qos::signal())?;
     let progress_out =
-        MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
-    // A node whose spinner runs (the DDS links' nodes) has made `/clock` with another type in this
-    // process: then there is no sim time rather than a failed run.
-    let clock_out = MaybePublisher::<msgs::Clock>::new(&mut ros, topics::CLOCK, qos::signal())
+        MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
+    // Should `/clock` exist in this participant with another type (a user's node beside ours),
+    // there is no sim time rather than a failed run.
+    let clock_out = MaybePublisher::<msgs::Clock>::new(&ros, topics::CLOCK, qos::signal())
         .unwrap_or_else(|e| {
             tracing::warn!("no /clock: {e}");
             MaybePublisher::none()
@@ -402,9 +402,8 @@ pub struct LearnerPorts {
 /// Each update is a new policy version for the actor. Writes `train.csv`. What is not built yet
 /// (curiosity, LSTM, prioritised replay) is refused by name, never silently replaced.
 pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
-    let mut ros = ctx.ros_node("learner")?;
-    let progress =
-        MaybePublisher::<msgs::Progress>::new(&mut ros, topics::PROGRESS, qos::signal())?;
+    let ros = ctx.ros_node("learner")?;
+    let progress = MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
     if let Some(reason) = agents::unsupported(&ctx.spec.config) {
         return Err(NodeError::Unsupported(reason));
     }
@@ -956,7 +955,7 @@ impl Signals<'_> {
 /// detectors. Writes `detector_signals.csv`, `changepoints.csv` and, with curiosity,
 /// `curiosity.csv`.
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
-    let mut ros = ctx.ros_node("curiosity")?;
+    let ros = ctx.ros_node("curiosity")?;
     let config = &ctx.spec.config;
     // The curiosity models train with Adam too: without this their updates slow down by a
     // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
@@ -1025,11 +1024,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             "changepoints.csv",
             "step,detector,component,value,score,threshold",
         )?,
-        out: MaybePublisher::<msgs::Changepoint>::new(
-            &mut ros,
-            topics::CHANGEPOINT,
-            qos::signal(),
-        )?,
+        out: MaybePublisher::<msgs::Changepoint>::new(&ros, topics::CHANGEPOINT, qos::signal())?,
         detections: 0,
     };
     // Statistics are taken over windows of at least this many steps, whatever the rollout
@@ -1166,15 +1161,17 @@ pub struct SchedulerPorts {
 /// writes `commands.csv`.
 pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usize, NodeError> {
     let spec = &ctx.spec;
-    let mut ros = ctx.ros_node("shift_scheduler")?;
+    let ros = ctx.ros_node("shift_scheduler")?;
     let schedule_out =
-        MaybePublisher::<msgs::ShiftSchedule>::new(&mut ros, topics::SHIFT_SCHEDULE, qos::state())?;
+        MaybePublisher::<msgs::ShiftSchedule>::new(&ros, topics::SHIFT_SCHEDULE, qos::state())?;
     let results_out =
-        MaybePublisher::<msgs::CommandResult>::new(&mut ros, topics::SHIFT_RESULT, qos::control())?;
-    let commands_in = match &mut ros {
-        Some(n) => {
-            Some(n.subscription::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?)
-        }
+        MaybePublisher::<msgs::CommandResult>::new(&ros, topics::SHIFT_RESULT, qos::control())?;
+    let commands_in = match &ros {
+        Some(n) => Some(
+            n.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .subscription::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?,
+        ),
         None => None,
     };
     let mut plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())

@@ -144,23 +144,62 @@ pub struct NodeContext {
     pub ros: Option<RosContext>,
     /// Live counters and the stop flag.
     pub live: Arc<Live>,
+    /// `Some` when this process runs one node (multi-process mode): its one ROS node, made on
+    /// first use and shared by the node loop and the node's DDS links. Two ros2-client nodes in
+    /// one process split the participant's match events between their spinners, so each would
+    /// miss some of its writers' readers, and would declare `/clock` twice.
+    pub process_node: Option<Arc<Mutex<Option<SharedRosNode>>>>,
 }
 
+/// A ROS node shared by the parts of a node process.
+pub type SharedRosNode = Arc<Mutex<RosNode>>;
+
 impl NodeContext {
-    /// This node's ROS node, if ROS is on, with its spinner running. The calling thread's log
-    /// lines go to its `/rosout` from now on.
-    pub fn ros_node(&self, name: &str) -> Result<Option<RosNode>, NodeError> {
-        match &self.ros {
-            Some(ros) => {
-                let mut node = ros.node(&self.spec.namespace, name)?;
-                // The spinner publishes the node on the ROS graph (ros_discovery_info), so
-                // `ros2 node list` and rclpy's graph queries see it.
-                node.spin_in_background()?;
-                lifelong_bus::rosout::attach(&node);
-                Ok(Some(node))
-            }
-            None => Ok(None),
+    /// The context of a process that runs one node.
+    pub fn for_process(spec: RunSpec, ros: Option<RosContext>, live: Arc<Live>) -> Self {
+        NodeContext {
+            spec: Arc::new(spec),
+            ros,
+            live,
+            process_node: Some(Arc::default()),
         }
+    }
+
+    /// The context the node threads of an in-process run share: each makes its own ROS node.
+    pub fn in_process(spec: RunSpec, ros: Option<RosContext>, live: Arc<Live>) -> Self {
+        NodeContext {
+            spec: Arc::new(spec),
+            ros,
+            live,
+            process_node: None,
+        }
+    }
+
+    /// This node's ROS node, if ROS is on, with its spinner running (the process's one node in
+    /// multi-process mode). The calling thread's log lines go to its `/rosout` from now on.
+    pub fn ros_node(&self, name: &str) -> Result<Option<SharedRosNode>, NodeError> {
+        let Some(ros) = &self.ros else {
+            return Ok(None);
+        };
+        let make = || -> Result<SharedRosNode, NodeError> {
+            let mut node = ros.node(&self.spec.namespace, name)?;
+            // The spinner publishes the node on the ROS graph (ros_discovery_info), so
+            // `ros2 node list` and rclpy's graph queries see it.
+            node.spin_in_background()?;
+            Ok(Arc::new(Mutex::new(node)))
+        };
+        let node = match &self.process_node {
+            Some(cell) => {
+                let mut cell = cell.lock().unwrap_or_else(|e| e.into_inner());
+                match cell.as_ref() {
+                    Some(node) => node.clone(),
+                    None => cell.insert(make()?).clone(),
+                }
+            }
+            None => make()?,
+        };
+        lifelong_bus::rosout::attach(&node.lock().unwrap_or_else(|e| e.into_inner()));
+        Ok(Some(node))
     }
 
     /// A CSV file in the run directory with its header written.
@@ -175,12 +214,16 @@ pub struct MaybePublisher<M: RosMessage>(Option<RosPublisher<M>>);
 impl<M: RosMessage> MaybePublisher<M> {
     /// A publisher on `topic` of `node`, if there is a node.
     pub fn new(
-        node: &mut Option<RosNode>,
+        node: &Option<SharedRosNode>,
         topic: &str,
         qos: QosProfile,
     ) -> Result<Self, NodeError> {
         Ok(MaybePublisher(match node {
-            Some(n) => Some(n.publisher::<M>(topic, qos)?),
+            Some(n) => Some(
+                n.lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .publisher::<M>(topic, qos)?,
+            ),
             None => None,
         }))
     }

@@ -342,11 +342,7 @@ fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
         let _ =
             ctrlc::set_handler(move || live.stop.store(true, std::sync::atomic::Ordering::Relaxed));
     }
-    let ctx = lifelong_graph::NodeContext {
-        spec: Arc::new(spec),
-        ros,
-        live,
-    };
+    let ctx = lifelong_graph::NodeContext::for_process(spec, ros, live);
     match lifelong_graph::run_node(name, &ctx, &transport) {
         Ok(summary) => {
             tracing::info!("node {name} finished: {summary}");

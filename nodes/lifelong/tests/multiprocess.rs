@@ -287,6 +287,17 @@ fn dds_links_give_the_same_files_as_in_process() {
     )
     .unwrap();
     assert_eq!(resolved["run"]["links"], "dds");
+    // One ROS node per process serves the loop and its links: ros2-client knows every writer's
+    // readers (two nodes split its match events: "Publisher ... not known to node"), and the env
+    // publishes /clock (a second node had declared it with another type).
+    for node in ["env", "actor", "learner", "curiosity", "shift_scheduler"] {
+        let log =
+            std::fs::read_to_string(runs[0].join("logs").join(format!("{node}.log"))).unwrap();
+        assert!(
+            !log.contains("not known to node") && !log.contains("no /clock"),
+            "{node}.log:\n{log}"
+        );
+    }
     assert_same_files(
         &runs,
         &[
