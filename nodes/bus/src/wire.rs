@@ -81,17 +81,22 @@ impl<'a> Encoder<'a> {
     /// A length-prefixed f32 sequence.
     pub fn f32s(&mut self, v: &[f32]) {
         self.u64(v.len() as u64);
-        for x in v {
-            self.f32(*x);
+        // One bounds check for the whole run, so the copy vectorises (a rollout is 3 MB).
+        let out = &mut self.out[self.at..self.at + 4 * v.len()];
+        for (o, x) in out.chunks_exact_mut(4).zip(v) {
+            o.copy_from_slice(&x.to_le_bytes());
         }
+        self.at += 4 * v.len();
     }
 
     /// A length-prefixed u32 sequence.
     pub fn u32s(&mut self, v: &[u32]) {
         self.u64(v.len() as u64);
-        for x in v {
-            self.u32(*x);
+        let out = &mut self.out[self.at..self.at + 4 * v.len()];
+        for (o, x) in out.chunks_exact_mut(4).zip(v) {
+            o.copy_from_slice(&x.to_le_bytes());
         }
+        self.at += 4 * v.len();
     }
 }
 
