@@ -245,6 +245,9 @@ pub struct ExperimentConfig {
     /// Over what each link travels between node processes: all shm for `shm`, all dds for `dds`,
     /// unless `transport.links` names a link's medium.
     pub links: LinkMedia,
+    /// `transport.compose: [env, actor]`: env and actor as one process (as ROS 2 composes nodes
+    /// in one container), their per-step links in memory; the other three stay processes.
+    pub compose_env_actor: bool,
     /// ROS 2 settings.
     pub ros: RosConfig,
     /// Changepoint detection.
@@ -300,7 +303,7 @@ impl ExperimentConfig {
             "metrics_interval": self.metrics_interval,
             "checkpoint_interval": self.checkpoint_interval,
             "output_dir": self.output_dir.display().to_string(),
-            "transport": transport_to_json(self.transport, &self.links),
+            "transport": transport_to_json(self.transport, &self.links, self.compose_env_actor),
             "ros": ros,
             "changepoint": {
                 "detector": self.changepoint.detector.name(),
@@ -310,24 +313,28 @@ impl ExperimentConfig {
     }
 }
 
-fn transport_to_json(mode: TransportMode, links: &LinkMedia) -> Value {
+fn transport_to_json(mode: TransportMode, links: &LinkMedia, compose_env_actor: bool) -> Value {
     let default = match mode {
         TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
         _ => LinkMedia::all(LinkMedium::Shm),
     };
-    if *links == default {
-        return json!({ "mode": mode.name() });
+    let mut t = json!({ "mode": mode.name() });
+    if *links != default {
+        let named: serde_json::Map<String, Value> = LinkMedia::NAMES
+            .iter()
+            .map(|&n| {
+                (
+                    n.to_string(),
+                    json!(links.get(n).expect("a link name").name()),
+                )
+            })
+            .collect();
+        t["links"] = Value::Object(named);
     }
-    let named: serde_json::Map<String, Value> = LinkMedia::NAMES
-        .iter()
-        .map(|&n| {
-            (
-                n.to_string(),
-                json!(links.get(n).expect("a link name").name()),
-            )
-        })
-        .collect();
-    json!({ "mode": mode.name(), "links": named })
+    if compose_env_actor {
+        t["compose"] = json!(["env", "actor"]);
+    }
+    t
 }
 
 fn shift_to_json(s: &ScheduledShift) -> Value {
@@ -437,6 +444,38 @@ fn read_links(node: &Node<'_>, mode: TransportMode, ctx: &mut Ctx) -> Option<Lin
     Some(media)
 }
 
+/// `transport.compose`: the nodes that share a process. Only the lock-step pair, env and actor,
+/// for now: the one pair whose links carry a message every step.
+fn read_compose(node: &Node<'_>, mode: TransportMode, ctx: &mut Ctx) -> bool {
+    let Some(items) = node.seq(ctx) else {
+        return false;
+    };
+    let mut names: Vec<String> = items.iter().filter_map(|n| n.str(ctx)).collect();
+    if names.len() != items.len() {
+        return false;
+    }
+    names.sort();
+    if names != ["actor", "env"] {
+        ctx.problem(
+            node,
+            format!(
+                "transport.compose: found [{}]: expected [env, actor], the one pair of nodes that \
+                 can share a process yet",
+                names.join(", ")
+            ),
+        );
+        return false;
+    }
+    if mode == TransportMode::InProcess {
+        ctx.problem(
+            node,
+            "transport.compose: in_process already runs every node in one process",
+        );
+        return false;
+    }
+    true
+}
+
 fn missing(ctx: &mut Ctx, at: &Node<'_>, key: &str, expected: &str) {
     ctx.problem(at, format!("missing key {key:?}: expected {expected}"));
 }
@@ -513,12 +552,16 @@ fn read_experiment(
 
     let mut transport = TransportMode::Shm;
     let mut links = None;
+    let mut compose_env_actor = false;
     if let Some(n) = m.take("transport")
         && let Some(mut t) = n.map(ctx)
     {
         t.choice_into(ctx, "mode", &mut transport, &TransportMode::TABLE);
         if let Some(ln) = t.take("links") {
             links = Some(read_links(&ln, transport, ctx));
+        }
+        if let Some(cn) = t.take("compose") {
+            compose_env_actor = read_compose(&cn, transport, ctx);
         }
         t.finish(ctx);
     }
@@ -571,6 +614,7 @@ fn read_experiment(
         output_dir,
         transport,
         links,
+        compose_env_actor,
         ros,
         changepoint,
     })

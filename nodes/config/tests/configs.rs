@@ -244,6 +244,13 @@ fn each_link_takes_its_own_medium_or_the_modes() {
     let json = serde_json::to_string(&split.to_json()).unwrap();
     let back = load_str(&json, "resolved.json", "x", &Overrides::default()).unwrap();
     assert_eq!(back, split);
+    let composed = load("{compose: [actor, env]}");
+    assert!(composed.compose_env_actor);
+    let json = serde_json::to_string(&composed.to_json()).unwrap();
+    assert_eq!(
+        load_str(&json, "resolved.json", "x", &Overrides::default()).unwrap(),
+        composed
+    );
     // Without links every link takes the mode's medium; dds's default is all dds.
     assert_eq!(load("{mode: shm}").links, LinkMedia::all(LinkMedium::Shm));
     assert_eq!(load("{mode: dds}").links.describe(), "dds");
@@ -445,6 +452,14 @@ fn each_kind_of_broken_config_has_its_own_message() {
         (
             "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {mode: in_process, links: {policy: dds}}\n",
             "transport.links: in_process runs every link in memory",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {compose: [env, learner]}\n",
+            "transport.compose: found [env, learner]: expected [env, actor]",
+        ),
+        (
+            "world: {kind: jellybean}\nalgorithm: ppo\ntransport: {mode: in_process, compose: [actor, env]}\n",
+            "transport.compose: in_process already runs every node in one process",
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nros: {domain_id: 300}\n",

@@ -23,7 +23,9 @@ pub mod wire;
 
 pub use inprocess::{GraphReport, run_in_process};
 pub use lifelong_bus::link;
-pub use multiprocess::{LinkTransport, NodeName, run_node};
+pub use multiprocess::{
+    LinkTransport, NodeName, parse_process, process_name, processes, run_node, run_process,
+};
 pub use run::{
     Launch, Live, NodeContext, NodeError, RunSpec, SharedRosNode, read_resolved, topics,
     write_resolved,

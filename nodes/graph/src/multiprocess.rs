@@ -171,6 +171,128 @@ fn transport_error(reason: &str) -> NodeError {
     .into()
 }
 
+/// How the readers of the rollout and policy links wait. Short rollouts (DQN's 4 steps) put
+/// them on the lock-step path: they must answer within microseconds, not after a 1 ms nap.
+fn handover(ctx: &NodeContext) -> Waiting {
+    if ctx.spec.rollout_steps() < 512 {
+        Waiting::Eager
+    } else {
+        Waiting::Patient
+    }
+}
+
+/// The processes of a multi-process run, in start order (receivers of the first messages
+/// first): one per node, except that `transport.compose: [env, actor]` makes env and actor one.
+pub fn processes(config: &lifelong_config::ExperimentConfig) -> Vec<Vec<NodeName>> {
+    let mut out: Vec<Vec<NodeName>> = Vec::new();
+    for name in NodeName::ALL {
+        match (config.compose_env_actor, name) {
+            (true, NodeName::Env) => {} // joins the actor's process
+            (true, NodeName::Actor) => out.push(vec![NodeName::Env, NodeName::Actor]),
+            _ => out.push(vec![name]),
+        }
+    }
+    out
+}
+
+/// A process's name: its nodes joined by `+` (`env+actor`), the form [`parse_process`] reads.
+pub fn process_name(nodes: &[NodeName]) -> String {
+    nodes
+        .iter()
+        .map(|n| n.as_str())
+        .collect::<Vec<_>>()
+        .join("+")
+}
+
+/// The nodes of a process named as [`process_name`] writes it: one node, or `env+actor`.
+pub fn parse_process(text: &str) -> Result<Vec<NodeName>, String> {
+    let nodes = text
+        .split('+')
+        .map(str::parse)
+        .collect::<Result<Vec<NodeName>, String>>()?;
+    match nodes.as_slice() {
+        [_] | [NodeName::Env, NodeName::Actor] | [NodeName::Actor, NodeName::Env] => Ok(nodes),
+        _ => Err(format!(
+            "{text:?}: a process runs one node, or env+actor (transport.compose)"
+        )),
+    }
+}
+
+/// Runs the nodes of one process, each with the context `context(name)` makes: one node as
+/// [`run_node`] does, or env and actor as two threads whose per-step links are in memory.
+pub fn run_process(
+    nodes: &[NodeName],
+    context: impl Fn(NodeName) -> NodeContext,
+    transport: &LinkTransport,
+) -> Result<String, NodeError> {
+    match nodes {
+        [name] => run_node(*name, &context(*name), transport),
+        _ => run_env_with_actor(context(NodeName::Env), context(NodeName::Actor), transport),
+    }
+}
+
+/// Env and actor in one process (`transport.compose`): observations and actions over in-memory
+/// channels, as in-process mode, everything else over the run's links.
+fn run_env_with_actor(
+    env_ctx: NodeContext,
+    actor_ctx: NodeContext,
+    transport: &LinkTransport,
+) -> Result<String, NodeError> {
+    use lifelong_bus::link::mem_link;
+    let p = env_ctx.spec.patience;
+    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>(links::STEPS, 1);
+    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>(links::ACTIONS, 1);
+    let mut env_links = Maker::new(NodeName::Env, &env_ctx, transport)?;
+    let mut actor_links = Maker::new(NodeName::Actor, &actor_ctx, transport)?;
+    let env_ports = EnvPorts {
+        actions: Box::new(actions_rx.remove(0)),
+        control_in: env_links.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
+        steps: Box::new(steps_tx),
+        control_out: env_links.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
+    };
+    let actor_ports = ActorPorts {
+        steps: Box::new(steps_rx.remove(0)),
+        policy: actor_links.receiver::<PolicyMsg>(links::POLICY, handover(&actor_ctx))?,
+        actions: Box::new(actions_tx),
+        rollouts: actor_links.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
+    };
+    let live = actor_ctx.live.clone();
+    let actor = std::thread::Builder::new()
+        .name("actor".into())
+        .spawn(move || {
+            let r = run_actor(&actor_ctx, actor_ports);
+            // The env would wait for actions that never come.
+            if r.is_err() {
+                actor_ctx
+                    .live
+                    .stop
+                    .store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            r
+        })
+        .map_err(|e| transport_error(&format!("cannot start the actor thread: {e}")))?;
+    let env = run_env(&env_ctx, env_ports);
+    if env.is_err() {
+        live.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    let actor = actor.join().unwrap_or_else(|_| {
+        Err(NodeError::Link(
+            lifelong_bus::link::LinkError::Disconnected("the actor thread panicked".into()),
+        ))
+    });
+    // The first failure is the cause; a node stopped by it reports only that.
+    let (env, actor) = match (env, actor) {
+        (Err(e), _) if !matches!(e, NodeError::Stopped) => return Err(e),
+        (_, Err(e)) if !matches!(e, NodeError::Stopped) => return Err(e),
+        (Err(e), _) | (_, Err(e)) => return Err(e),
+        (Ok(env), Ok(actor)) => (env, actor),
+    };
+    Ok(format!(
+        "{} steps, reward sum {}, {} shift events; acted until step {actor}",
+        env.steps, env.reward_sum, env.events
+    ))
+}
+
 /// Runs node `name` of the run in this process, its links over `transport`. Returns a one-line
 /// summary of what it did.
 pub fn run_node(
@@ -180,13 +302,7 @@ pub fn run_node(
 ) -> Result<String, NodeError> {
     let mut m = Maker::new(name, ctx, transport)?;
     let p = ctx.spec.patience;
-    // Short rollouts (DQN's 4 steps) put the rollout and policy links on the lock-step path:
-    // their readers must answer within microseconds, not after a 1 ms nap.
-    let handover = if ctx.spec.rollout_steps() < 512 {
-        Waiting::Eager
-    } else {
-        Waiting::Patient
-    };
+    let handover = handover(ctx);
     let curiosity = crate::agents::curiosity(&ctx.spec.config).is_some();
     match name {
         NodeName::Env => {

@@ -1,7 +1,7 @@
 //! `lifelong bench`: environment steps per second on one core, and memory per explored patch,
 //! against the original Jelly Bean World's measured speed.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use lifelong_env::cartpole::{CartPole, CartPoleParams, Push};
 use lifelong_env::jellybean::{Action, JellyBean, JellyBeanConfig};
 use lifelong_env::rng::Xoshiro256PlusPlus;
@@ -261,29 +261,38 @@ fn agents() -> Result<()> {
 
 fn graph(steps: u64) -> Result<()> {
     let out = std::env::temp_dir().join(format!("lifelong-bench-graph-{}", std::process::id()));
-    println!(
-        "lifelong bench graph: jbw_reward_inversion_abrupt_1e5, random policy, {steps} steps, ROS on (loopback)"
-    );
+    std::fs::create_dir_all(&out)?;
+    let preset = "jbw_reward_inversion_abrupt_1e5";
+    println!("lifelong bench graph: {preset}, random policy, {steps} steps, ROS on (loopback)");
+    // The same experiment with env and actor composed into one process.
+    let text = lifelong_config::presets::EXPERIMENTS
+        .iter()
+        .find(|(n, _)| *n == preset)
+        .map(|(_, t)| *t)
+        .context("the preset exists")?;
+    let composed = out.join(format!("{preset}.yaml"));
+    std::fs::write(
+        &composed,
+        format!("name: {preset}\n{text}\ntransport: {{compose: [env, actor]}}\n"),
+    )?;
+    let composed = composed.display().to_string();
     let steps_arg = steps.to_string();
     let mut rates = Vec::new();
-    for mode in ["multi-process", "in-process"] {
-        let mut args = vec![
-            "jbw_reward_inversion_abrupt_1e5",
-            "--algo",
-            "random",
-            "--steps",
-            &steps_arg,
-        ];
-        if mode == "in-process" {
-            args.push("--in-process");
-        }
+    for (mode, config, extra) in [
+        ("multi-process", preset, None),
+        ("env+actor composed", composed.as_str(), None),
+        ("in-process", preset, Some("--in-process")),
+    ] {
+        let mut args = vec![config, "--algo", "random", "--steps", &steps_arg];
+        args.extend(extra);
         let (rate, _) = run_child(&args, &out)?;
-        println!("  {mode:<14} {rate:>10.0} steps/s");
+        println!("  {mode:<20} {rate:>10.0} steps/s");
         rates.push(rate);
     }
     println!(
-        "  multi-process / in-process: {:.2} (target 0.9)",
-        rates[0] / rates[1]
+        "  multi-process / in-process: {:.2}; with env and actor composed: {:.2} (target 0.9)",
+        rates[0] / rates[2],
+        rates[1] / rates[2]
     );
     let _ = std::fs::remove_dir_all(&out);
     Ok(())

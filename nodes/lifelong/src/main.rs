@@ -41,8 +41,9 @@ enum Command {
     /// Run one node of a multi-process run (the launcher starts these; start one by hand to
     /// place it yourself). Reads the run from DIR/config.resolved.json.
     Node {
-        /// env, shift_scheduler, actor, learner or curiosity.
-        name: lifelong_graph::NodeName,
+        /// env, shift_scheduler, actor, learner or curiosity; env+actor for a run whose config
+        /// composes the two (transport.compose).
+        name: String,
         /// The run directory the launcher prepared.
         #[arg(long)]
         run_dir: PathBuf,
@@ -146,7 +147,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Run(args) => run::run(&args).map(|_| ExitCode::SUCCESS),
-        Command::Node { name, run_dir } => node(name, &run_dir),
+        Command::Node { name, run_dir } => node(&name, &run_dir),
         Command::Echo(args) => ros_tools::echo(&args).map(|_| ExitCode::SUCCESS),
         Command::Inject(args) => ros_tools::inject(&args).map(|accepted| {
             if accepted {
@@ -311,7 +312,9 @@ fn list_presets() {
     }
 }
 
-fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
+fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
+    let nodes = lifelong_graph::parse_process(name).map_err(|e| anyhow::anyhow!("node {e}"))?;
+    let name = lifelong_graph::process_name(&nodes);
     use std::sync::Arc;
     let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
     if launch.links == "memory" {
@@ -342,8 +345,16 @@ fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
         let _ =
             ctrlc::set_handler(move || live.stop.store(true, std::sync::atomic::Ordering::Relaxed));
     }
-    let ctx = lifelong_graph::NodeContext::for_process(spec, ros, live);
-    match lifelong_graph::run_node(name, &ctx, &transport) {
+    if nodes.len() > 1 && !spec.config.compose_env_actor {
+        bail!(
+            "{}: this run does not compose {name} (transport.compose): start its nodes one by one",
+            run_dir.display()
+        );
+    }
+    // Each node of the process gets its own ROS node.
+    let context =
+        |_| lifelong_graph::NodeContext::for_process(spec.clone(), ros.clone(), live.clone());
+    match lifelong_graph::run_process(&nodes, context, &transport) {
         Ok(summary) => {
             tracing::info!("node {name} finished: {summary}");
             let usage = ResourceUsage::of_this_process();
@@ -352,7 +363,7 @@ fn node(name: lifelong_graph::NodeName, run_dir: &Path) -> Result<ExitCode> {
                 usage.peak_rss_mib,
                 usage.cpu_seconds
             );
-            usage.append(run_dir, name.as_str())?;
+            usage.append(run_dir, &name)?;
             Ok(ExitCode::SUCCESS)
         }
         Err(lifelong_graph::NodeError::Stopped) => {

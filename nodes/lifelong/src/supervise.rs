@@ -6,7 +6,7 @@ use crate::run::{Outcome, show};
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use lifelong_bus::{RosContext, qos};
-use lifelong_graph::{Live, NodeName, topics};
+use lifelong_graph::{Live, topics};
 use lifelong_msgs as msgs;
 use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
@@ -18,7 +18,8 @@ use std::time::{Duration, Instant};
 pub const EXIT_STOPPED: i32 = 130;
 
 struct Running {
-    name: NodeName,
+    /// The process: a node's name, or `env+actor`.
+    name: String,
     child: Child,
     exit: Option<ExitStatus>,
 }
@@ -106,7 +107,14 @@ pub fn run_processes(
         None => None,
     };
     let mut children = Vec::new();
-    for name in NodeName::ALL {
+    let config = &lifelong_graph::read_resolved(run_dir)
+        .map_err(anyhow::Error::msg)?
+        .0
+        .config;
+    for name in lifelong_graph::processes(config)
+        .iter()
+        .map(|nodes| lifelong_graph::process_name(nodes))
+    {
         let log_path = logs.join(format!("{name}.log"));
         let log = std::fs::File::create(&log_path)
             .with_context(|| format!("cannot create {}", log_path.display()))?;

@@ -364,6 +364,56 @@ fn links_split_between_shm_and_dds_give_the_same_files_as_in_process() {
 }
 
 #[test]
+fn env_and_actor_composed_in_one_process_give_the_same_files_as_in_process() {
+    // transport.compose: env and actor as threads of one process, observations and actions in
+    // memory; rollouts and PPO's weights still cross shared memory to the other processes.
+    let _one = serial();
+    let dir = temp_dir("compose");
+    let config = dir.join("compose.yaml");
+    std::fs::write(
+        &config,
+        format!("{CONFIG}transport: {{compose: [env, actor]}}\n"),
+    )
+    .unwrap();
+    let runs = run_both(
+        &dir,
+        &config,
+        &[],
+        &["--steps", "6144", "--no-ros", "--algo", "ppo"],
+    );
+    let logs: Vec<String> = std::fs::read_dir(runs[0].join("logs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let mut logs = logs;
+    logs.sort();
+    assert_eq!(
+        logs,
+        [
+            "curiosity.log",
+            "env+actor.log",
+            "learner.log",
+            "shift_scheduler.log"
+        ],
+        "four processes"
+    );
+    assert_same_files(&runs, &["metrics.csv", "train.csv", "detector_signals.csv"]);
+    // A node of it cannot be started on its own, nor two nodes the run does not compose.
+    let o = lifelong()
+        .args(["node", "learner+curiosity", "--run-dir"])
+        .arg(&runs[0])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("a process runs one node, or env+actor"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn ppo_and_dqn_multi_process_equal_in_process() {
     // The learner's weights cross shared memory to the actor after every update; the actor must
     // act on exactly the version the in-process run acts on, so the files match byte for byte.
