@@ -38,6 +38,13 @@ shifts:
 algorithm: random
 ";
 
+/// `CONFIG` with `extra` appended, written into `dir`.
+fn write_config(dir: &Path, extra: &str) -> PathBuf {
+    let path = dir.join("mp.yaml");
+    std::fs::write(&path, format!("{CONFIG}{extra}\n")).unwrap();
+    path
+}
+
 fn only_run_dir(out: &Path) -> PathBuf {
     let dirs: Vec<PathBuf> = std::fs::read_dir(out)
         .unwrap()
@@ -89,8 +96,7 @@ fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
 fn multi_process_files_equal_in_process_files() {
     let _one = serial();
     let dir = temp_dir("same");
-    let config = dir.join("mp.yaml");
-    std::fs::write(&config, CONFIG).unwrap();
+    let config = write_config(&dir, "");
     let runs = run_both(&dir, &config, &[], &["--steps", "30000", "--no-ros"]);
     let resolved: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
@@ -168,8 +174,7 @@ fn shm_files(prefix: &str) -> Vec<String> {
 fn a_killed_launchers_nodes_stop_and_the_next_run_removes_its_shared_memory() {
     let _one = serial();
     let dir = temp_dir("launcher");
-    let config = dir.join("mp.yaml");
-    std::fs::write(&config, CONFIG).unwrap();
+    let config = write_config(&dir, "");
     let out = dir.join("runs");
     let mut launcher = lifelong()
         .arg("run")
@@ -228,8 +233,7 @@ fn a_killed_launchers_nodes_stop_and_the_next_run_removes_its_shared_memory() {
 fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() {
     let _one = serial();
     let dir = temp_dir("kill");
-    let config = dir.join("mp.yaml");
-    std::fs::write(&config, CONFIG).unwrap();
+    let config = write_config(&dir, "");
     let out = dir.join("runs");
     let launcher = lifelong()
         .arg("run")
@@ -279,8 +283,7 @@ fn dds_links_give_the_same_files_as_in_process() {
     // step is a DDS round trip), so a short run; ROS is on, so this runs in the test namespace.
     let _one = serial();
     let dir = temp_dir("dds");
-    let config = dir.join("dds.yaml");
-    std::fs::write(&config, format!("{CONFIG}transport: {{mode: dds}}\n")).unwrap();
+    let config = write_config(&dir, "transport: {mode: dds}");
     let runs = run_both(&dir, &config, &[], &["--steps", "3000", "--domain", "71"]);
     let resolved: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(runs[0].join("config.resolved.json")).unwrap(),
@@ -320,16 +323,14 @@ fn dds_links_give_the_same_files_as_in_process() {
 
 #[test]
 fn links_split_between_shm_and_dds_give_the_same_files_as_in_process() {
-    // Env and actor in lock-step over shared memory; rollouts, intrinsic rewards and PPO's
-    // weights over DDS, as with the learner on another host.
+    // Env and actor in lock-step over shared memory; rollouts and PPO's weights over DDS, as
+    // with the learner on another host.
     let _one = serial();
     let dir = temp_dir("split");
-    let config = dir.join("split.yaml");
-    std::fs::write(
-        &config,
-        format!("{CONFIG}transport: {{mode: shm, links: {{rollouts: dds, policy: dds}}}}\n"),
-    )
-    .unwrap();
+    let config = write_config(
+        &dir,
+        "transport: {mode: shm, links: {rollouts: dds, policy: dds}}",
+    );
     let runs = run_both(
         &dir,
         &config,
@@ -369,12 +370,7 @@ fn env_and_actor_composed_in_one_process_give_the_same_files_as_in_process() {
     // memory; rollouts and PPO's weights still cross shared memory to the other processes.
     let _one = serial();
     let dir = temp_dir("compose");
-    let config = dir.join("compose.yaml");
-    std::fs::write(
-        &config,
-        format!("{CONFIG}transport: {{compose: [env, actor]}}\n"),
-    )
-    .unwrap();
+    let config = write_config(&dir, "transport: {compose: [env, actor]}");
     let runs = run_both(
         &dir,
         &config,
@@ -419,8 +415,7 @@ fn ppo_and_dqn_multi_process_equal_in_process() {
     // act on exactly the version the in-process run acts on, so the files match byte for byte.
     let _one = serial();
     let dir = temp_dir("learners");
-    let config = dir.join("mp.yaml");
-    std::fs::write(&config, CONFIG).unwrap();
+    let config = write_config(&dir, "");
     let ppo = run_both(
         &dir.join("ppo"),
         &config,
