@@ -2,7 +2,14 @@
 //! every constant; CMakeLists.txt must list every `.msg` file.
 
 use lifelong_msgs::*;
-use std::path::Path;
+
+/// This package's directory, asked at run time (cargo test sets it): the value compiled in goes
+/// stale when another checkout of the same sources built this test in a shared target directory.
+fn manifest_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
 
 #[derive(Debug, PartialEq)]
 enum Line {
@@ -49,9 +56,7 @@ fn parse_msg(text: &str) -> Vec<Line> {
 
 fn check<M: RosMessage>() {
     assert_eq!(M::PACKAGE, "lifelong_msgs");
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("msg")
-        .join(format!("{}.msg", M::NAME));
+    let path = manifest_dir().join("msg").join(format!("{}.msg", M::NAME));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let parsed = parse_msg(&text);
     let fields: Vec<_> = parsed
@@ -109,7 +114,7 @@ fn every_msg_file_has_a_rust_type_and_a_cmake_entry() {
         };
     }
     for_each_message!(visit);
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = manifest_dir();
     let mut files: Vec<String> = std::fs::read_dir(dir.join("msg"))
         .unwrap()
         .map(|e| {

@@ -6,8 +6,16 @@ use lifelong_env::WorldConfig;
 use lifelong_shift::Schedule;
 use std::path::Path;
 
+/// This package's directory, asked at run time (cargo test sets it): the value compiled in goes
+/// stale when another checkout of the same sources built this test in a shared target directory.
+fn manifest_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
 fn launch_configs() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch_configs")
+    manifest_dir().join("../../launch_configs")
 }
 
 fn problems(yaml: &str) -> Vec<String> {
