@@ -76,11 +76,20 @@ enum Command {
     Report {
         /// A directory of run directories (or one run directory).
         dir: PathBuf,
+        /// Only each run's first STEPS steps: to compare runs of different lengths over their
+        /// common prefix (the detection summary, over whole runs, is left out).
+        #[arg(long, value_name = "STEPS")]
+        until: Option<u64>,
     },
 }
 
-fn report(dir: &std::path::Path) -> Result<ExitCode> {
-    let runs = lifelong_report::find_runs(dir)?;
+fn report(dir: &std::path::Path, until: Option<u64>) -> Result<ExitCode> {
+    let mut runs = lifelong_report::find_runs(dir)?;
+    let mut note = String::new();
+    if let Some(steps) = until {
+        runs = runs.into_iter().map(|r| r.until(steps)).collect();
+        note = format!("Every run up to step {steps} only (`--until {steps}`).\n\n");
+    }
     if runs.is_empty() {
         anyhow::bail!(
             "{}: no run directory (a directory with config.resolved.json and metrics.csv) here or two levels below",
@@ -88,7 +97,7 @@ fn report(dir: &std::path::Path) -> Result<ExitCode> {
         );
     }
     let (text, files) =
-        lifelong_report::report::write(dir, &runs).map_err(|e| anyhow::anyhow!(e))?;
+        lifelong_report::report::write_with(dir, &runs, &note).map_err(|e| anyhow::anyhow!(e))?;
     print!("{text}");
     println!();
     for f in files {
@@ -159,7 +168,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Walk(args) => walk::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Demo { out } => demo(&out),
-        Command::Report { dir } => report(&dir),
+        Command::Report { dir, until } => report(&dir, until),
         Command::Sweep(args) => sweep::sweep(&args).map(|ok| {
             if ok {
                 ExitCode::SUCCESS

@@ -121,6 +121,15 @@ pub fn write(
     dir: &std::path::Path,
     runs: &[RunData],
 ) -> Result<(String, Vec<std::path::PathBuf>), String> {
+    write_with(dir, runs, "")
+}
+
+/// [`write`], with `note` under the sweep heading (what was done to the runs, say).
+pub fn write_with(
+    dir: &std::path::Path,
+    runs: &[RunData],
+    note: &str,
+) -> Result<(String, Vec<std::path::PathBuf>), String> {
     let mut files = Vec::new();
     let comparisons = compare(runs);
     for c in &comparisons {
@@ -149,7 +158,7 @@ pub fn write(
             }
         }
     }
-    let text = render(runs, &comparisons, &sweep_heading(dir));
+    let text = render(runs, &comparisons, &format!("{}{note}", sweep_heading(dir)));
     let path = dir.join("report.md");
     std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
     files.push(path);

@@ -398,6 +398,19 @@ impl RunData {
         out
     }
 
+    /// The run's first `steps` steps only: metrics rows, shift events, detector evaluations and
+    /// reward-model predictions up to that step, to compare runs of different lengths over a
+    /// common prefix. The detection summary (`detection.csv`, over the whole run) is dropped.
+    pub fn until(mut self, steps: u64) -> RunData {
+        self.rewards.retain(|(step, _)| *step <= steps);
+        self.shifts.retain(|&step| step < steps);
+        self.shift_events.retain(|(step, _, _)| *step < steps);
+        self.signals.retain(|s| s.step <= steps);
+        self.predictions.retain(|(step, _, _)| *step <= steps);
+        self.detection.clear();
+        self
+    }
+
     /// Mean reward per step after the first shift.
     pub fn mean_after_first_shift(&self) -> f64 {
         let v = self.samples_after_first_shift(1);
@@ -408,6 +421,17 @@ impl RunData {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_cut_at_a_step_keeps_what_came_before_it() {
+        let run = RunData::for_test("ppo", 1, &[1.0, 2.0, 3.0, 4.0, 5.0], &[2000, 4500]);
+        let cut = run.clone().until(3000);
+        assert_eq!(cut.rewards, vec![(1000, 1.0), (2000, 2.0), (3000, 3.0)]);
+        assert_eq!(cut.shifts, vec![2000]);
+        assert_eq!(cut.shift_events.len(), 1);
+        assert_eq!(cut.samples_after_first_shift(1), vec![3.0]);
+        assert_eq!(run.samples_after_first_shift(1), vec![3.0, 4.0, 5.0]);
+    }
 
     fn run_dir(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("lifelong-runs-{name}-{}", std::process::id()));
