@@ -96,7 +96,7 @@ pub struct LinkTransport {
 struct Maker {
     media: LinkMedia,
     shm: Option<ShmNode>,
-    dds: Option<std::sync::Arc<std::sync::Mutex<lifelong_bus::RosNode>>>,
+    dds: Option<crate::run::SharedRosNode>,
 }
 
 impl Maker {
@@ -112,10 +112,10 @@ impl Maker {
             false => None,
             // The process's one ROS node, whose spinner runs (ros_node starts it): the link
             // writers learn their readers through it (see DdsSender).
-            true => match ctx.ros_node(name.as_str())? {
-                Some(node) => Some(node),
-                None => return Err(transport_error("links over dds need ROS on")),
-            },
+            true => Some(
+                ctx.ros_node(name.as_str())?
+                    .ok_or_else(|| transport_error("links over dds need ROS on"))?,
+            ),
         };
         Ok(Maker {
             media: t.media,
