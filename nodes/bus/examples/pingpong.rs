@@ -59,5 +59,8 @@ fn main() {
     drop(tx);
     child.wait().unwrap();
     drop(rx);
-    let _ = lifelong_bus::shm::remove_run(&prefix);
+    drop(node);
+    if let Err(e) = lifelong_bus::shm::remove_run(&prefix) {
+        eprintln!("{e}");
+    }
 }
