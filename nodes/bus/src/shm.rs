@@ -32,6 +32,9 @@ pub fn config(prefix: &str) -> Result<Config, ShmError> {
     Ok(config)
 }
 
+/// Where iceoryx2 keeps files named after a run's prefix.
+const FILE_ROOTS: [&str; 3] = ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"];
+
 /// The iceoryx2 prefix of a run launched by process `launcher`: `lifelong_p<pid>_<nonce>_`.
 /// The launcher's pid in the name tells a run whose launcher is gone (killed with SIGKILL, or
 /// ended with its login session) from one that is starting and has no nodes yet.
@@ -57,7 +60,7 @@ fn parse_run_prefix(name: &str) -> Option<(u32, String)> {
 /// prefix it tried, with the files removed or why not.
 pub fn remove_abandoned_runs() -> Vec<(String, Result<usize, ShmError>)> {
     let mut prefixes = std::collections::BTreeSet::new();
-    for root in ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
+    for root in FILE_ROOTS {
         let Ok(entries) = std::fs::read_dir(root) else {
             continue;
         };
@@ -108,13 +111,8 @@ pub fn remove_run(prefix: &str) -> Result<usize, ShmError> {
         )));
     }
     let mut removed = 0;
-    let roots = [
-        std::path::PathBuf::from("/dev/shm"),
-        std::path::PathBuf::from("/tmp/iceoryx2/services"),
-        std::path::PathBuf::from("/tmp/iceoryx2/nodes"),
-    ];
-    for root in roots {
-        let Ok(entries) = std::fs::read_dir(&root) else {
+    for root in FILE_ROOTS {
+        let Ok(entries) = std::fs::read_dir(root) else {
             continue;
         };
         for entry in entries.flatten() {

@@ -95,6 +95,15 @@ impl LinkMedia {
         LinkMedia([medium; 6])
     }
 
+    /// The media a run in `mode` uses without `transport.links`: all dds for `dds`, else all
+    /// shm (in_process runs use neither).
+    pub fn for_mode(mode: TransportMode) -> Self {
+        match mode {
+            TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
+            _ => LinkMedia::all(LinkMedium::Shm),
+        }
+    }
+
     /// The medium of link `name` (one of [`LinkMedia::NAMES`]).
     pub fn get(&self, name: &str) -> Option<LinkMedium> {
         Self::NAMES
@@ -314,12 +323,8 @@ impl ExperimentConfig {
 }
 
 fn transport_to_json(mode: TransportMode, links: &LinkMedia, compose_env_actor: bool) -> Value {
-    let default = match mode {
-        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
-        _ => LinkMedia::all(LinkMedium::Shm),
-    };
     let mut t = json!({ "mode": mode.name() });
-    if *links != default {
+    if *links != LinkMedia::for_mode(mode) {
         let named: serde_json::Map<String, Value> = LinkMedia::NAMES
             .iter()
             .map(|&n| {
@@ -433,10 +438,7 @@ fn read_links(node: &Node<'_>, mode: TransportMode, ctx: &mut Ctx) -> Option<Lin
         return None;
     }
     let mut m = node.map(ctx)?;
-    let mut media = match mode {
-        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
-        _ => LinkMedia::all(LinkMedium::Shm),
-    };
+    let mut media = LinkMedia::for_mode(mode);
     for (i, name) in LinkMedia::NAMES.iter().enumerate() {
         m.choice_into(ctx, name, &mut media.0[i], &LinkMedium::TABLE);
     }
@@ -565,10 +567,9 @@ fn read_experiment(
         }
         t.finish(ctx);
     }
-    let links = links.flatten().unwrap_or(match transport {
-        TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
-        _ => LinkMedia::all(LinkMedium::Shm),
-    });
+    let links = links
+        .flatten()
+        .unwrap_or_else(|| LinkMedia::for_mode(transport));
     let ros = m.take("ros").map(|n| read_ros(&n, ctx)).unwrap_or_default();
     let mut changepoint = ChangepointConfig::default();
     if let Some(n) = m.take("changepoint")

@@ -264,6 +264,13 @@ impl Reactive {
         }
         let d = self.train.clone();
         let w = self.config.forward_loss_weight;
+        let gather = |idx: &[usize]| -> Vec<f32> {
+            let mut v = Vec::with_capacity(idx.len() * obs_len);
+            for &i in idx {
+                v.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
+            }
+            v
+        };
         // Each pass shuffles the previous pass's order.
         let mut order: Vec<usize> = (0..n).collect();
         for _ in 0..self.epochs {
@@ -272,13 +279,6 @@ impl Reactive {
                 // A run of consecutive transitions reads its b + 1 observations in place;
                 // pairs of indices are gathered. `chunk` holds the transitions whose action
                 // (and reward) each pair carries.
-                let gather = |idx: &[usize]| -> Vec<f32> {
-                    let mut v = Vec::with_capacity(idx.len() * obs_len);
-                    for &i in idx {
-                        v.extend_from_slice(&t.obs[i * obs_len..(i + 1) * obs_len]);
-                    }
-                    v
-                };
                 type Images<'a> = Cow<'a, [f32]>;
                 let (run, chunk, s, next): (Option<&[f32]>, Vec<usize>, Images, Images) =
                     match batch {

@@ -44,7 +44,8 @@ impl GraphReport {
     }
 }
 
-fn spawn<T: Send + 'static>(
+/// Runs node loop `f` in a thread named `name`; a failure stops the other nodes of the run.
+pub(crate) fn spawn<T: Send + 'static>(
     name: &'static str,
     live: &Arc<Live>,
     f: impl FnOnce() -> Result<T, NodeError> + Send + 'static,
@@ -66,7 +67,8 @@ fn spawn<T: Send + 'static>(
         .expect("threads can be spawned")
 }
 
-fn join<T>(h: JoinHandle<Result<T, NodeError>>) -> Result<T, NodeError> {
+/// A node thread's result, a panic as an error.
+pub(crate) fn join<T>(h: JoinHandle<Result<T, NodeError>>) -> Result<T, NodeError> {
     h.join().unwrap_or_else(|_| {
         Err(NodeError::Link(
             lifelong_bus::link::LinkError::Disconnected("a node thread panicked".into()),

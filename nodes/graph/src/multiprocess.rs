@@ -257,29 +257,13 @@ fn run_env_with_actor(
         rollouts: actor_links.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
     };
     let live = actor_ctx.live.clone();
-    let actor = std::thread::Builder::new()
-        .name("actor".into())
-        .spawn(move || {
-            let r = run_actor(&actor_ctx, actor_ports);
-            // The env would wait for actions that never come.
-            if r.is_err() {
-                actor_ctx
-                    .live
-                    .stop
-                    .store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-            r
-        })
-        .map_err(|e| transport_error(&format!("cannot start the actor thread: {e}")))?;
+    let actor = crate::inprocess::spawn("actor", &live, move || run_actor(&actor_ctx, actor_ports));
     let env = run_env(&env_ctx, env_ports);
     if env.is_err() {
+        // The actor would wait for steps that never come.
         live.stop.store(true, std::sync::atomic::Ordering::Relaxed);
     }
-    let actor = actor.join().unwrap_or_else(|_| {
-        Err(NodeError::Link(
-            lifelong_bus::link::LinkError::Disconnected("the actor thread panicked".into()),
-        ))
-    });
+    let actor = crate::inprocess::join(actor);
     // The first failure is the cause; a node stopped by it reports only that.
     let (env, actor) = match (env, actor) {
         (Err(e), _) if !matches!(e, NodeError::Stopped) => return Err(e),

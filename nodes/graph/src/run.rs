@@ -3,7 +3,7 @@
 
 use lifelong_bus::link::LinkError;
 use lifelong_bus::{BusError, QosProfile, RosContext, RosNode, RosPublisher};
-use lifelong_config::ExperimentConfig;
+use lifelong_config::{ExperimentConfig, LinkMedia};
 use lifelong_msgs::RosMessage;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -292,8 +292,25 @@ pub struct Launch {
     pub ros_domain_id: Option<u16>,
     /// The iceoryx2 prefix of the run's shared memory (multi-process mode over shm).
     pub shm_prefix: Option<String>,
-    /// How the links travel: `memory` (threads), `shm` or `dds`.
+    /// How the links travel: `memory` (threads), or [`LinkMedia::describe`]'s form (`shm`,
+    /// `dds`, `steps=shm,actions=shm,...`).
     pub links: String,
+}
+
+impl Launch {
+    /// Each link's medium; `None` for an in-process run (every link in memory). An error names
+    /// the field and what was expected (the file may come from elsewhere).
+    pub fn media(&self) -> Result<Option<LinkMedia>, String> {
+        if self.links == "memory" {
+            return Ok(None);
+        }
+        LinkMedia::parse(&self.links).map(Some).ok_or_else(|| {
+            format!(
+                "run.links is {:?}; expected memory, shm, dds or steps=shm,actions=shm,... naming every link",
+                self.links
+            )
+        })
+    }
 }
 
 /// Writes `config.resolved.json`: the resolved config plus a `run` section.

@@ -265,11 +265,7 @@ fn graph(steps: u64) -> Result<()> {
     let preset = "jbw_reward_inversion_abrupt_1e5";
     println!("lifelong bench graph: {preset}, random policy, {steps} steps, ROS on (loopback)");
     // The same experiment with env and actor composed into one process.
-    let text = lifelong_config::presets::EXPERIMENTS
-        .iter()
-        .find(|(n, _)| *n == preset)
-        .map(|(_, t)| *t)
-        .context("the preset exists")?;
+    let text = lifelong_config::presets::experiment(preset).context("the preset exists")?;
     let composed = out.join(format!("{preset}.yaml"));
     std::fs::write(
         &composed,

@@ -97,7 +97,7 @@ fn report(dir: &std::path::Path, until: Option<u64>) -> Result<ExitCode> {
         );
     }
     let (text, files) =
-        lifelong_report::report::write_with(dir, &runs, &note).map_err(|e| anyhow::anyhow!(e))?;
+        lifelong_report::report::write(dir, &runs, &note).map_err(|e| anyhow::anyhow!(e))?;
     print!("{text}");
     println!();
     for f in files {
@@ -326,19 +326,16 @@ fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
     let name = lifelong_graph::process_name(&nodes);
     use std::sync::Arc;
     let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
-    if launch.links == "memory" {
+    let resolved = run_dir.join("config.resolved.json");
+    let Some(media) = launch
+        .media()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", resolved.display()))?
+    else {
         bail!(
             "{} is an in-process run: its nodes are not separate processes",
             run_dir.display()
         );
-    }
-    let media = lifelong_config::LinkMedia::parse(&launch.links).with_context(|| {
-        format!(
-            "{}: run.links is {:?}; expected shm, dds or steps=shm,actions=shm,... naming every link",
-            run_dir.join("config.resolved.json").display(),
-            launch.links
-        )
-    })?;
+    };
     let transport = lifelong_graph::LinkTransport {
         shm_prefix: launch.shm_prefix,
         media,

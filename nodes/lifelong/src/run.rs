@@ -177,16 +177,10 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
     let in_process = args.in_process || launch.mode == "in_process";
-    let links = match in_process {
-        true => None,
-        false => Some(LinkMedia::parse(&launch.links).with_context(|| {
-            format!(
-                "{}: run.links is {:?}; expected shm, dds or steps=shm,actions=shm,... naming every link",
-                dir.join("config.resolved.json").display(),
-                launch.links
-            )
-        })?),
-    };
+    let media = launch
+        .media()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("config.resolved.json").display()))?;
+    let links = if in_process { None } else { media };
     let domain = if args.no_ros {
         if links.is_some_and(|l| l.uses(LinkMedium::Dds)) {
             bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
@@ -312,6 +306,7 @@ fn execute(spec: RunSpec, links: Option<LinkMedia>, domain: Option<u16>) -> Resu
     } else {
         crate::supervise::run_processes(
             &run_dir,
+            &config,
             shm_prefix.as_deref(),
             ros.as_ref(),
             &namespace,

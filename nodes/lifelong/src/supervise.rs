@@ -84,9 +84,11 @@ fn terminate(children: &[Running]) {
     }
 }
 
-/// Starts the nodes of the run in `run_dir` and supervises them to the end.
+/// Starts the node processes of the run in `run_dir` (of `config`) and supervises them to the
+/// end.
 pub fn run_processes(
     run_dir: &Path,
+    config: &lifelong_config::ExperimentConfig,
     prefix: Option<&str>,
     ros: Option<&RosContext>,
     namespace: &str,
@@ -107,10 +109,6 @@ pub fn run_processes(
         None => None,
     };
     let mut children = Vec::new();
-    let config = &lifelong_graph::read_resolved(run_dir)
-        .map_err(anyhow::Error::msg)?
-        .0
-        .config;
     for name in lifelong_graph::processes(config)
         .iter()
         .map(|nodes| lifelong_graph::process_name(nodes))

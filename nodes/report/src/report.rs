@@ -115,17 +115,10 @@ pub fn predictions_image_name(experiment: &str, label: &str, seed: u64, extensio
     stem.replace("_rewards.", "_reward_model.")
 }
 
-/// Writes `report.md`, `report.html` and each experiment's learning curves (PNG and SVG) into `dir`. Returns
-/// the report's text and the files written.
+/// Writes `report.md`, `report.html` and each experiment's learning curves (PNG and SVG) into `dir`,
+/// with `note` under the sweep heading (what was done to the runs, say). Returns the report's
+/// text and the files written.
 pub fn write(
-    dir: &std::path::Path,
-    runs: &[RunData],
-) -> Result<(String, Vec<std::path::PathBuf>), String> {
-    write_with(dir, runs, "")
-}
-
-/// [`write`], with `note` under the sweep heading (what was done to the runs, say).
-pub fn write_with(
     dir: &std::path::Path,
     runs: &[RunData],
     note: &str,
