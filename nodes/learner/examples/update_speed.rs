@@ -1,7 +1,7 @@
 //! Times one PPO update (10 epochs x 32 minibatches of 64) on random rollouts, CNN and MLP,
 //! and DQN gradient steps: `cargo run --release -p lifelong-learner --example update_speed`.
 //! `PARTS=1` splits one CNN minibatch into parameter upload, forward, backward, gradient
-//! gathering and Adam; `POOL=1` runs everything inside a one-thread rayon pool.
+//! gathering and Adam.
 
 use lifelong_config::algorithm::{DqnConfig, PpoConfig};
 use lifelong_learner::replay::ObsStorage;
@@ -9,18 +9,12 @@ use lifelong_learner::{Body, Dqn, Head, NetSpec, Ppo, Rollout};
 use std::time::Instant;
 
 fn main() {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    // As in the nodes: one thread, the machine's other cores belong to the other nodes.
+    lifelong_learner::nets::one_thread_per_node();
     if std::env::var("PARTS").is_ok() {
         return parts();
     }
-    if std::env::var("POOL").is_ok() {
-        pool.install(run)
-    } else {
-        run()
-    }
+    run()
 }
 
 fn run() {

@@ -214,6 +214,22 @@ pub fn window_patches(obs: &[f32], side: usize) -> Vec<f32> {
     out
 }
 
+/// Keeps burn's matrix products on the calling thread, unless `RAYON_NUM_THREADS` says
+/// otherwise. Each node is one thread of a graph that fills the machine's cores (a process of its
+/// own, or a thread of an in-process run), so a product split across a rayon pool only contends
+/// with the other nodes: burn sends products of 7M multiply-adds and more to the pool (the
+/// ICM's second convolution on 128 images), and on 2 cores in-process PPO+ICM ran at 1,343
+/// steps/s with the default pool against 2,139 with one thread; PPO JellyBean in the
+/// multi-process graph 3,123 -> 3,567. Call before any product; a second call changes nothing.
+pub fn one_thread_per_node() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // Fails only when the global pool already exists, which then stays as it is.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build_global();
+    }
+}
+
 /// What a forward pass gives.
 #[derive(Debug, Clone)]
 pub struct Output {

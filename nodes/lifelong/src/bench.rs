@@ -31,7 +31,8 @@ pub struct BenchArgs {
 pub enum Target {
     /// Environment steps per second, and memory per explored patch.
     Env,
-    /// Steps per second of the whole node graph, multi-process against in-process.
+    /// Steps per second of the whole node graph, multi-process (and with env and actor composed)
+    /// against in-process, for the random walk (`--steps`, at most 1e6) and PPO (1/16 of them).
     Graph,
     /// Round trip of a 64 x 11 x 11 x 3 observation batch over iceoryx2 and over DDS.
     Links,
@@ -263,7 +264,7 @@ fn graph(steps: u64) -> Result<()> {
     let out = std::env::temp_dir().join(format!("lifelong-bench-graph-{}", std::process::id()));
     std::fs::create_dir_all(&out)?;
     let preset = "jbw_reward_inversion_abrupt_1e5";
-    println!("lifelong bench graph: {preset}, random policy, {steps} steps, ROS on (loopback)");
+    println!("lifelong bench graph: {preset}, ROS on (loopback); target: multi-process at least 0.9 of in-process");
     // The same experiment with env and actor composed into one process.
     let text = lifelong_config::presets::experiment(preset).context("the preset exists")?;
     let composed = out.join(format!("{preset}.yaml"));
@@ -272,24 +273,31 @@ fn graph(steps: u64) -> Result<()> {
         format!("name: {preset}\n{text}\ntransport: {{compose: [env, actor]}}\n"),
     )?;
     let composed = composed.display().to_string();
-    let steps_arg = steps.to_string();
-    let mut rates = Vec::new();
-    for (mode, config, extra) in [
-        ("multi-process", preset, None),
-        ("env+actor composed", composed.as_str(), None),
-        ("in-process", preset, Some("--in-process")),
-    ] {
-        let mut args = vec![config, "--algo", "random", "--steps", &steps_arg];
-        args.extend(extra);
-        let (rate, _) = run_child(&args, &out)?;
-        println!("  {mode:<20} {rate:>10.0} steps/s");
-        rates.push(rate);
+    // The random walk is the transport's worst case (a step costs about as much as one
+    // observation's round trip between two processes); PPO is what the graph is for: it acts
+    // with the CNN at every step and learns from each rollout of 2048.
+    let ppo_steps = (steps / 16).max(2048);
+    for (algo, steps) in [("random", steps), ("ppo", ppo_steps)] {
+        println!("  {algo}, {steps} steps:");
+        let steps_arg = steps.to_string();
+        let mut rates = Vec::new();
+        for (mode, config, extra) in [
+            ("multi-process", preset, None),
+            ("env+actor composed", composed.as_str(), None),
+            ("in-process", preset, Some("--in-process")),
+        ] {
+            let mut args = vec![config, "--algo", algo, "--steps", &steps_arg];
+            args.extend(extra);
+            let (rate, _) = run_child(&args, &out)?;
+            println!("    {mode:<20} {rate:>10.0} steps/s");
+            rates.push(rate);
+        }
+        println!(
+            "    multi-process / in-process: {:.2}; with env and actor composed: {:.2}",
+            rates[0] / rates[2],
+            rates[1] / rates[2]
+        );
     }
-    println!(
-        "  multi-process / in-process: {:.2}; with env and actor composed: {:.2} (target 0.9)",
-        rates[0] / rates[2],
-        rates[1] / rates[2]
-    );
     let _ = std::fs::remove_dir_all(&out);
     Ok(())
 }

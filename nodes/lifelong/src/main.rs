@@ -139,6 +139,8 @@ fn main() -> ExitCode {
         // SAFETY: restoring the default disposition of one signal before any thread starts.
         unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     }
+    // Every command runs nodes (as processes or as threads) or benchmarks them.
+    lifelong_learner::nets::one_thread_per_node();
     match run(cli) {
         Ok(code) => code,
         Err(e) => {

@@ -117,12 +117,6 @@ pub fn run_processes(
         let log = std::fs::File::create(&log_path)
             .with_context(|| format!("cannot create {}", log_path.display()))?;
         let mut command = Command::new(&exe);
-        // Each node is one process of a graph that fills the machine's cores: burn's matrix
-        // products splitting across a rayon pool per process only contend (PPO JellyBean
-        // 3,123 -> 3,567 steps/s on 2 cores with one thread each). A user's setting wins.
-        if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-            command.env("RAYON_NUM_THREADS", "1");
-        }
         stop_with_this_process(&mut command);
         let child = command
             .args(["node", name.as_str(), "--run-dir"])
