@@ -9,6 +9,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::ipc_threadsafe;
 use iceoryx2::service::port_factory::PortFactory as _;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use std::marker::PhantomData;
 use std::time::{Duration, Instant};
@@ -189,6 +190,27 @@ impl ShmNode {
             .map_err(|e| err(&format!("service {name} under {}", self.prefix), e))
     }
 
+    /// The wake-up events of link `name`: its patient readers sleep on a listener until the
+    /// sender says a sample is there (an iceoryx2 event service beside the data).
+    fn events(&self, name: &str) -> Result<EventFactory<Service>, ShmError> {
+        let event_name = format!("{name}.wake");
+        self.node
+            .service_builder(
+                &event_name
+                    .as_str()
+                    .try_into()
+                    .map_err(|e| err(&format!("service name {event_name:?}"), e))?,
+            )
+            .event()
+            .open_or_create()
+            .map_err(|e| {
+                err(
+                    &format!("event service {event_name} under {}", self.prefix),
+                    e,
+                )
+            })
+    }
+
     /// The sending end of link `name`, which waits for `readers` readers before its first send
     /// (a sample published before a reader exists would be lost).
     pub fn sender<T: Wire>(
@@ -206,10 +228,17 @@ impl ShmNode {
             .max_loaned_samples(2)
             .create()
             .map_err(|e| err(&format!("publisher on {name}"), e))?;
+        let events = self.events(name)?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| err(&format!("notifier on {name}"), e))?;
         Ok(ShmSender {
             name: name.to_string(),
             service,
             publisher,
+            events,
+            notifier,
             readers,
             connected: false,
             patience,
@@ -224,6 +253,18 @@ impl ShmNode {
         waiting: Waiting,
     ) -> Result<ShmReceiver<T>, ShmError> {
         let service = self.service(name)?;
+        // Before the subscriber: a sender that sees the subscriber also sees the listener.
+        let listener = match waiting {
+            Waiting::Eager => None,
+            Waiting::Patient => {
+                let events = self.events(name)?;
+                let listener = events
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| err(&format!("listener on {name}"), e))?;
+                Some((events, listener))
+            }
+        };
         let subscriber = service
             .subscriber_builder()
             .create()
@@ -232,7 +273,7 @@ impl ShmNode {
             name: name.to_string(),
             _service: service,
             subscriber,
-            waiting,
+            listener,
             quiet_since: None,
             _t: PhantomData,
         })
@@ -244,6 +285,10 @@ pub struct ShmSender<T> {
     name: String,
     service: PortFactory<Service, [u8], ()>,
     publisher: iceoryx2::port::publisher::Publisher<Service, [u8], ()>,
+    events: EventFactory<Service>,
+    /// Wakes the patient readers after each send (only when there are any: a notification
+    /// costs microseconds, which the per-step links cannot spare).
+    notifier: iceoryx2::port::notifier::Notifier<Service>,
     readers: usize,
     connected: bool,
     patience: Duration,
@@ -283,7 +328,12 @@ pub struct ShmReceiver<T> {
     name: String,
     _service: PortFactory<Service, [u8], ()>,
     subscriber: iceoryx2::port::subscriber::Subscriber<Service, [u8], ()>,
-    waiting: Waiting,
+    /// A patient reader's wake-ups (with their service, which must outlive the port); an eager
+    /// reader has none and polls.
+    listener: Option<(
+        EventFactory<Service>,
+        iceoryx2::port::listener::Listener<Service>,
+    )>,
     /// Since when the link has been quiet: the back-off carries across `recv_timeout` calls
     /// (a node waits in short calls so that it can check its stop flag in between).
     quiet_since: Option<Instant>,
@@ -298,19 +348,20 @@ pub enum Waiting {
     /// which also wait out a policy update once per rollout, when polling every 50 us would take
     /// a tenth of a core from the nodes doing the work.
     Eager,
-    /// Sleep 1 ms between polls: for links that are quiet most of the time (rollouts, policy,
-    /// control), so that their readers leave the cores to the lock-step pair.
+    /// Sleep until the sender says a sample is there (an iceoryx2 event): for links that are
+    /// quiet most of the time (rollouts, policy, control), so that their readers leave the cores
+    /// to the lock-step pair and still take a rollout the moment it is published (a wake-up
+    /// costs tens of microseconds, where polling every 1 ms cost half a millisecond per
+    /// hand-over).
     Patient,
 }
 
-fn pause(waiting: Waiting, quiet_since: Instant) {
-    match waiting {
-        Waiting::Eager => match quiet_since.elapsed() {
-            t if t < Duration::from_millis(2) => std::thread::yield_now(),
-            t if t < Duration::from_millis(20) => std::thread::sleep(Duration::from_micros(50)),
-            _ => std::thread::sleep(Duration::from_millis(1)),
-        },
-        Waiting::Patient => std::thread::sleep(Duration::from_millis(1)),
+/// An eager reader's back-off between polls.
+fn back_off(quiet_since: Instant) {
+    match quiet_since.elapsed() {
+        t if t < Duration::from_millis(2) => std::thread::yield_now(),
+        t if t < Duration::from_millis(20) => std::thread::sleep(Duration::from_micros(50)),
+        _ => std::thread::sleep(Duration::from_millis(1)),
     }
 }
 
@@ -346,6 +397,9 @@ impl<T: Wire> Sender<T> for ShmSender<T> {
             .map_err(|e| transport(&e))?;
         message.encode(&mut Encoder::new(sample.payload_mut()));
         sample.send().map_err(|e| transport(&e))?;
+        if self.events.dynamic_config().number_of_listeners() > 0 {
+            self.notifier.notify().map_err(|e| transport(&e))?;
+        }
         Ok(())
     }
 }
@@ -372,10 +426,23 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
                     });
                 }
             }
-            if started.elapsed() >= timeout {
+            let waited = started.elapsed();
+            if waited >= timeout {
                 return Ok(None);
             }
-            pause(self.waiting, *self.quiet_since.get_or_insert(started));
+            match &self.listener {
+                // A notification that came before this wait (for a sample taken since) only
+                // makes the loop look again: the samples decide, not the events.
+                Some((_, listener)) => {
+                    listener.timed_wait(|_| {}, timeout - waited).map_err(|e| {
+                        LinkError::Transport {
+                            link: self.name.clone(),
+                            reason: format!("{e:?}"),
+                        }
+                    })?;
+                }
+                None => back_off(*self.quiet_since.get_or_insert(started)),
+            }
         }
     }
 }

@@ -264,7 +264,9 @@ fn graph(steps: u64) -> Result<()> {
     let out = std::env::temp_dir().join(format!("lifelong-bench-graph-{}", std::process::id()));
     std::fs::create_dir_all(&out)?;
     let preset = "jbw_reward_inversion_abrupt_1e5";
-    println!("lifelong bench graph: {preset}, ROS on (loopback); target: multi-process at least 0.9 of in-process");
+    println!(
+        "lifelong bench graph: {preset}, ROS on (loopback); target: multi-process at least 0.9 of in-process"
+    );
     // The same experiment with env and actor composed into one process.
     let text = lifelong_config::presets::experiment(preset).context("the preset exists")?;
     let composed = out.join(format!("{preset}.yaml"));
