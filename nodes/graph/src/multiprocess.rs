@@ -172,7 +172,8 @@ fn transport_error(reason: &str) -> NodeError {
 }
 
 /// How the readers of the rollout and policy links wait. Short rollouts (DQN's 4 steps) put
-/// them on the lock-step path: they must answer within microseconds, not after a 1 ms nap.
+/// them on the lock-step path: they must answer within microseconds, not after an event wake-up
+/// (tens of microseconds, DEPENDENCIES.md).
 fn handover(ctx: &NodeContext) -> Waiting {
     if ctx.spec.rollout_steps() < 512 {
         Waiting::Eager
