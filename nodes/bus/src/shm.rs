@@ -254,15 +254,19 @@ impl ShmNode {
     ) -> Result<ShmReceiver<T>, ShmError> {
         let service = self.service(name)?;
         // Before the subscriber: a sender that sees the subscriber also sees the listener.
-        let listener = match waiting {
-            Waiting::Eager => None,
+        let pause = match waiting {
+            Waiting::Eager => Pause::Eager { quiet_since: None },
+            Waiting::Napping => Pause::Napping,
             Waiting::Patient => {
                 let events = self.events(name)?;
                 let listener = events
                     .listener_builder()
                     .create()
                     .map_err(|e| err(&format!("listener on {name}"), e))?;
-                Some((events, listener))
+                Pause::Patient(Box::new(Wake {
+                    _events: events,
+                    listener,
+                }))
             }
         };
         let subscriber = service
@@ -273,8 +277,7 @@ impl ShmNode {
             name: name.to_string(),
             _service: service,
             subscriber,
-            listener,
-            quiet_since: None,
+            pause,
             _t: PhantomData,
         })
     }
@@ -328,16 +331,26 @@ pub struct ShmReceiver<T> {
     name: String,
     _service: PortFactory<Service, [u8], ()>,
     subscriber: iceoryx2::port::subscriber::Subscriber<Service, [u8], ()>,
-    /// A patient reader's wake-ups (with their service, which must outlive the port); an eager
-    /// reader has none and polls.
-    listener: Option<(
-        EventFactory<Service>,
-        iceoryx2::port::listener::Listener<Service>,
-    )>,
-    /// Since when the link has been quiet: the back-off carries across `recv_timeout` calls
-    /// (a node waits in short calls so that it can check its stop flag in between).
-    quiet_since: Option<Instant>,
+    pause: Pause,
     _t: PhantomData<fn() -> T>,
+}
+
+/// A receiver's way of waiting, with what it needs.
+enum Pause {
+    Eager {
+        /// Since when the link has been quiet: the back-off carries across `recv_timeout`
+        /// calls (a node waits in short calls so that it can check its stop flag in between).
+        quiet_since: Option<Instant>,
+    },
+    Napping,
+    Patient(Box<Wake>),
+}
+
+/// A patient reader's wake-ups.
+struct Wake {
+    /// The event service, which must outlive its port.
+    _events: EventFactory<Service>,
+    listener: iceoryx2::port::listener::Listener<Service>,
 }
 
 /// How a receiver waits between polls.
@@ -354,14 +367,28 @@ pub enum Waiting {
     /// costs tens of microseconds, where polling every 1 ms cost half a millisecond per
     /// hand-over).
     Patient,
+    /// Sleep 1 ms between polls: for a reader of frequent messages that nothing waits for (the
+    /// curiosity node's rollouts under DQN's 4-step rollouts), which takes them in batches and
+    /// costs the sender no wake-up (one per rollout slowed DQN CartPole by 15%).
+    Napping,
 }
+
+/// A napping reader's sleep between polls, and an eager one's once a link has been quiet 20 ms.
+const NAP: Duration = Duration::from_millis(1);
 
 /// An eager reader's back-off between polls.
 fn back_off(quiet_since: Instant) {
     match quiet_since.elapsed() {
         t if t < Duration::from_millis(2) => std::thread::yield_now(),
         t if t < Duration::from_millis(20) => std::thread::sleep(Duration::from_micros(50)),
-        _ => std::thread::sleep(Duration::from_millis(1)),
+        _ => std::thread::sleep(NAP),
+    }
+}
+
+fn transport(link: &str, e: &dyn std::fmt::Debug) -> LinkError {
+    LinkError::Transport {
+        link: link.to_string(),
+        reason: format!("{e:?}"),
     }
 }
 
@@ -381,24 +408,19 @@ impl<T: Wire> Sender<T> for ShmSender<T> {
             // The publisher learns of new subscribers when it next updates its connections.
             self.publisher
                 .update_connections()
-                .map_err(|e| LinkError::Transport {
-                    link: self.name.clone(),
-                    reason: format!("{e:?}"),
-                })?;
+                .map_err(|e| transport(&self.name, &e))?;
             self.connected = true;
         }
-        let transport = |e: &dyn std::fmt::Debug| LinkError::Transport {
-            link: self.name.clone(),
-            reason: format!("{e:?}"),
-        };
         let mut sample = self
             .publisher
             .loan_slice(message.encoded_len())
-            .map_err(|e| transport(&e))?;
+            .map_err(|e| transport(&self.name, &e))?;
         message.encode(&mut Encoder::new(sample.payload_mut()));
-        sample.send().map_err(|e| transport(&e))?;
+        sample.send().map_err(|e| transport(&self.name, &e))?;
         if self.events.dynamic_config().number_of_listeners() > 0 {
-            self.notifier.notify().map_err(|e| transport(&e))?;
+            self.notifier
+                .notify()
+                .map_err(|e| transport(&self.name, &e))?;
         }
         Ok(())
     }
@@ -410,7 +432,17 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
-                    self.quiet_since = None;
+                    match &mut self.pause {
+                        Pause::Eager { quiet_since } => *quiet_since = None,
+                        Pause::Napping => {}
+                        // The notifications of samples taken: a reader that never waits (the
+                        // environment's control link) would otherwise let them pile up.
+                        Pause::Patient(wake) => {
+                            wake.listener
+                                .try_wait(|_| {})
+                                .map_err(|e| transport(&self.name, &e))?;
+                        }
+                    }
                     let mut d = Decoder::new(sample.payload());
                     let m = T::decode(&mut d).map_err(|e| LinkError::Transport {
                         link: self.name.clone(),
@@ -419,29 +451,21 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
                     return Ok(Some(m));
                 }
                 Ok(None) => {}
-                Err(e) => {
-                    return Err(LinkError::Transport {
-                        link: self.name.clone(),
-                        reason: format!("{e:?}"),
-                    });
-                }
+                Err(e) => return Err(transport(&self.name, &e)),
             }
             let waited = started.elapsed();
             if waited >= timeout {
                 return Ok(None);
             }
-            match &self.listener {
-                // A notification that came before this wait (for a sample taken since) only
-                // makes the loop look again: the samples decide, not the events.
-                Some((_, listener)) => {
-                    listener.timed_wait(|_| {}, timeout - waited).map_err(|e| {
-                        LinkError::Transport {
-                            link: self.name.clone(),
-                            reason: format!("{e:?}"),
-                        }
-                    })?;
+            match &mut self.pause {
+                Pause::Eager { quiet_since } => back_off(*quiet_since.get_or_insert(started)),
+                Pause::Napping => std::thread::sleep((timeout - waited).min(NAP)),
+                // The samples decide, not the events: a wake-up only makes the loop look again.
+                Pause::Patient(wake) => {
+                    wake.listener
+                        .timed_wait(|_| {}, timeout - waited)
+                        .map_err(|e| transport(&self.name, &e))?;
                 }
-                None => back_off(*self.quiet_since.get_or_insert(started)),
             }
         }
     }

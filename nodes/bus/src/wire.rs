@@ -80,21 +80,21 @@ impl<'a> Encoder<'a> {
 
     /// A length-prefixed f32 sequence.
     pub fn f32s(&mut self, v: &[f32]) {
-        self.u64(v.len() as u64);
-        // One bounds check for the whole run, so the copy vectorises (a rollout is 3 MB).
-        let out = &mut self.out[self.at..self.at + 4 * v.len()];
-        for (o, x) in out.chunks_exact_mut(4).zip(v) {
-            o.copy_from_slice(&x.to_le_bytes());
-        }
-        self.at += 4 * v.len();
+        self.words(v, |x| x.to_le_bytes());
     }
 
     /// A length-prefixed u32 sequence.
     pub fn u32s(&mut self, v: &[u32]) {
+        self.words(v, |x| x.to_le_bytes());
+    }
+
+    /// A length-prefixed sequence of 4-byte values, with one bounds check for the whole run so
+    /// that the copy vectorises (a rollout is 3 MB).
+    fn words<T: Copy>(&mut self, v: &[T], le: impl Fn(T) -> [u8; 4]) {
         self.u64(v.len() as u64);
         let out = &mut self.out[self.at..self.at + 4 * v.len()];
-        for (o, x) in out.chunks_exact_mut(4).zip(v) {
-            o.copy_from_slice(&x.to_le_bytes());
+        for (o, &x) in out.chunks_exact_mut(4).zip(v) {
+            o.copy_from_slice(&le(x));
         }
         self.at += 4 * v.len();
     }

@@ -4,6 +4,7 @@
 use crate::nodes::*;
 use crate::run::{NodeContext, NodeError};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::shm::{ShmError, ShmNode, Waiting};
 use lifelong_config::{LinkMedia, LinkMedium};
 use std::fmt;
@@ -138,7 +139,7 @@ impl Maker {
         name: &str,
         readers: usize,
         p: std::time::Duration,
-    ) -> Result<Box<dyn lifelong_bus::link::Sender<T>>, NodeError> {
+    ) -> Result<Box<dyn Sender<T>>, NodeError> {
         Ok(match (self.medium(name), &self.shm, &self.dds) {
             (LinkMedium::Shm, Some(s), _) => Box::new(s.sender::<T>(name, readers, p)?),
             (LinkMedium::Dds, _, Some(n)) => {
@@ -152,7 +153,7 @@ impl Maker {
         &mut self,
         name: &str,
         waiting: Waiting,
-    ) -> Result<Box<dyn lifelong_bus::link::Receiver<T>>, NodeError> {
+    ) -> Result<Box<dyn Receiver<T>>, NodeError> {
         Ok(match (self.medium(name), &self.shm, &self.dds) {
             (LinkMedium::Shm, Some(s), _) => Box::new(s.receiver::<T>(name, waiting)?),
             (LinkMedium::Dds, _, Some(n)) => {
@@ -171,15 +172,67 @@ fn transport_error(reason: &str) -> NodeError {
     .into()
 }
 
-/// How the readers of the rollout and policy links wait. Short rollouts (DQN's 4 steps) put
-/// them on the lock-step path: they must answer within microseconds, not after an event wake-up
+/// Whether rollouts come every few steps (DQN's 4) rather than every few thousand (PPO's 2048).
+fn short_rollouts(ctx: &NodeContext) -> bool {
+    ctx.spec.rollout_steps() < 512
+}
+
+/// How the learner's rollout reader and the actor's policy reader wait. Short rollouts put them
+/// on the lock-step path: they must answer within microseconds, not after an event wake-up
 /// (tens of microseconds, DEPENDENCIES.md).
 fn handover(ctx: &NodeContext) -> Waiting {
-    if ctx.spec.rollout_steps() < 512 {
-        Waiting::Eager
-    } else {
-        Waiting::Patient
+    match short_rollouts(ctx) {
+        true => Waiting::Eager,
+        false => Waiting::Patient,
     }
+}
+
+/// How the curiosity node waits for rollouts: woken for each long one (with Reactive
+/// Exploration the learner waits for its scores), napping between short ones, which nothing
+/// waits for.
+fn curiosity_rollouts(ctx: &NodeContext) -> Waiting {
+    match short_rollouts(ctx) {
+        true => Waiting::Napping,
+        false => Waiting::Patient,
+    }
+}
+
+/// The environment's ports: its per-step links as given (over a medium, or in memory when
+/// composed with the actor), its control links over the run's.
+fn env_ports(
+    m: &mut Maker,
+    actions: Box<dyn Receiver<ActionMsg>>,
+    steps: Box<dyn Sender<StepMsg>>,
+    p: std::time::Duration,
+) -> Result<EnvPorts, NodeError> {
+    Ok(EnvPorts {
+        actions,
+        control_in: m.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
+        steps,
+        control_out: m.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
+    })
+}
+
+/// The actor's ports: its per-step links as given, policy and rollouts over the run's links.
+fn actor_ports(
+    m: &mut Maker,
+    ctx: &NodeContext,
+    steps: Box<dyn Receiver<StepMsg>>,
+    actions: Box<dyn Sender<ActionMsg>>,
+) -> Result<ActorPorts, NodeError> {
+    Ok(ActorPorts {
+        steps,
+        policy: m.receiver::<PolicyMsg>(links::POLICY, handover(ctx))?,
+        actions,
+        rollouts: m.sender::<RolloutMsg>(links::ROLLOUTS, 2, ctx.spec.patience)?,
+    })
+}
+
+fn env_summary(r: &EnvReport) -> String {
+    format!(
+        "{} steps, reward sum {}, {} shift events",
+        r.steps, r.reward_sum, r.events
+    )
 }
 
 /// The processes of a multi-process run, in start order (receivers of the first messages
@@ -245,18 +298,18 @@ fn run_env_with_actor(
     let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>(links::ACTIONS, 1);
     let mut env_links = Maker::new(NodeName::Env, &env_ctx, transport)?;
     let mut actor_links = Maker::new(NodeName::Actor, &actor_ctx, transport)?;
-    let env_ports = EnvPorts {
-        actions: Box::new(actions_rx.remove(0)),
-        control_in: env_links.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
-        steps: Box::new(steps_tx),
-        control_out: env_links.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
-    };
-    let actor_ports = ActorPorts {
-        steps: Box::new(steps_rx.remove(0)),
-        policy: actor_links.receiver::<PolicyMsg>(links::POLICY, handover(&actor_ctx))?,
-        actions: Box::new(actions_tx),
-        rollouts: actor_links.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
-    };
+    let env_ports = env_ports(
+        &mut env_links,
+        Box::new(actions_rx.remove(0)),
+        Box::new(steps_tx),
+        p,
+    )?;
+    let actor_ports = actor_ports(
+        &mut actor_links,
+        &actor_ctx,
+        Box::new(steps_rx.remove(0)),
+        Box::new(actions_tx),
+    )?;
     let live = actor_ctx.live.clone();
     let actor = crate::inprocess::spawn("actor", &live, move || run_actor(&actor_ctx, actor_ports));
     let env = run_env(&env_ctx, env_ports);
@@ -272,10 +325,7 @@ fn run_env_with_actor(
         (Err(e), _) | (_, Err(e)) => return Err(e),
         (Ok(env), Ok(actor)) => (env, actor),
     };
-    Ok(format!(
-        "{} steps, reward sum {}, {} shift events; acted until step {actor}",
-        env.steps, env.reward_sum, env.events
-    ))
+    Ok(format!("{}; acted until step {actor}", env_summary(&env)))
 }
 
 /// Runs node `name` of the run in this process, its links over `transport`. Returns a one-line
@@ -287,34 +337,23 @@ pub fn run_node(
 ) -> Result<String, NodeError> {
     let mut m = Maker::new(name, ctx, transport)?;
     let p = ctx.spec.patience;
-    let handover = handover(ctx);
     let curiosity = crate::agents::curiosity(&ctx.spec.config).is_some();
     match name {
         NodeName::Env => {
-            let ports = EnvPorts {
-                actions: m.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?,
-                control_in: m.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
-                steps: m.sender::<StepMsg>(links::STEPS, 1, p)?,
-                control_out: m.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
-            };
-            let r = run_env(ctx, ports)?;
-            Ok(format!(
-                "{} steps, reward sum {}, {} shift events",
-                r.steps, r.reward_sum, r.events
-            ))
+            let actions = m.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?;
+            let steps = m.sender::<StepMsg>(links::STEPS, 1, p)?;
+            let ports = env_ports(&mut m, actions, steps, p)?;
+            Ok(env_summary(&run_env(ctx, ports)?))
         }
         NodeName::Actor => {
-            let ports = ActorPorts {
-                steps: m.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?,
-                policy: m.receiver::<PolicyMsg>(links::POLICY, handover)?,
-                actions: m.sender::<ActionMsg>(links::ACTIONS, 1, p)?,
-                rollouts: m.sender::<RolloutMsg>(links::ROLLOUTS, 2, p)?,
-            };
+            let steps = m.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?;
+            let actions = m.sender::<ActionMsg>(links::ACTIONS, 1, p)?;
+            let ports = actor_ports(&mut m, ctx, steps, actions)?;
             Ok(format!("acted until step {}", run_actor(ctx, ports)?))
         }
         NodeName::Learner => {
             let ports = LearnerPorts {
-                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, handover)?,
+                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, handover(ctx))?,
                 policy: m.sender::<PolicyMsg>(links::POLICY, 1, p)?,
                 intrinsic: match curiosity {
                     true => Some(m.receiver::<IntrinsicMsg>(links::INTRINSIC, Waiting::Patient)?),
@@ -325,7 +364,7 @@ pub fn run_node(
         }
         NodeName::Curiosity => {
             let ports = CuriosityPorts {
-                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, Waiting::Patient)?,
+                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, curiosity_rollouts(ctx))?,
                 intrinsic: match curiosity {
                     true => Some(m.sender::<IntrinsicMsg>(links::INTRINSIC, 1, p)?),
                     false => None,
