@@ -7,6 +7,8 @@ lifelong_msgs::msg::dds_::<Type>_, plain (final) CDR structs in .msg field order
     cyclone_peer.py echo-changepoints --ns NS [--detected-only] [--component C] --count N --timeout S
     cyclone_peer.py echo-shifts --ns NS --count N --timeout S
     cyclone_peer.py inject --ns NS --kind gw_swap [--duration N] --id ID --timeout S
+    cyclone_peer.py flood --ns NS --count N [--duration N] --id ID --timeout S
+        (N commands ID-0 .. ID-N-1 within about a second, then waits for N answers)
 
 Loopback only: CYCLONEDDS_URI is set here (interface lo, multicast off, peer 127.0.0.1) unless
 the caller set one. The domain comes from ROS_DOMAIN_ID (Cyclone does not read it by itself).
@@ -131,9 +133,40 @@ def echo(dp, ns, name, cls, args, fmt):
     return 1
 
 
+def flood(results, writer, spec, args):
+    # Each answer counts once, by id; the writer paces itself to about `count` a second.
+    ids = [f"{args.id}-{i}" for i in range(args.count)]
+    answered, accepted = set(), 0
+    start = time.monotonic()
+    deadline = start + args.timeout
+
+    def drain():
+        nonlocal accepted
+        for r in valid(results.take(N=256)):
+            if r.request_id in ids_set and r.request_id not in answered:
+                answered.add(r.request_id)
+                accepted += r.accepted
+
+    ids_set = set(ids)
+    for i, request_id in enumerate(ids):
+        writer.write(ShiftCommand(request_id=request_id, world="", shift=spec, at_step=args.at,
+                                  duration_steps=args.duration))
+        drain()
+        ahead = start + (i + 1) / args.count - time.monotonic()
+        if ahead > 0:
+            time.sleep(ahead)
+    sent = time.monotonic() - start
+    print(f"cyclone: sent {args.count} commands in {sent:.2f} s", file=sys.stderr, flush=True)
+    while len(answered) < args.count and time.monotonic() < deadline:
+        drain()
+        time.sleep(0.002)
+    print(f"cyclone flood: {len(answered)} of {args.count} answered, {accepted} accepted", flush=True)
+    return 0 if len(answered) == args.count else 1
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("mode", choices=["echo-changepoints", "echo-shifts", "inject"])
+    p.add_argument("mode", choices=["echo-changepoints", "echo-shifts", "inject", "flood"])
     p.add_argument("--ns", required=True)
     p.add_argument("--count", type=int, default=1)
     p.add_argument("--timeout", type=float, default=30.0)
@@ -157,9 +190,15 @@ def main():
             f"cyclone shift step {m.step} {m.name} {m.shift.kind} intensity {m.intensity} {m.source} {m.request_id}"))
 
     results = DataReader(dp, Topic(dp, dds_topic(args.ns, "shift/result"), CommandResult), qos=CONTROL)
-    writer = DataWriter(dp, Topic(dp, dds_topic(args.ns, "shift/inject"), ShiftCommand), qos=CONTROL)
+    # A flood keeps every command until the scheduler has it (keep-last would drop the oldest).
+    flood_qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                    Policy.Durability.TransientLocal, Policy.History.KeepAll)
+    writer = DataWriter(dp, Topic(dp, dds_topic(args.ns, "shift/inject"), ShiftCommand),
+                        qos=flood_qos if args.mode == "flood" else CONTROL)
     spec = ShiftSpec(kind=args.kind, rotation_degrees=args.degrees, cart_mass=math.nan,
                      pole_half_length=math.nan, force_mag=math.nan)
+    if args.mode == "flood":
+        return flood(results, writer, spec, args)
     writer.write(ShiftCommand(request_id=args.id, world="", shift=spec, at_step=args.at,
                               duration_steps=args.duration))
     print(f"cyclone: sent {args.id}", file=sys.stderr, flush=True)

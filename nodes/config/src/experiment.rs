@@ -1,7 +1,10 @@
 //! The experiment config: world, shifts with schedules, algorithm, seeds, budget, output,
 //! transport. Read from YAML with every problem reported at once.
 
-use crate::algorithm::{self, ALGORITHM_KINDS, AlgorithmConfig, DqnConfig, Exploration, PpoConfig};
+use crate::algorithm::{
+    self, ALGORITHM_KINDS, AlgorithmConfig, DqnConfig, Exploration, Minibatches, PpoConfig,
+};
+use crate::fidelity::{self, Fidelity};
 use crate::presets;
 use crate::yaml::{Ctx, Map, Node, Problem, Range, parse_document, root};
 use lifelong_env::cartpole::CartPoleParams;
@@ -261,6 +264,10 @@ pub struct ExperimentConfig {
     pub ros: RosConfig,
     /// Changepoint detection.
     pub changepoint: ChangepointConfig,
+    /// Which of the reference code's quirks the run reproduces (default: none). The pairing
+    /// quirk shows here as what runs: on when the curiosity models train on the reference's
+    /// pairs, whichever setting asked for it.
+    pub fidelity: Fidelity,
 }
 
 impl ExperimentConfig {
@@ -318,6 +325,7 @@ impl ExperimentConfig {
                 "detector": self.changepoint.detector.name(),
                 "max_delay": self.changepoint.max_delay,
             },
+            "fidelity": self.fidelity.to_json(),
         })
     }
 }
@@ -394,6 +402,8 @@ pub enum ConfigError {
 pub struct Overrides {
     /// Use this algorithm preset instead of the file's `algorithm`.
     pub algorithm_preset: Option<String>,
+    /// Use this fidelity instead of the file's `fidelity` (`--fidelity`).
+    pub fidelity: Option<Fidelity>,
 }
 
 /// Loads and checks the experiment in `path`.
@@ -489,10 +499,28 @@ fn read_experiment(
     overrides: &Overrides,
 ) -> Option<ExperimentConfig> {
     let mut m = node.map(ctx)?;
-    let name = m
-        .take("name")
-        .and_then(|n| n.str(ctx))
-        .unwrap_or_else(|| default_name.to_string());
+    let name = match m.take("name") {
+        Some(n) => n.str(ctx).filter(|name| {
+            let plain = !name.is_empty()
+                && !name.starts_with('.')
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+            if !plain {
+                // The name becomes a directory under --out: a path would escape it.
+                ctx.problem(
+                    &n,
+                    format!(
+                        "found {name:?}: expected a plain name of letters, digits, '_', '-' and \
+                         '.' (not starting with '.'), since it names the run's directory"
+                    ),
+                );
+            }
+            plain
+        }),
+        None => None,
+    }
+    .unwrap_or_else(|| default_name.to_string());
     let description = m
         .take("description")
         .and_then(|n| n.str(ctx))
@@ -584,9 +612,43 @@ fn read_experiment(
         c.u64_into(ctx, "max_delay", &mut changepoint.max_delay, 1);
         c.finish(ctx);
     }
+    let fidelity_node = m.take("fidelity");
+    let fidelity = match (overrides.fidelity, &fidelity_node) {
+        (Some(f), _) => Some(f),
+        (None, Some(n)) => fidelity::read(n, ctx),
+        (None, None) => Some(Fidelity::default()),
+    };
+    // A label the config spells out is kept (config.resolved.json spells out the suffixed one).
+    let label_given = overrides.algorithm_preset.is_none()
+        && algorithm_node
+            .as_ref()
+            .and_then(|n| n.map(&mut Ctx::new("")))
+            .is_some_and(|a| a.has("label"));
     m.finish(ctx);
 
-    let (world, shifts, algorithm) = (world?, shifts?, algorithm?);
+    let (world, shifts, mut algorithm, mut fidelity) = (world?, shifts?, algorithm?, fidelity?);
+    let curiosity = match &mut algorithm.config {
+        AlgorithmConfig::Ppo(PpoConfig {
+            curiosity: Some(c), ..
+        }) => Some(c),
+        _ => None,
+    };
+    if !label_given {
+        let suffix = fidelity.label_suffix(
+            matches!(world, WorldConfig::JellyBean(_)),
+            curiosity.is_some(),
+        );
+        algorithm.label.push_str(suffix);
+    }
+    match curiosity {
+        Some(c) => {
+            if fidelity.icm_reference_pairs {
+                c.minibatches = Minibatches::ReferencePairs;
+            }
+            fidelity.icm_reference_pairs = c.minibatches == Minibatches::ReferencePairs;
+        }
+        None => fidelity.icm_reference_pairs = false,
+    }
     if let AlgorithmConfig::Dqn(DqnConfig {
         exploration: Exploration::Informed,
         ..
@@ -618,6 +680,7 @@ fn read_experiment(
         compose_env_actor,
         ros,
         changepoint,
+        fidelity,
     })
 }
 

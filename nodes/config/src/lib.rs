@@ -26,6 +26,7 @@
 
 pub mod algorithm;
 mod experiment;
+pub mod fidelity;
 pub mod figure;
 pub mod presets;
 pub mod yaml;
@@ -35,4 +36,5 @@ pub use experiment::{
     Algorithm, ChangepointConfig, ConfigError, DetectorKind, ExperimentConfig, LinkMedia,
     LinkMedium, Overrides, RosConfig, TransportMode, load_file, load_str,
 };
+pub use fidelity::Fidelity;
 pub use yaml::Problem;

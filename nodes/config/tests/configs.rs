@@ -79,6 +79,7 @@ fn every_experiment_loads_with_every_algorithm_preset() {
         for (algorithm, _) in presets::ALGORITHMS {
             let overrides = Overrides {
                 algorithm_preset: Some(algorithm.to_string()),
+                ..Default::default()
             };
             let result = load_file(&path, &overrides);
             // Informed epsilon needs a periodic shift to restart at: the loader says so.
@@ -155,6 +156,7 @@ fn presets_carry_the_papers_numbers() {
     let with = |algo: &str| {
         let o = Overrides {
             algorithm_preset: Some(algo.into()),
+            ..Default::default()
         };
         load_file(
             &launch_configs().join("experiments/jbw_colour_swap.yaml"),
@@ -207,6 +209,7 @@ fn resolved_config_loads_back_to_itself() {
         for algorithm in ["ppo_icm_rm", "dqn_per", "ppo_lstm", "random", "soft_q"] {
             let o = Overrides {
                 algorithm_preset: Some(algorithm.into()),
+                ..Default::default()
             };
             let config = load_str(text, experiment, experiment, &o).unwrap();
             let json = serde_json::to_string_pretty(&config.to_json()).unwrap();
@@ -553,4 +556,112 @@ fn missing_file_is_an_io_error_naming_it() {
 #[test]
 fn base_config_is_valid() {
     load_str(BASE, "t", "t", &Overrides::default()).unwrap();
+}
+
+/// `fidelity`: the reference code's quirks, all at once or one by one (docs/fidelity.md).
+#[test]
+fn fidelity_turns_the_reference_quirks_on_and_names_the_runs() {
+    use lifelong_config::Fidelity;
+    use lifelong_config::algorithm::Minibatches;
+    let load = |algo: &str, fidelity: Option<&str>, flag: Option<Fidelity>| {
+        let text = match fidelity {
+            Some(f) => format!("world: {{kind: jellybean}}\nalgorithm: {algo}\nfidelity: {f}\n"),
+            None => format!("world: {{kind: jellybean}}\nalgorithm: {algo}\n"),
+        };
+        let o = Overrides {
+            fidelity: flag,
+            ..Default::default()
+        };
+        load_str(&text, "t.yaml", "t", &o).unwrap()
+    };
+    let minibatches = |c: &lifelong_config::ExperimentConfig| match &c.algorithm.config {
+        AlgorithmConfig::Ppo(p) => p.curiosity.as_ref().map(|c| c.minibatches),
+        _ => None,
+    };
+    // The default: nothing of the reference's, labels as they were.
+    let plain = load("ppo_icm", None, None);
+    assert_eq!(plain.fidelity, Fidelity::CORRECTED);
+    assert_eq!(plain.algorithm.label, "ppo_icm");
+    assert_eq!(minibatches(&plain), Some(Minibatches::Shuffled));
+    // `reference`: both quirks, the pairs through the curiosity's own setting.
+    let reference = load("ppo_icm", Some("reference"), None);
+    assert_eq!(reference.fidelity, Fidelity::REFERENCE);
+    assert_eq!(reference.algorithm.label, "ppo_icm_ref");
+    assert_eq!(minibatches(&reference), Some(Minibatches::ReferencePairs));
+    // The flag wins over the file.
+    assert_eq!(
+        load("ppo_icm", Some("corrected"), Some(Fidelity::REFERENCE)),
+        reference
+    );
+    // PPO has no pairs: the scaling is every quirk that applies.
+    let ppo = load("ppo", Some("reference"), None);
+    assert_eq!(ppo.algorithm.label, "ppo_ref");
+    assert!(ppo.fidelity.vision_scaled_by_255 && !ppo.fidelity.icm_reference_pairs);
+    // One quirk without the other.
+    let scaled = load(
+        "ppo_icm",
+        Some("{preset: reference, icm_reference_pairs: false}"),
+        None,
+    );
+    assert_eq!(scaled.algorithm.label, "ppo_icm_scaled255");
+    assert_eq!(minibatches(&scaled), Some(Minibatches::Shuffled));
+    assert!(scaled.fidelity.vision_scaled_by_255);
+    // The preset that already trains on the reference's pairs shows the quirk on.
+    let pairs_preset = load("ppo_icm_reference_pairs", None, None);
+    assert_eq!(pairs_preset.algorithm.label, "ppo_icm_reference_pairs");
+    assert!(pairs_preset.fidelity.icm_reference_pairs);
+    // config.resolved.json gives the same run back, its label not suffixed twice.
+    for c in [&reference, &scaled, &ppo, &pairs_preset] {
+        let json = serde_json::to_string_pretty(&c.to_json()).unwrap();
+        assert_eq!(
+            &load_str(&json, "resolved.json", "x", &Overrides::default()).unwrap(),
+            c,
+            "{json}"
+        );
+    }
+    // An explicit label is kept.
+    let labelled = load_str(
+        "world: {kind: jellybean}\nalgorithm: {preset: ppo, label: mine}\nfidelity: reference\n",
+        "t.yaml",
+        "t",
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(labelled.algorithm.label, "mine");
+}
+
+#[test]
+fn a_bad_fidelity_names_the_field_and_the_choices() {
+    let p = one_problem(&format!("{BASE}fidelity: referenc\n"));
+    assert!(
+        p.starts_with("t.yaml:3:11: fidelity: ") && p.contains("reference"),
+        "{p}"
+    );
+    let p = one_problem(&format!("{BASE}fidelity: {{vision_scaled: true}}\n"));
+    assert!(
+        p.contains("unknown key \"vision_scaled\"") && p.contains("vision_scaled_by_255"),
+        "{p}"
+    );
+    let p = one_problem(&format!("{BASE}fidelity: {{vision_scaled_by_255: 3}}\n"));
+    assert!(p.contains("fidelity.vision_scaled_by_255"), "{p}");
+}
+
+#[test]
+fn a_name_is_a_plain_name_not_a_path() {
+    for bad in ["/tmp/x", "../../x", "a/b", "..", ".hidden", "", "a b"] {
+        let p = one_problem(&format!("name: {bad:?}\n{BASE}"));
+        assert!(
+            p.starts_with("t.yaml:1:7: name: found") && p.contains("expected a plain name"),
+            "{bad}: {p}"
+        );
+    }
+    for good in ["jbw_colour_swap", "exp-1.v2", "x_x10"] {
+        let c = load_str(
+            &format!("name: {good}\n{BASE}"),
+            "t.yaml",
+            "t",
+            &Overrides::default(),
+        );
+        assert_eq!(c.unwrap().name, good);
+    }
 }

@@ -413,10 +413,13 @@ pub enum Minibatch {
 /// - `Shuffled`: the transitions shuffled and cut into minibatches, each pair `(s_i, a_i,
 ///   s_i+1)`, a true transition.
 /// - `Consecutive`: runs of consecutive transitions ([`consecutive_runs`]).
-/// - `ReferencePairs`: the reference's pairing, kept to test what it does: within each shuffled
-///   minibatch `i_1..i_b`, the `b - 1` pairs `(s_i_k, a_i_k, s_i_k+1)` of neighbours in the
-///   shuffled order (its `observations[:-1]` against `observations[1:]`), so a pair's "next"
-///   observation is almost never its successor (SPEC section 4 calls it a bug).
+/// - `ReferencePairs`: the reference's pairing, kept to test what it does: the shuffled order cut
+///   into chunks of `b + 1` (its curiosity PPO asks the rollout buffer for `batch_size + 1`,
+///   `src/curiosity_ppo.py:131`), and within each chunk `i_1..i_b+1` the `b` pairs
+///   `(s_i_k, a_i_k, s_i_k+1)` of neighbours in the shuffled order (its `observations[:-1]`
+///   against `observations[1:]`, `:190-192`), so a pair's "next" observation is almost never
+///   its successor (SPEC section 4 calls it a bug). For 2048 transitions and b = 64: 31 chunks
+///   of 64 pairs and a last one of 32, 2016 pairs a pass.
 pub fn minibatches(
     mode: Minibatches,
     order: &mut [usize],
@@ -442,7 +445,7 @@ pub fn minibatches(
         Minibatches::ReferencePairs => {
             shuffle(order, rng);
             order
-                .chunks(b)
+                .chunks(b + 1)
                 .filter(|c| c.len() >= 2)
                 .map(|c| Minibatch::Pairs {
                     from: c[..c.len() - 1].to_vec(),
@@ -516,17 +519,18 @@ mod tests {
         let batches = minibatches(Minibatches::ReferencePairs, &mut order, 64, &mut rng);
         assert_eq!(batches.len(), 32);
         let (mut pairs, mut successors) = (0, 0);
-        for (batch, chunk) in batches.iter().zip(order.chunks(64)) {
+        for (batch, chunk) in batches.iter().zip(order.chunks(65)) {
             let Minibatch::Pairs { from, to } = batch else {
                 panic!("pairs expected, got {batch:?}");
             };
-            // The reference's observations[:-1] against observations[1:]: 63 pairs per 64.
-            assert_eq!(from[..], chunk[..63]);
+            // The reference's chunks of 65, observations[:-1] against observations[1:].
+            assert_eq!(from[..], chunk[..chunk.len() - 1]);
             assert_eq!(to[..], chunk[1..]);
             pairs += from.len();
             successors += from.iter().zip(to).filter(|(f, t)| **t == **f + 1).count();
         }
-        assert_eq!(pairs, 32 * 63);
+        // 2048 = 31 * 65 + 33: 31 chunks of 64 pairs and one of 32, as the reference trains.
+        assert_eq!(pairs, 31 * 64 + 32);
         // A pair is a true transition with chance about 1/2048: a handful at most.
         assert!(successors < 10, "{successors} true transitions of {pairs}");
         // Shuffled minibatches pair every transition with its successor.

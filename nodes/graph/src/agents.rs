@@ -4,7 +4,7 @@
 use lifelong_config::algorithm::{ActionSelection, CuriosityConfig, DqnConfig, Exploration};
 use lifelong_config::{AlgorithmConfig, ExperimentConfig};
 use lifelong_env::WorldConfig;
-use lifelong_learner::{Body, Epsilon, Head, NetSpec, Selection};
+use lifelong_learner::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
 use lifelong_shift::Schedule;
 
 /// The network a world and algorithm need.
@@ -21,10 +21,17 @@ pub fn net_for(config: &ExperimentConfig) -> NetSpec {
             obs_len: config.world.obs_len(),
         },
     };
+    // SB3 divides image observation spaces by 255; the reference declares JellyBean's vision
+    // as one (lifelong_config::fidelity). CartPole's state is no image.
+    let input_scaling = match body {
+        Body::Cnn { .. } if config.fidelity.vision_scaled_by_255 => InputScaling::DividedBy255,
+        _ => InputScaling::AsIs,
+    };
     NetSpec {
         body,
         head,
         n_actions: config.world.n_actions(),
+        input_scaling,
     }
 }
 
@@ -89,5 +96,37 @@ pub fn dqn_selection(d: &DqnConfig, config: &ExperimentConfig, total_steps: u64)
             epsilon,
             learning_starts: d.learning_starts,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lifelong_config::{Fidelity, Overrides, load_str};
+
+    fn net(world: &str, fidelity: Fidelity) -> NetSpec {
+        let text = format!("world: {{kind: {world}}}\nalgorithm: ppo_icm\n");
+        let o = Overrides {
+            fidelity: Some(fidelity),
+            ..Default::default()
+        };
+        net_for(&load_str(&text, "t.yaml", "t", &o).unwrap())
+    }
+
+    #[test]
+    fn only_jellybeans_vision_is_scaled_and_only_with_the_quirk() {
+        assert_eq!(
+            net("jellybean", Fidelity::REFERENCE).input_scaling,
+            InputScaling::DividedBy255
+        );
+        assert_eq!(
+            net("jellybean", Fidelity::CORRECTED).input_scaling,
+            InputScaling::AsIs
+        );
+        // CartPole's state is a vector, not an image space: SB3 leaves it as it is.
+        assert_eq!(
+            net("cartpole", Fidelity::REFERENCE).input_scaling,
+            InputScaling::AsIs
+        );
     }
 }

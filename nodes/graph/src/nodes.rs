@@ -114,7 +114,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             "step,reward_sum,reward_mean,pole_resets,cart_mass,pole_half_length,force_mag"
         },
     )?;
-    let mut shifts = ctx.csv("shifts.csv", ShiftEvent::CSV_HEADER)?;
+    let mut shifts = ctx.tailed_csv("shifts.csv", ShiftEvent::CSV_HEADER)?;
     let mut logged = 0;
     let total_steps = spec.total_steps;
     let mut log_events =
@@ -160,7 +160,16 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         path: log_path.clone(),
         source,
     };
-    let mut action_log = std::io::BufWriter::new(std::fs::File::create(&log_path).map_err(log_io)?);
+    // On resume the log keeps its first t actions (the ones replayed, and rewritten unchanged as
+    // the replay goes): a resume that fails later loses none of them.
+    let log_file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&log_path)
+        .and_then(|f| f.set_len(replay.len() as u64).map(|()| f))
+        .map_err(log_io)?;
+    let mut action_log = std::io::BufWriter::new(log_file);
 
     let mut obs = vec![0.0f32; world.env().obs_len()];
     world.observe(&mut obs);
@@ -484,6 +493,36 @@ pub fn checkpoint_steps(run_dir: &std::path::Path) -> Vec<u64> {
         .collect();
     steps.sort_unstable();
     steps
+}
+
+/// The newest checkpoint at or before `last` whose file is whole (magic bytes and checksum): what
+/// a resumed run can start from. A damaged one is renamed `learner-<step>.ckpt.damaged` (kept,
+/// and no longer a candidate) and named in the returned notes, and the one before it is tried.
+pub fn newest_intact_checkpoint(
+    run_dir: &std::path::Path,
+    last: u64,
+) -> (Option<u64>, Vec<String>) {
+    let mut notes = Vec::new();
+    for step in checkpoint_steps(run_dir).into_iter().rev() {
+        if step > last {
+            continue;
+        }
+        let path = checkpoint_path(run_dir, step);
+        let problem = match std::fs::read(&path) {
+            Ok(bytes) => match checkpoint::verify(&bytes) {
+                Ok(()) => return (Some(step), notes),
+                Err(e) => e.to_string(),
+            },
+            Err(e) => format!("cannot read it: {e}"),
+        };
+        let kept = path.with_extension("ckpt.damaged");
+        let fate = match std::fs::rename(&path, &kept) {
+            Ok(()) => format!("kept as {}", kept.display()),
+            Err(e) => format!("could not be set aside ({e})"),
+        };
+        notes.push(format!("{}: {problem}; {fate}", path.display()));
+    }
+    (None, notes)
 }
 
 /// Writes the checkpoint at `step` atomically (a reader never sees half a file) and keeps the
@@ -1020,7 +1059,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             "detector_signals.csv",
             "step,detector,component,value,score,threshold,detected",
         )?,
-        found: ctx.csv(
+        found: ctx.tailed_csv(
             "changepoints.csv",
             "step,detector,component,value,score,threshold",
         )?,
@@ -1177,12 +1216,59 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
     let mut plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())
         .expect("the config checked its shifts");
     schedule_out.publish(plan.to_msg(&spec.namespace));
-    let mut log = ctx.csv(
+    let mut log = ctx.tailed_csv(
         "commands.csv",
         "request_id,kind,at_step,duration_steps,accepted,effective_step,reason",
     )?;
-    let mut pending: Vec<msgs::ShiftCommand> = Vec::new();
+    // At most IN_FLIGHT commands wait for the environment's answer, fewer than a link holds in
+    // either direction, so neither side ever waits for the other to drain (a burst used to fill
+    // both control links and stop the run). The rest queue here, and past MAX_QUEUED a command
+    // is refused at once with the reason.
+    let mut in_flight: Vec<msgs::ShiftCommand> = Vec::new();
+    let mut queued: std::collections::VecDeque<msgs::ShiftCommand> = Default::default();
     let mut handled = 0;
+    let mut answer = |command: &msgs::ShiftCommand,
+                      result: Result<u64, String>,
+                      handled: &mut usize|
+     -> Result<(), NodeError> {
+        let (accepted, step, reason) = match result {
+            Ok(step) => (true, step, String::new()),
+            Err(reason) => (false, 0, reason),
+        };
+        if accepted {
+            // The plan as it now stands, injected shift included, for late readers.
+            let at = msgs::ShiftCommand {
+                at_step: step,
+                ..command.clone()
+            };
+            if plan.inject(&at, step).is_ok() {
+                schedule_out.publish(plan.to_msg(&spec.namespace));
+            }
+            tracing::info!(
+                "shift command {:?} accepted: takes effect at step {step}",
+                command.request_id
+            );
+        } else {
+            tracing::warn!("shift command {:?} rejected: {reason}", command.request_id);
+        }
+        log.row(&format!(
+            "{},{},{},{},{},{step},{}",
+            csv_field(&command.request_id),
+            csv_field(&command.shift.kind),
+            command.at_step,
+            command.duration_steps,
+            accepted as u8,
+            csv_field(&reason)
+        ))?;
+        results_out.publish(msgs::CommandResult {
+            request_id: command.request_id.clone(),
+            accepted,
+            effective_step: step,
+            reason,
+        });
+        *handled += 1;
+        Ok(())
+    };
     loop {
         if ctx.live.stopped() {
             return Err(NodeError::Stopped);
@@ -1205,61 +1291,36 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                 command.shift.kind,
                 command.at_step
             );
+            if queued.len() >= MAX_QUEUED {
+                let reason = format!(
+                    "{MAX_QUEUED} shift commands are already waiting for the environment: send \
+                     fewer at a time"
+                );
+                answer(&command, Err(reason), &mut handled)?;
+            } else {
+                queued.push_back(command);
+            }
+        }
+        while in_flight.len() < IN_FLIGHT
+            && let Some(command) = queued.pop_front()
+        {
             ports
                 .control_out
                 .send(&ControlMsg::Inject(command.clone()))?;
-            pending.push(command);
+            in_flight.push(command);
         }
         match ports.control_in.recv_timeout(Duration::from_millis(5))? {
             Some(ControlMsg::InjectReply { request_id, result }) => {
-                let Some(k) = pending.iter().position(|c| c.request_id == request_id) else {
+                let Some(k) = in_flight.iter().position(|c| c.request_id == request_id) else {
                     continue;
                 };
-                let command = pending.remove(k);
-                let (accepted, step, reason) = match &result {
-                    Ok(step) => (true, *step, String::new()),
-                    Err(reason) => (false, 0, reason.clone()),
-                };
-                if accepted {
-                    // The plan as it now stands, injected shift included, for late readers.
-                    let at = msgs::ShiftCommand {
-                        at_step: step,
-                        ..command.clone()
-                    };
-                    if plan.inject(&at, step).is_ok() {
-                        schedule_out.publish(plan.to_msg(&spec.namespace));
-                    }
-                    tracing::info!(
-                        "shift command {request_id:?} accepted: takes effect at step {step}"
-                    );
-                } else {
-                    tracing::warn!("shift command {request_id:?} rejected: {reason}");
-                }
-                log.row(&format!(
-                    "{},{},{},{},{},{step},{}",
-                    csv_field(&request_id),
-                    csv_field(&command.shift.kind),
-                    command.at_step,
-                    command.duration_steps,
-                    accepted as u8,
-                    csv_field(&reason)
-                ))?;
-                results_out.publish(msgs::CommandResult {
-                    request_id,
-                    accepted,
-                    effective_step: step,
-                    reason,
-                });
-                handled += 1;
+                let command = in_flight.remove(k);
+                answer(&command, result, &mut handled)?;
             }
             Some(ControlMsg::Finished) => {
-                for command in pending.drain(..) {
-                    results_out.publish(msgs::CommandResult {
-                        request_id: command.request_id,
-                        accepted: false,
-                        effective_step: 0,
-                        reason: "the run ended before the command could take effect".into(),
-                    });
+                for command in in_flight.drain(..).chain(queued.drain(..)) {
+                    let reason = "the run ended before the command could take effect";
+                    answer(&command, Err(reason.into()), &mut handled)?;
                 }
                 log.flush()?;
                 // Give late readers of the last results a moment before the node goes away.
@@ -1270,6 +1331,12 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         }
     }
 }
+
+/// Shift commands sent to the environment and not answered yet, at most: fewer than a control
+/// link's buffer (16 samples over shared memory), so a burst cannot fill a link.
+const IN_FLIGHT: usize = 8;
+/// Shift commands waiting in the scheduler, at most; more are refused with the reason.
+const MAX_QUEUED: usize = 4096;
 
 /// A text field for CSV: quoted when it holds a comma, a quote or a line break.
 fn csv_field(s: &str) -> String {

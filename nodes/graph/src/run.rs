@@ -206,6 +206,15 @@ impl NodeContext {
     pub fn csv(&self, name: &str, header: &str) -> Result<Csv, NodeError> {
         Csv::create(&self.spec.run_dir.join(name), header)
     }
+
+    /// A CSV of the run directory that a user tails while the run goes on (shifts, commands,
+    /// changepoints): each row reaches the file as it is written. These files get a row now and
+    /// then, so the writes cost nothing measurable.
+    pub fn tailed_csv(&self, name: &str, header: &str) -> Result<Csv, NodeError> {
+        let mut csv = self.csv(name, header)?;
+        csv.per_row = true;
+        Ok(csv)
+    }
 }
 
 /// A publisher that exists only when ROS is on.
@@ -243,10 +252,13 @@ impl<M: RosMessage> MaybePublisher<M> {
     }
 }
 
-/// A CSV file written row by row, flushed on drop.
+/// A CSV file written row by row, flushed on drop, its header on disk from the start (a run
+/// killed early leaves files with headers, not empty ones).
 pub struct Csv {
     path: PathBuf,
     out: std::io::BufWriter<std::fs::File>,
+    /// Flush after every row.
+    per_row: bool,
 }
 
 impl Csv {
@@ -260,8 +272,10 @@ impl Csv {
         let mut csv = Csv {
             path: path.to_path_buf(),
             out: std::io::BufWriter::new(file),
+            per_row: false,
         };
         csv.row(header)?;
+        csv.flush()?;
         Ok(csv)
     }
 
@@ -270,7 +284,11 @@ impl Csv {
         writeln!(self.out, "{line}").map_err(|source| NodeError::Io {
             path: self.path.clone(),
             source,
-        })
+        })?;
+        if self.per_row {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     /// Writes everything out.

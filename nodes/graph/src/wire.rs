@@ -1,7 +1,7 @@
 //! The messages that travel between the nodes of a run (not ROS topics: these are the per-step
 //! and per-rollout data that go over shared memory or in-memory channels).
 
-use lifelong_learner::{Body, Epsilon, Head, NetSpec, Selection};
+use lifelong_learner::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
 use lifelong_msgs::ShiftCommand;
 
 /// Environment to actor, once per step: the observation to act on.
@@ -315,8 +315,8 @@ impl Wire for PolicyMsg {
     }
 }
 
-/// Body tag and size, head tag, actions.
-const NET_LEN: usize = 4 + 8 + 4 + 4;
+/// Body tag and size, head tag, actions, input scaling.
+const NET_LEN: usize = 4 + 8 + 4 + 4 + 4;
 
 fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
     match net.body {
@@ -334,6 +334,10 @@ fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
         Head::Q => 1,
     });
     out.u32(net.n_actions as u32);
+    out.u32(match net.input_scaling {
+        InputScaling::AsIs => 0,
+        InputScaling::DividedBy255 => 1,
+    });
 }
 
 fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
@@ -352,10 +356,16 @@ fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
     if !(1..=1024).contains(&n_actions) {
         return Err(WireError(format!("{n_actions} actions")));
     }
+    let input_scaling = match d.u32()? {
+        0 => InputScaling::AsIs,
+        1 => InputScaling::DividedBy255,
+        k => return Err(WireError(format!("input scaling {k}"))),
+    };
     Ok(NetSpec {
         body,
         head,
         n_actions,
+        input_scaling,
     })
 }
 
@@ -602,6 +612,7 @@ mod tests {
             body: Body::Mlp { obs_len: 4 },
             head: Head::Q,
             n_actions: 2,
+            input_scaling: InputScaling::AsIs,
         };
         let n: usize = net.layout().iter().map(|p| p.len()).sum();
         for selection in [
@@ -658,6 +669,7 @@ mod tests {
             body: Body::Mlp { obs_len: 4 },
             head: Head::ActorCritic,
             n_actions: 2,
+            input_scaling: InputScaling::AsIs,
         };
         let m = PolicyMsg {
             version: 1,

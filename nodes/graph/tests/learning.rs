@@ -18,6 +18,7 @@ fn run(name: &str, yaml: &str, algo: Option<&str>, steps: u64, seed: u64) -> Pat
     std::fs::create_dir_all(&dir).unwrap();
     let overrides = Overrides {
         algorithm_preset: algo.map(String::from),
+        ..Default::default()
     };
     let config = load_str(yaml, "test.yaml", name, &overrides).unwrap();
     let spec = RunSpec {

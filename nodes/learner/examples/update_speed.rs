@@ -27,6 +27,7 @@ fn run() {
             body,
             head: Head::ActorCritic,
             n_actions,
+            input_scaling: lifelong_learner::InputScaling::AsIs,
         };
         let n = 2048;
         let len = net.obs_len();
@@ -91,6 +92,7 @@ pub fn parts() {
         body: Body::Cnn { side: 11 },
         head: Head::ActorCritic,
         n_actions: 3,
+        input_scaling: lifelong_learner::InputScaling::AsIs,
     };
     let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
     let mut params = net.init(&mut rng);

@@ -131,6 +131,12 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// Whether `bytes` are a whole checkpoint (magic bytes and checksum), without a learner to
+/// load it into: what `--resume` asks before it touches anything else of the run.
+pub fn verify(bytes: &[u8]) -> Result<(), CheckpointError> {
+    Reader::new(bytes).map(|_| ())
+}
+
 const PPO: u64 = 1;
 const DQN: u64 = 2;
 
@@ -255,6 +261,7 @@ mod tests {
             body: Body::Mlp { obs_len: 4 },
             head: Head::ActorCritic,
             n_actions: 2,
+            input_scaling: crate::nets::InputScaling::AsIs,
         };
         let config = PpoConfig {
             n_steps: 64,
@@ -322,6 +329,7 @@ mod tests {
             body: Body::Mlp { obs_len: 4 },
             head: Head::Q,
             n_actions: 2,
+            input_scaling: crate::nets::InputScaling::AsIs,
         };
         let mut d = Dqn::new(
             DqnConfig {

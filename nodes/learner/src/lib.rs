@@ -23,7 +23,7 @@ pub mod replay;
 
 pub use burn;
 pub use dqn::{Dqn, Epsilon};
-pub use nets::{Body, Head, NetSpec};
+pub use nets::{Body, Head, InputScaling, NetSpec};
 pub use params::Params;
 pub use policy::{Policy, Selection};
 pub use ppo::{Ppo, Rollout};

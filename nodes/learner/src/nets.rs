@@ -45,6 +45,19 @@ pub enum Head {
     Q,
 }
 
+/// What the first layer reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InputScaling {
+    /// The observation as the world gives it.
+    #[default]
+    AsIs,
+    /// The observation divided by 255, as Stable-Baselines3 preprocesses an observation space
+    /// declared as a `uint8` image (`preprocess_obs`, `normalize_images=True`): what the
+    /// reference's networks see of JellyBean's {0, 1} vision (config `fidelity:
+    /// vision_scaled_by_255`).
+    DividedBy255,
+}
+
 /// A network: body, head and action count. Its layout and forward pass follow from these.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NetSpec {
@@ -54,6 +67,8 @@ pub struct NetSpec {
     pub head: Head,
     /// Discrete actions.
     pub n_actions: usize,
+    /// How observations are scaled before the body.
+    pub input_scaling: InputScaling,
 }
 
 const CONV1: usize = 32;
@@ -249,6 +264,15 @@ impl NetSpec {
     /// from [`Params::to_tensors`] on `device`.
     pub fn forward(&self, p: &[Tensor<2>], obs: &[f32], device: &Device) -> Output {
         let obs_len = self.obs_len();
+        let scaled: Vec<f32>;
+        let obs = match self.input_scaling {
+            InputScaling::AsIs => obs,
+            InputScaling::DividedBy255 => {
+                // SB3: `obs.float() / 255.0`, in f32.
+                scaled = obs.iter().map(|x| x / 255.0).collect();
+                &scaled
+            }
+        };
         match self.body {
             Body::Cnn { side } => {
                 let h = conv_stack(p, obs, side, device);
@@ -304,6 +328,7 @@ mod tests {
             body: Body::Cnn { side: 11 },
             head: Head::ActorCritic,
             n_actions: 3,
+            input_scaling: crate::nets::InputScaling::AsIs,
         }
     }
 
@@ -390,6 +415,45 @@ mod tests {
     }
 
     #[test]
+    fn sb3_image_scaling_feeds_the_first_layer_a_255th_of_the_view() {
+        let net = cnn();
+        let scaled = NetSpec {
+            input_scaling: InputScaling::DividedBy255,
+            ..net
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut params = net.init(&mut rng);
+        for i in [1, 3, 5] {
+            for v in params.slice_mut(i) {
+                *v = rng.uniform(-0.5, 0.5) as f32;
+            }
+        }
+        let x: Vec<f32> = (0..363).map(|_| (rng.below(2)) as f32).collect();
+        // What SB3's first layer reads of a {0, 1} view in a uint8 space: 1/255 for each one.
+        let x255: Vec<f32> = x
+            .iter()
+            .map(|&v| if v == 1.0 { 1.0 / 255.0 } else { 0.0 })
+            .collect();
+        let h1 = conv_direct(&x255, 11, 3, params.slice(0), params.slice(1), 32);
+        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
+        let (fw, fb) = (params.slice(4), params.slice(5));
+        let features: Vec<f32> = (0..128)
+            .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
+            .collect();
+        let (vw, vb) = (params.slice(8), params.slice(9));
+        let by_hand = vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>();
+
+        let device = Device::flex();
+        let p = params.to_tensors(&device, false);
+        let value = |net: &NetSpec, x: &[f32]| to_vec(net.forward(&p, x, &device).value.unwrap());
+        let got = value(&scaled, &x)[0];
+        assert!((got - by_hand).abs() < 1e-5, "{got} vs {by_hand}");
+        // Exactly the unscaled network on the scaled view, and not the unscaled one on the view.
+        assert_eq!(value(&scaled, &x), value(&net, &x255));
+        assert_ne!(value(&scaled, &x), value(&net, &x));
+    }
+
+    #[test]
     fn heads_are_initialised_as_sb3() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let p = cnn().init(&mut rng);
@@ -405,6 +469,7 @@ mod tests {
             body: Body::Mlp { obs_len: 4 },
             head: Head::Q,
             n_actions: 2,
+            input_scaling: crate::nets::InputScaling::AsIs,
         };
         let p = q.init(&mut rng);
         assert!(p.slice(0).iter().all(|w| w.abs() <= 0.5));

@@ -212,7 +212,7 @@ fn agents() -> Result<()> {
         let usage = std::fs::read_to_string(dir.join("resources.csv")).unwrap_or_default();
         let mut total = 0.0;
         let mut parts = Vec::new();
-        for line in usage.lines() {
+        for line in usage.lines().filter(|l| !l.starts_with("node,")) {
             let f: Vec<&str> = line.split(',').collect();
             if let [node, mib, _cpu] = f[..] {
                 total += mib.parse::<f64>().unwrap_or(0.0);

@@ -30,6 +30,9 @@ enum Command {
         /// Check each file with this algorithm preset instead of its own `algorithm`.
         #[arg(long)]
         algo: Option<String>,
+        /// Check each file with this fidelity instead of its own (as `lifelong run --fidelity`).
+        #[arg(long, value_parser = lifelong_config::Fidelity::parse_flag)]
+        fidelity: Option<lifelong_config::Fidelity>,
         /// Print each resolved config as JSON (every default filled in).
         #[arg(long)]
         print: bool,
@@ -152,7 +155,12 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Validate { paths, algo, print } => validate(&paths, algo, print),
+        Command::Validate {
+            paths,
+            algo,
+            fidelity,
+            print,
+        } => validate(&paths, algo, fidelity, print),
         Command::Presets => {
             list_presets();
             Ok(ExitCode::SUCCESS)
@@ -223,9 +231,15 @@ pub fn load_experiment(name_or_path: &str, overrides: &Overrides) -> Result<Expe
     )
 }
 
-fn validate(paths: &[PathBuf], algo: Option<String>, print: bool) -> Result<ExitCode> {
+fn validate(
+    paths: &[PathBuf],
+    algo: Option<String>,
+    fidelity: Option<lifelong_config::Fidelity>,
+    print: bool,
+) -> Result<ExitCode> {
     let overrides = Overrides {
         algorithm_preset: algo,
+        fidelity,
     };
     let mut targets: Vec<(String, Result<ExperimentConfig, ConfigError>)> = Vec::new();
     if paths.is_empty() {
@@ -387,7 +401,7 @@ fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
 
 fn demo(out: &Path) -> Result<ExitCode> {
     println!("== 1. Every experiment preset, checked");
-    if validate(&[], None, false)? != ExitCode::SUCCESS {
+    if validate(&[], None, None, false)? != ExitCode::SUCCESS {
         bail!("a preset does not validate");
     }
     println!(
@@ -474,6 +488,7 @@ fn demo_run(config: &str, algo: &str, steps: u64, out: &Path) -> Result<PathBuf>
         resume: None,
         in_process: false,
         algo: Some(algo.into()),
+        fidelity: None,
         steps: Some(steps),
         seed: None,
         out: Some(out.to_path_buf()),
@@ -513,12 +528,25 @@ impl ResourceUsage {
     pub fn append(&self, run_dir: &Path, node: &str) -> Result<()> {
         use std::io::Write;
         let path = run_dir.join("resources.csv");
-        let mut f = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(&path)
-            .with_context(|| format!("opening {}", path.display()))?;
-        let line = format!("{node},{:.1},{:.3}\n", self.peak_rss_mib, self.cpu_seconds);
+        let open = |new: bool| {
+            std::fs::OpenOptions::new()
+                .create_new(new)
+                .create(!new)
+                .append(true)
+                .open(&path)
+        };
+        // The process that creates the file writes the header with its row, in one write.
+        let (mut f, header) = match open(true) {
+            Ok(f) => (f, "node,peak_rss_mib,cpu_seconds\n"),
+            Err(_) => (
+                open(false).with_context(|| format!("opening {}", path.display()))?,
+                "",
+            ),
+        };
+        let line = format!(
+            "{header}{node},{:.1},{:.3}\n",
+            self.peak_rss_mib, self.cpu_seconds
+        );
         f.write_all(line.as_bytes())
             .with_context(|| format!("writing {}", path.display()))
     }

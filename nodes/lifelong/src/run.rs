@@ -19,7 +19,7 @@ pub struct RunArgs {
     pub config: Option<String>,
     /// Continue the run in this directory from its last checkpoint (its config, seed and steps
     /// come from its config.resolved.json).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "steps", "seed", "out", "ns", "force", "compress"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "algo", "fidelity", "steps", "seed", "out", "ns", "force", "compress"])]
     pub resume: Option<PathBuf>,
     /// Run the five nodes as threads of this process (default: as processes, per the config's
     /// transport.mode).
@@ -28,6 +28,11 @@ pub struct RunArgs {
     /// Use this algorithm preset instead of the config's.
     #[arg(long)]
     pub algo: Option<String>,
+    /// Reproduce the reference code's quirks instead of the config's `fidelity`: `reference`
+    /// (all of them), `corrected` (none), or quirk names separated by commas
+    /// (`vision_scaled_by_255`, `icm_reference_pairs`; docs/fidelity.md).
+    #[arg(long, value_parser = lifelong_config::Fidelity::parse_flag)]
+    pub fidelity: Option<lifelong_config::Fidelity>,
     /// Environment steps (default: the config's total_steps).
     #[arg(long)]
     pub steps: Option<u64>,
@@ -70,6 +75,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     }
     let overrides = Overrides {
         algorithm_preset: args.algo.clone(),
+        fidelity: args.fidelity,
     };
     let name = args
         .config
@@ -151,15 +157,23 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             spec.total_steps
         );
     }
-    let Some(&step) = steps
-        .iter()
-        .rev()
-        .find(|&&t| t <= logged && t < spec.total_steps)
-    else {
+    // Checked before any node starts (and so before the env rewrites the action log): a damaged
+    // newest checkpoint is set aside and the one before it taken.
+    let last = logged.min(spec.total_steps.saturating_sub(1));
+    let (step, notes) = lifelong_graph::nodes::newest_intact_checkpoint(dir, last);
+    for note in &notes {
+        eprintln!("warning: {note}");
+    }
+    let Some(step) = step else {
         bail!(
-            "{} has no checkpoint to resume from (checkpoints at {steps:?}, {logged} actions logged in {})",
+            "{} has no intact checkpoint to resume from (checkpoints at {steps:?}, {logged} actions logged in {}){}",
             dir.display(),
-            log.display()
+            log.display(),
+            if notes.is_empty() {
+                ""
+            } else {
+                "; the damaged ones were set aside, see above"
+            }
         );
     };
     // Injected shifts are not replayed yet: a resumed run would miss them.

@@ -28,6 +28,10 @@ pub struct SweepArgs {
     /// replaces a figure's.
     #[arg(long, value_delimiter = ',')]
     pub algos: Vec<String>,
+    /// Every run with this fidelity (as `lifelong run --fidelity`): `reference`, `corrected`, or
+    /// quirk names separated by commas.
+    #[arg(long, value_parser = lifelong_config::Fidelity::parse_flag)]
+    pub fidelity: Option<lifelong_config::Fidelity>,
     /// Runs at a time.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
@@ -147,6 +151,7 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
                 experiment,
                 &Overrides {
                     algorithm_preset: Some(algo.clone()),
+                    fidelity: args.fidelity,
                 },
             )
             .with_context(|| format!("{experiment} with --algos {algo}"))?;
@@ -282,6 +287,9 @@ fn run_job(args: &SweepArgs, job: &Job, slot: usize, logs: &Path, bar: &Progress
                 .arg("--out")
                 .arg(job.dir.parent().unwrap_or(Path::new(".")));
             c.args(["--steps", &job.steps.to_string()]);
+            if let Some(f) = args.fidelity {
+                c.args(["--fidelity", &f.flag_value()]);
+            }
             if args.in_process {
                 c.arg("--in-process");
             }

@@ -503,9 +503,12 @@ algorithm: {preset: ppo_icm, curiosity: {epochs: 1, alpha: 0.5, beta: 0.2}}
 
 #[test]
 fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
-    // PPO+ICM (with the reward model) under a reward inversion, a checkpoint every 4096 steps.
-    // The learner is killed (SIGKILL) once its checkpoint at 8192 exists; `--resume` replays the
-    // logged actions up to the newest checkpoint the action log covers and goes on (the
+    // PPO+ICM (with the reward model) under a reward inversion, a checkpoint every 4096 steps,
+    // with the reference code's quirks on (the policy's inputs divided by 255, the ICM on the
+    // reference's pairs): the uninterrupted run is in-process, the killed one multi-process.
+    // The learner is killed (SIGKILL) once its checkpoint at 8192 exists; both checkpoints are
+    // then damaged (refused, nothing lost) and the older one restored; `--resume` replays the
+    // logged actions up to the newest intact checkpoint the action log covers and goes on (the
     // curiosity models and the detectors are rebuilt by the replay). Every file must equal the
     // uninterrupted run's: no row twice, none missing, the same learning.
     let _one = serial();
@@ -513,7 +516,7 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
     let config = dir.join("resume.yaml");
     std::fs::write(
         &config,
-        "name: resume\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 6000}\nalgorithm: {preset: ppo_icm, label: ppo, curiosity: {epochs: 1, alpha: 0.3, beta: 0.2}}\ncheckpoint_interval: 4096\n",
+        "name: resume\nworld: {kind: jellybean}\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: 6000}\nalgorithm: {preset: ppo_icm, label: ppo, curiosity: {epochs: 1, alpha: 0.3, beta: 0.2}}\ncheckpoint_interval: 4096\nfidelity: reference\n",
     )
     .unwrap();
     let common = ["--steps", "16384", "--no-ros"];
@@ -552,20 +555,53 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
     let o = launcher.wait_with_output().unwrap();
     assert!(!o.status.success(), "the killed run must fail");
 
-    let o = lifelong()
-        .arg("run")
-        .arg("--resume")
-        .arg(&run)
-        .arg("--no-ros")
-        .output()
-        .unwrap();
+    // Both checkpoints damaged: the resume refuses before anything of the run is touched, and
+    // sets the damaged files aside.
+    let ckpt = |step: u64| run.join(format!("checkpoints/learner-{step}.ckpt"));
+    let intact = std::fs::read(ckpt(4096)).unwrap();
+    let actions = std::fs::read(run.join("actions.u8")).unwrap();
+    let metrics = std::fs::read(run.join("metrics.csv")).unwrap();
+    for step in [4096, 8192] {
+        let bytes = std::fs::read(ckpt(step)).unwrap();
+        std::fs::write(ckpt(step), &bytes[..bytes.len() / 2]).unwrap();
+    }
+    let resume = || {
+        lifelong()
+            .arg("run")
+            .arg("--resume")
+            .arg(&run)
+            .arg("--no-ros")
+            .output()
+            .unwrap()
+    };
+    let o = resume();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("learner-8192.ckpt: checkpoint is truncated or damaged")
+            && stderr.contains("has no intact checkpoint to resume from"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(run.join("actions.u8")).unwrap(), actions);
+    assert_eq!(std::fs::read(run.join("metrics.csv")).unwrap(), metrics);
+    assert!(run.join("checkpoints/learner-8192.ckpt.damaged").exists());
+    // With the older one whole again, the resume starts from it.
+    std::fs::write(ckpt(4096), &intact).unwrap();
+    let o = resume();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
         "{stdout}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(stdout.contains("at step 8192 of 16384"), "{stdout}");
+    assert!(stdout.contains("at step 4096 of 16384"), "{stdout}");
+    let resolved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        resolved["fidelity"],
+        serde_json::json!({"vision_scaled_by_255": true, "icm_reference_pairs": true})
+    );
     assert_same_files(
         &[run.clone(), whole.join("resume-ppo-seed1")],
         &[

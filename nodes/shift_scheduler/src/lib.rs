@@ -33,6 +33,8 @@ mod schedule;
 mod spec;
 
 pub use driver::{SOFT_HORIZON, ShiftedEnv, Transition, WorldMismatch};
-pub use plan::{InjectError, PlanError, ScheduledShift, ShiftEvent, ShiftPlan, Source};
+pub use plan::{
+    InjectError, MAX_INJECTED, PlanError, ScheduledShift, ShiftEvent, ShiftPlan, Source,
+};
 pub use schedule::{Schedule, ScheduleError};
 pub use spec::{SpecError, kind_from_spec, spec_from_kind};

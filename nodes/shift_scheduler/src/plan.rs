@@ -165,10 +165,22 @@ impl ScheduledShift {
     }
 }
 
+/// Injected shifts a run takes, at most: every shift of the plan is evaluated at every step, so
+/// hundreds of them slowed the environment fivefold (106,000 -> 19,000 steps/s with 300).
+pub const MAX_INJECTED: usize = 64;
+
 /// Why a ShiftCommand was refused. The message names the field, the value and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum InjectError {
+    /// The run already holds [`MAX_INJECTED`] injected shifts.
+    #[error(
+        "this run already holds {limit} injected shifts, the most it takes (each one is evaluated at every step)"
+    )]
+    TooMany {
+        /// [`MAX_INJECTED`].
+        limit: usize,
+    },
     /// The command was written for another world.
     #[error("world is {given:?}: this run's world is {expected:?} (or leave it empty)")]
     WrongWorld {
@@ -362,6 +374,11 @@ impl ShiftPlan {
         let id = &command.request_id;
         if !id.is_empty() && self.injected.iter().any(|(used, _)| used == id) {
             return Err(InjectError::DuplicateRequest(id.clone()));
+        }
+        if self.injected.len() >= MAX_INJECTED {
+            return Err(InjectError::TooMany {
+                limit: MAX_INJECTED,
+            });
         }
         let name = if id.is_empty() {
             format!("injected/#{}", self.injected.len() + 1)

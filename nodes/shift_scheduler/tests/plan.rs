@@ -385,3 +385,26 @@ fn plan_message_round_trip() {
             .contains("schedule_kind is \"sometimes\"")
     );
 }
+
+#[test]
+fn a_run_takes_at_most_max_injected_shifts() {
+    use lifelong_shift::{InjectError, MAX_INJECTED};
+    let mut plan = ShiftPlan::new(WorldKind::JellyBean, vec![]).unwrap();
+    let command = |i: usize| msgs::ShiftCommand {
+        request_id: format!("r{i}"),
+        shift: msgs::ShiftSpec::rotation(90),
+        duration_steps: 10,
+        ..Default::default()
+    };
+    for i in 0..MAX_INJECTED {
+        assert_eq!(plan.inject(&command(i), 10), Ok(10), "command {i}");
+    }
+    let before = plan.clone();
+    assert_eq!(
+        plan.inject(&command(MAX_INJECTED), 10),
+        Err(InjectError::TooMany {
+            limit: MAX_INJECTED
+        })
+    );
+    assert_eq!(plan, before);
+}
