@@ -39,6 +39,10 @@ echo_cyclone=$!
 shifts_cyclone=$!
 "${py[@]}" "$here/tests/interop/rclpy_graph.py" $ns > "$work/rclpy_graph.log" 2>&1 &
 graph_rclpy=$!
+# A burst: 1,000 commands in about a second, each through the env and back (a rotation of 45
+# degrees, refused there, so the run keeps its room for the injections below), every one answered.
+"${py[@]}" "$here/tests/interop/cyclone_peer.py" flood --ns $ns --count 1000 --kind rotation --degrees 45 --id flood --timeout 90 > "$work/cyclone_flood.log" 2>&1 &
+flood_cyclone=$!
 
 ok() { echo "ok   $*"; passed=$((passed + 1)); }
 fail() { echo "FAIL $*"; failed=$((failed + 1)); }
@@ -51,10 +55,12 @@ expect() { # expect CODE NAME COMMAND...
 expect 0 rclpy_inject "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 180 --duration 20000 --id rclpy-rot --timeout 60
 expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 45 --id rclpy-bad --timeout 60
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
+# An id used before: the old answer in the results' history is not taken for the new command's.
+expect 2 rust_inject_reused_id "$bin" inject gw_swap --ns $ns --duration 100 --id cyclone-gw --timeout 30
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
-expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" env "shift reward_inversion"
-for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy"; do
+expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.seed1.env "shift reward_inversion"
+for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy" "cyclone_flood:$flood_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
 done
@@ -67,5 +73,8 @@ for id in rclpy-rot cyclone-gw; do
 done
 if grep -q '^rclpy-bad,rotation,0,0,0,0,.*rotation of 45 degrees' "$dir/commands.csv"; then ok "rclpy-bad refused and logged"
 else fail "rclpy-bad"; cat "$dir/commands.csv"; fi
+flooded=$(grep -c '^flood-' "$dir/commands.csv" || true)
+if [ "$flooded" = 1000 ]; then ok "flood: 1000 commands in commands.csv, $(grep -c '^flood-[0-9]*,rotation,0,0,0,0,' "$dir/commands.csv" || true) refused, as they should be"
+else fail "flood: $flooded of 1000 commands in commands.csv"; fi
 echo "interop: $passed passed, $failed failed"
 [ "$failed" = 0 ]

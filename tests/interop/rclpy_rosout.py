@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Reads /rosout (rcl_interfaces/Log) with real rclpy and waits for a line from a lifelong node
-(usage: rclpy_rosout.py NODE_NAME TEXT): exit 0 once a line from NODE_NAME contains TEXT."""
+(usage: rclpy_rosout.py LOGGER TEXT): exit 0 once a line from LOGGER (ROS's logger name, e.g.
+ns.seed1.env) contains TEXT."""
 import sys
 import time
 
@@ -15,7 +16,7 @@ found = []
 
 
 def on_log(m):
-    if m.name.endswith(name) and text in m.msg:
+    if m.name == name and text in m.msg:
         found.append(f"[{m.name}] level {m.level}: {m.msg}")
 
 

@@ -13,15 +13,29 @@ use tracing::{Event, Level, Subscriber};
 use tracing_subscriber::layer::{Context, Layer};
 
 thread_local! {
-    static HANDLE: RefCell<Option<NodeLoggingHandle>> = const { RefCell::new(None) };
+    // The node's logging handle and its logger name.
+    static HANDLE: RefCell<Option<(NodeLoggingHandle, String)>> = const { RefCell::new(None) };
     // rosout_raw logs through tracing itself: never forward from inside a forward.
     static FORWARDING: Cell<bool> = const { Cell::new(false) };
 }
 
 /// From now on, this thread's log lines also go to `node`'s `/rosout`.
 pub fn attach(node: &RosNode) {
-    let handle = node.inner().logging_handle();
-    HANDLE.with(|h| *h.borrow_mut() = Some(handle));
+    let inner = node.inner();
+    let name = logger_name(&inner.fully_qualified_name());
+    let handle = inner.logging_handle();
+    HANDLE.with(|h| *h.borrow_mut() = Some((handle, name)));
+}
+
+/// ROS 2's logger name of a node: its fully qualified name with dots for slashes
+/// (`/exp/seed1/env` gives `exp.seed1.env`, as rclcpp and rclpy name loggers), so that two runs'
+/// lines can be told apart.
+pub fn logger_name(fully_qualified_name: &str) -> String {
+    fully_qualified_name
+        .split('/')
+        .filter(|part| !part.is_empty())
+        .collect::<Vec<_>>()
+        .join(".")
 }
 
 /// The layer; add it to the program's tracing subscriber.
@@ -54,14 +68,14 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
             return;
         }
         HANDLE.with(|h| {
-            if let Some(handle) = h.borrow().as_ref() {
+            if let Some((handle, name)) = h.borrow().as_ref() {
                 let mut text = Message(String::new());
                 event.record(&mut text);
                 FORWARDING.with(|f| f.set(true));
                 handle.rosout_raw(
                     Time::now(),
                     level,
-                    handle.base_name(),
+                    name,
                     &text.0,
                     meta.file().unwrap_or(""),
                     meta.module_path().unwrap_or(""),
@@ -70,5 +84,17 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
                 FORWARDING.with(|f| f.set(false));
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn logger_names_are_fully_qualified_with_dots() {
+        assert_eq!(
+            super::logger_name("/interop/seed1/env"),
+            "interop.seed1.env"
+        );
+        assert_eq!(super::logger_name("/learner"), "learner");
     }
 }

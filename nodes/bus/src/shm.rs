@@ -461,11 +461,15 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
                 Pause::Eager { quiet_since } => back_off(*quiet_since.get_or_insert(started)),
                 Pause::Napping => std::thread::sleep((timeout - waited).min(NAP)),
                 // The samples decide, not the events: a wake-up only makes the loop look again.
-                Pause::Patient(wake) => {
-                    wake.listener
-                        .timed_wait(|_| {}, timeout - waited)
-                        .map_err(|e| transport(&self.name, &e))?;
-                }
+                Pause::Patient(wake) => match wake.listener.timed_wait(|_| {}, timeout - waited) {
+                    Ok(_) => {}
+                    // A signal (Ctrl-C, SIGTERM) cut the wait short: back to the node, which
+                    // looks whether its run is stopping (a failed link would blame the node).
+                    Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {
+                        return Ok(None);
+                    }
+                    Err(e) => return Err(transport(&self.name, &e)),
+                },
             }
         }
     }

@@ -321,7 +321,12 @@ pub(crate) fn apply(config: &mut AlgorithmConfig, map: &mut Map<'_>, ctx: &mut C
 }
 
 fn apply_ppo(c: &mut PpoConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
-    m.f64_into(ctx, "learning_rate", &mut c.learning_rate, Range::Positive);
+    m.f64_into(
+        ctx,
+        "learning_rate",
+        &mut c.learning_rate,
+        Range::UnitOpenClosed,
+    );
     m.u64_into(ctx, "n_steps", &mut c.n_steps, 2);
     m.u64_into(ctx, "batch_size", &mut c.batch_size, 1);
     m.u64_into(ctx, "n_epochs", &mut c.n_epochs, 1);
@@ -390,7 +395,12 @@ fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
 }
 
 fn apply_dqn(c: &mut DqnConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
-    m.f64_into(ctx, "learning_rate", &mut c.learning_rate, Range::Positive);
+    m.f64_into(
+        ctx,
+        "learning_rate",
+        &mut c.learning_rate,
+        Range::UnitOpenClosed,
+    );
     m.u64_into(ctx, "buffer_size", &mut c.buffer_size, 1);
     m.u64_into(ctx, "learning_starts", &mut c.learning_starts, 0);
     m.u64_into(ctx, "batch_size", &mut c.batch_size, 1);

@@ -271,6 +271,27 @@ pub struct ExperimentConfig {
 }
 
 impl ExperimentConfig {
+    /// About how many bytes one run of this config holds at its peak, for the sizes that grow
+    /// with the config: PPO's rollout in four places at once (the actor's, the message, the
+    /// learner's and the curiosity node's copy), DQN's replay buffer (one byte per JellyBean
+    /// value, an f32 per CartPole value, and its per-transition fields), plus 256 MiB for the
+    /// five processes, their networks and buffers.
+    pub fn memory_estimate(&self) -> u64 {
+        let obs_len = self.world.obs_len() as u64;
+        let sizes = match &self.algorithm.config {
+            AlgorithmConfig::Ppo(p) => 4 * p.n_steps.saturating_mul(obs_len * 4 + 32),
+            AlgorithmConfig::Dqn(d) => {
+                let value = match self.world {
+                    WorldConfig::JellyBean(_) => 1,
+                    WorldConfig::CartPole(_) => 4,
+                };
+                d.buffer_size.saturating_mul(obs_len * value + 24)
+            }
+            AlgorithmConfig::Random => 0,
+        };
+        sizes.saturating_add(256 << 20)
+    }
+
     /// The run's shift plan (valid by construction: the loader checked it).
     pub fn plan(&self) -> ShiftPlan {
         ShiftPlan::new(self.world.kind(), self.shifts.clone())

@@ -665,3 +665,29 @@ fn a_name_is_a_plain_name_not_a_path() {
         assert_eq!(c.unwrap().name, good);
     }
 }
+
+#[test]
+fn sizes_and_rates_that_cannot_run_are_refused_or_measured() {
+    // A learning rate above 1 only runs to NaN.
+    let p =
+        one_problem("world: {kind: jellybean}\nalgorithm: {preset: ppo, learning_rate: 1e30}\n");
+    assert!(p.contains("expected a number in (0, 1]"), "{p}");
+    // Sizes are checked against the machine by `lifelong run` and `validate`, from this
+    // estimate: a 2048-step JellyBean rollout is small, a 1e12-step one is terabytes.
+    let load = |algo: &str| {
+        load_str(
+            &format!("world: {{kind: jellybean}}\nalgorithm: {algo}\n"),
+            "t.yaml",
+            "t",
+            &Overrides::default(),
+        )
+        .unwrap()
+        .memory_estimate()
+    };
+    let base = 256u64 << 20;
+    // 4 copies x 2048 x (363 floats + 32 bytes).
+    assert_eq!(load("ppo"), base + 4 * 2048 * (363 * 4 + 32));
+    assert!(load("{preset: ppo, n_steps: 1e12}") > 4 << 40);
+    // DQN's buffer: a byte per JellyBean value and 24 bytes per transition.
+    assert_eq!(load("dqn"), base + 1_000_000 * (363 + 24));
+}

@@ -216,3 +216,47 @@ fn injected_shift_takes_effect_and_bad_ones_are_refused() {
         "no changepoint before the shift: {cps:?}"
     );
 }
+
+#[test]
+fn a_burst_of_commands_is_answered_in_full_and_the_run_finishes() {
+    // 1,000 commands at once: at most 8 wait for the environment at a time, every one gets its
+    // row in commands.csv, and the run takes the first MAX_INJECTED valid ones.
+    let dir = run_dir("burst");
+    let yaml = "world: {kind: jellybean}\nalgorithm: random\n";
+    let (mut tx, mut rx) = mem_link::<ShiftCommand>("commands", 1);
+    use lifelong_graph::link::Sender;
+    for i in 0..1000 {
+        tx.send(&ShiftCommand {
+            request_id: format!("burst-{i}"),
+            world: String::new(),
+            // Every other one is refused by the environment (45 degrees).
+            shift: ShiftSpec::rotation(if i % 2 == 0 { 180 } else { 45 }),
+            at_step: 0,
+            duration_steps: 100,
+        })
+        .unwrap();
+    }
+    let report = run_in_process(
+        spec(yaml, 40_960, &dir),
+        None,
+        Arc::new(Live::default()),
+        Some(Box::new(rx.remove(0))),
+    );
+    assert!(report.failures().is_empty(), "{:?}", report.failures());
+    let commands = rows(&dir, "commands.csv");
+    assert_eq!(commands.len(), 1000);
+    let accepted = commands.iter().filter(|r| r[4] == "1").count();
+    assert_eq!(accepted, lifelong_shift::MAX_INJECTED);
+    let too_many = commands
+        .iter()
+        // The reason holds a comma: CSV-quoted, it spans the fields from the seventh on.
+        .filter(|r| {
+            r[6..]
+                .join(",")
+                .contains("injected shifts, the most it takes")
+        })
+        .count();
+    assert_eq!(too_many, 500 - lifelong_shift::MAX_INJECTED);
+    // Each accepted window starts and ends in shifts.csv.
+    assert_eq!(rows(&dir, "shifts.csv").len(), 2 * accepted);
+}

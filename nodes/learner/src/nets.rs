@@ -386,6 +386,18 @@ mod tests {
         y
     }
 
+    /// The CNN actor-critic's state value of one 11x11x3 image, written out.
+    fn value_by_hand(params: &Params, x: &[f32]) -> f32 {
+        let h1 = conv_direct(x, 11, 3, params.slice(0), params.slice(1), 32);
+        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
+        let (fw, fb) = (params.slice(4), params.slice(5));
+        let features: Vec<f32> = (0..128)
+            .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
+            .collect();
+        let (vw, vb) = (params.slice(8), params.slice(9));
+        vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>()
+    }
+
     #[test]
     fn im2col_cnn_equals_a_direct_convolution() {
         let net = cnn();
@@ -398,14 +410,7 @@ mod tests {
             }
         }
         let x: Vec<f32> = (0..363).map(|_| (rng.below(2)) as f32).collect();
-        let h1 = conv_direct(&x, 11, 3, params.slice(0), params.slice(1), 32);
-        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
-        let (fw, fb) = (params.slice(4), params.slice(5));
-        let features: Vec<f32> = (0..128)
-            .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
-            .collect();
-        let (vw, vb) = (params.slice(8), params.slice(9));
-        let value = vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>();
+        let value = value_by_hand(&params, &x);
 
         let device = Device::flex();
         let out = net.forward(&params.to_tensors(&device, false), &x, &device);
@@ -434,14 +439,7 @@ mod tests {
             .iter()
             .map(|&v| if v == 1.0 { 1.0 / 255.0 } else { 0.0 })
             .collect();
-        let h1 = conv_direct(&x255, 11, 3, params.slice(0), params.slice(1), 32);
-        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
-        let (fw, fb) = (params.slice(4), params.slice(5));
-        let features: Vec<f32> = (0..128)
-            .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
-            .collect();
-        let (vw, vb) = (params.slice(8), params.slice(9));
-        let by_hand = vb[0] + (0..128).map(|k| features[k] * vw[k]).sum::<f32>();
+        let by_hand = value_by_hand(&params, &x255);
 
         let device = Device::flex();
         let p = params.to_tensors(&device, false);

@@ -146,6 +146,10 @@ fn main() -> ExitCode {
     lifelong_learner::nets::one_thread_per_node();
     match run(cli) {
         Ok(code) => code,
+        Err(e) if e.downcast_ref::<run::Interrupted>().is_some() => {
+            eprintln!("{e}");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -214,6 +218,30 @@ pub fn compress_shifts(config: &mut ExperimentConfig, factor: u64) -> Result<()>
     Ok(())
 }
 
+/// Refuses a config whose run would not fit this machine's memory (a 1e12-step rollout used to
+/// abort a node with a failed 4 TB allocation after the others had started).
+pub fn check_memory(config: &ExperimentConfig) -> Result<()> {
+    let need = config.memory_estimate();
+    let total = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find_map(|l| l.strip_prefix("MemTotal:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map(|kib| kib * 1024);
+    match total {
+        Some(total) if need > total => bail!(
+            "{} with {} needs about {:.1} GiB for its rollouts or replay buffer, more than this              machine's {:.1} GiB: expected a smaller algorithm.n_steps or algorithm.buffer_size",
+            config.name,
+            config.algorithm.label,
+            need as f64 / (1u64 << 30) as f64,
+            total as f64 / (1u64 << 30) as f64
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// A config named on the command line: a file, or the name of an experiment preset.
 pub fn load_experiment(name_or_path: &str, overrides: &Overrides) -> Result<ExperimentConfig> {
     let path = Path::new(name_or_path);
@@ -268,8 +296,17 @@ fn validate(
     }
     let mut failed = 0;
     for (file, result) in &targets {
-        match result {
-            Ok(config) => {
+        let unsupported = result.as_ref().ok().and_then(|config| {
+            // What `run` would refuse, refused here too.
+            lifelong_graph::agents::unsupported(config)
+                .or_else(|| check_memory(config).err().map(|e| e.to_string()))
+        });
+        match (result, unsupported) {
+            (Ok(_), Some(reason)) => {
+                failed += 1;
+                println!("FAIL  {file}: {reason}");
+            }
+            (Ok(config), None) => {
                 println!(
                     "ok    {file}: {} on {}, {} shift(s), {}, {} seed(s) x {} steps",
                     config.name,
@@ -283,7 +320,7 @@ fn validate(
                     println!("{}", serde_json::to_string_pretty(&config.to_json())?);
                 }
             }
-            Err(e) => {
+            (Err(e), _) => {
                 failed += 1;
                 println!("FAIL  {file}: {e}");
             }

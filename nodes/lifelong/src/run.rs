@@ -34,7 +34,7 @@ pub struct RunArgs {
     #[arg(long, value_parser = lifelong_config::Fidelity::parse_flag)]
     pub fidelity: Option<lifelong_config::Fidelity>,
     /// Environment steps (default: the config's total_steps).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub steps: Option<u64>,
     /// Seed (default: the config's first seed).
     #[arg(long)]
@@ -86,6 +86,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
         bail!("{reason}");
     }
+    crate::check_memory(&config)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let total_steps = args.steps.unwrap_or(config.total_steps);
     let namespace = match &args.ns {
@@ -176,13 +177,17 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             }
         );
     };
-    // Injected shifts are not replayed yet: a resumed run would miss them.
-    let commands = std::fs::read_to_string(dir.join("commands.csv")).unwrap_or_default();
-    if commands
-        .lines()
-        .skip(1)
-        .any(|l| l.split(',').nth(4) == Some("1"))
-    {
+    // Injected shifts are not replayed yet: a resumed run would miss them. Either file tells:
+    // the scheduler's accepted commands, or the env's shifts that took effect (so a scheduler
+    // killed before it logged its answer does not hide one).
+    let column_is = |file: &str, i: usize, value: &str| {
+        std::fs::read_to_string(dir.join(file))
+            .unwrap_or_default()
+            .lines()
+            .skip(1)
+            .any(|l| l.split(',').nth(i) == Some(value))
+    };
+    if column_is("commands.csv", 4, "1") || column_is("shifts.csv", 4, "injected") {
         bail!(
             "{} had shifts injected while it ran: resuming such a run is not supported yet",
             dir.display()
@@ -342,12 +347,19 @@ fn execute(spec: RunSpec, links: Option<LinkMedia>, domain: Option<u16>) -> Resu
         "status": status,
         "mode": launch.mode,
         "seconds": elapsed,
-        "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": e})).collect::<Vec<_>>(),
+        "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
     });
     std::fs::write(
         run_dir.join("run.json"),
         serde_json::to_string_pretty(&run_json)?,
     )?;
+    if status == "interrupted" {
+        return Err(Interrupted {
+            run_dir,
+            step: live.step.load(Ordering::Relaxed),
+        }
+        .into());
+    }
     if status != "finished" {
         for (node, error) in failures {
             eprintln!("node {node}: {error}");
@@ -397,6 +409,50 @@ pub struct Outcome {
     pub summary: Option<String>,
 }
 
+/// A run stopped by Ctrl-C or SIGTERM: its files are consistent up to its last checkpoint and
+/// `--resume` continues it. The command exits with 130, as a shell's interrupted command does.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The run's directory.
+    pub run_dir: PathBuf,
+    /// The environment steps it had taken.
+    pub step: u64,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "run interrupted at step {}; continue it with `lifelong run --resume {}`",
+            self.step,
+            self.run_dir.display()
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// `text` without terminal escape sequences (colours from a node's log lines), for files.
+fn plain_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            // CSI: ESC [ parameters ... final byte in @..~
+            if chars.next() == Some('[') {
+                for c in chars.by_ref() {
+                    if ('@'..='~').contains(&c) {
+                        break;
+                    }
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// Updates the progress bar from the live counters.
 pub fn show(bar: &ProgressBar, live: &Live) {
     bar.set_position(live.step.load(Ordering::Relaxed));
@@ -419,5 +475,17 @@ fn remove_abandoned_shared_memory() {
             ),
             Err(e) => tracing::debug!("left the shared memory of {prefix}: {e}"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn run_json_errors_carry_no_terminal_colours() {
+        assert_eq!(
+            super::plain_text("\u{1b}[31mERROR\u{1b}[0m link \u{1b}[1;2mx\u{1b}[0m: gone"),
+            "ERROR link x: gone"
+        );
+        assert_eq!(super::plain_text("plain"), "plain");
     }
 }

@@ -36,7 +36,7 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Environment steps per run (default: the figure's, else each config's total_steps).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub steps: Option<u64>,
     /// Directory for the run directories (default: the config's output_dir, and for a figure
     /// `<output_dir>/<figure>` with `_x10` at the quick scale).
@@ -159,6 +159,7 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
             if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
                 bail!("{experiment} with --algos {algo}: {reason}");
             }
+            crate::check_memory(&config)?;
             let out = out_dir.get_or_insert_with(|| match &figure {
                 Some(f) if factor > 1 => config.output_dir.join(format!("{}_x{factor}", f.name)),
                 Some(f) => config.output_dir.join(&f.name),

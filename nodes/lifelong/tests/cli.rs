@@ -453,3 +453,56 @@ fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds \"5..1\""));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn validate_refuses_what_run_would_refuse() {
+    let dir = temp_dir("validate-run");
+    let huge = dir.join("huge.yaml");
+    std::fs::write(
+        &huge,
+        "world: {kind: jellybean}\nalgorithm: {preset: ppo, n_steps: 1e12}\n",
+    )
+    .unwrap();
+    for args in [&["validate"][..], &["run", "--no-ros", "--out"][..]] {
+        let mut c = lifelong();
+        c.args(args);
+        if args[0] == "run" {
+            c.arg(dir.join("runs"));
+        }
+        let out = c.arg(&huge).output().unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!out.status.success(), "{args:?}: {text}");
+        assert!(
+            text.contains("needs about") && text.contains("algorithm.n_steps"),
+            "{args:?}: {text}"
+        );
+    }
+    assert!(!dir.join("runs").exists(), "nothing written");
+    // PPO-LSTM, which run refuses, is refused by validate too.
+    let out = lifelong()
+        .args(["validate", "--algo", "ppo_lstm"])
+        .arg(&huge)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        !out.status.success() && stdout.contains("PPO-LSTM is not implemented yet"),
+        "{stdout}"
+    );
+    // --steps 0 is refused, not "finished" with an empty metrics.csv.
+    let out = lifelong()
+        .args(["run", "jbw_stationary", "--steps", "0", "--no-ros"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--steps"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

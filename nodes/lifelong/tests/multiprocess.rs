@@ -137,6 +137,27 @@ fn pid_of(pattern: &str) -> Option<i32> {
     None
 }
 
+/// Starts a multi-process run of `config` into `out` that goes on until it is stopped; its
+/// output is piped when `read_output`, else dropped.
+fn start_endless_run(config: &Path, out: &Path, read_output: bool) -> std::process::Child {
+    let output = || {
+        if read_output {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        }
+    };
+    lifelong()
+        .arg("run")
+        .arg(config)
+        .args(["--steps", "100000000", "--no-ros", "--out"])
+        .arg(out)
+        .stdout(output())
+        .stderr(output())
+        .spawn()
+        .unwrap()
+}
+
 /// Waits until the one run under `out` is under way (the learner has written rollouts) and
 /// returns its directory and its iceoryx2 prefix.
 fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
@@ -171,20 +192,39 @@ fn shm_files(prefix: &str) -> Vec<String> {
 }
 
 #[test]
+fn ctrl_c_stops_a_run_cleanly_says_how_to_resume_and_exits_130() {
+    let _one = serial();
+    let dir = temp_dir("interrupt");
+    let config = write_config(&dir, "");
+    let out = dir.join("runs");
+    let launcher = start_endless_run(&config, &out, true);
+    let (run, prefix) = wait_until_under_way(&out);
+    // SAFETY: kill(2) on the launcher we spawned and have not reaped: what Ctrl-C sends.
+    assert_eq!(unsafe { libc::kill(launcher.id() as i32, libc::SIGINT) }, 0);
+    let o = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "continue it with `lifelong run --resume {}`",
+            run.display()
+        )),
+        "{stderr}"
+    );
+    let status: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(status["status"], "interrupted");
+    assert_eq!(shm_files(&prefix), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_killed_launchers_nodes_stop_and_the_next_run_removes_its_shared_memory() {
     let _one = serial();
     let dir = temp_dir("launcher");
     let config = write_config(&dir, "");
     let out = dir.join("runs");
-    let mut launcher = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(["--steps", "100000000", "--no-ros", "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut launcher = start_endless_run(&config, &out, false);
     let (run, prefix) = wait_until_under_way(&out);
     assert!(
         prefix.starts_with(&format!("lifelong_p{}_", launcher.id())),
@@ -235,15 +275,7 @@ fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() 
     let dir = temp_dir("kill");
     let config = write_config(&dir, "");
     let out = dir.join("runs");
-    let launcher = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(["--steps", "100000000", "--no-ros", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launcher = start_endless_run(&config, &out, true);
     let (run, prefix) = wait_until_under_way(&out);
     let pattern = format!("node learner --run-dir {}", run.display());
     let learner = pid_of(&pattern).expect("the learner process");

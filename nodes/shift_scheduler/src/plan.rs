@@ -181,6 +181,11 @@ pub enum InjectError {
         /// [`MAX_INJECTED`].
         limit: usize,
     },
+    /// The request id holds a comma, a quote or a control character, or is over 128 bytes.
+    #[error(
+        "request_id {0:?}: expected at most 128 bytes without commas, quotes or control characters"
+    )]
+    BadRequestId(String),
     /// The command was written for another world.
     #[error("world is {given:?}: this run's world is {expected:?} (or leave it empty)")]
     WrongWorld {
@@ -372,6 +377,10 @@ impl ShiftPlan {
             }
         };
         let id = &command.request_id;
+        // The id names the shift in shifts.csv, commands.csv and the plan: plain text only.
+        if id.len() > 128 || id.chars().any(|c| c.is_control() || c == ',' || c == '"') {
+            return Err(InjectError::BadRequestId(id.chars().take(64).collect()));
+        }
         if !id.is_empty() && self.injected.iter().any(|(used, _)| used == id) {
             return Err(InjectError::DuplicateRequest(id.clone()));
         }

@@ -242,6 +242,20 @@ fn bad_commands_are_rejected_and_change_nothing() {
             },
             "overflows",
         ),
+        (
+            msgs::ShiftCommand {
+                request_id: "exp1,try2".into(),
+                ..good.clone()
+            },
+            "request_id \"exp1,try2\": expected at most 128 bytes without commas",
+        ),
+        (
+            msgs::ShiftCommand {
+                request_id: "two\nlines".into(),
+                ..good.clone()
+            },
+            "without commas, quotes or control characters",
+        ),
     ];
     for (command, reason) in cases {
         let err = plan.inject(&command, 10).unwrap_err().to_string();
