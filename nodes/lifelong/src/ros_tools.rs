@@ -300,24 +300,6 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
     )?;
     let results = node.subscription::<msgs::CommandResult>(topics::SHIFT_RESULT, qos::control())?;
     let commands = node.publisher::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?;
-    if args.id.is_some() {
-        // A chosen id may have been used before: the results topic keeps its answers for late
-        // readers, and that old answer must not pass for this command's. Read what the history
-        // holds first (it arrives right after discovery on loopback).
-        let until = Instant::now() + Duration::from_secs(1);
-        while Instant::now() < until {
-            while let Some(r) = results.try_take() {
-                if r.request_id == request_id {
-                    println!(
-                        "{request_id}: rejected: this request id was used before in this run                          (answered {}): choose another --id",
-                        if r.accepted { "accepted" } else { "rejected" }
-                    );
-                    return Ok(false);
-                }
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
     // Transient-local: the command waits in the writer until the scheduler is discovered.
     commands.publish(command)?;
     eprintln!("sent {request_id} to {}", commands.topic());
