@@ -27,7 +27,9 @@ if [ -z "$bin" ]; then
   cargo build --release -q -p lifelong
   bin=${CARGO_TARGET_DIR:-target}/release/lifelong
 fi
-sweep() { "$bin" sweep "$@" --no-ros; }
+# A failed run (a node starved past its patience, say) does not stop the rest: the next call of
+# this script resumes it from its last checkpoint.
+sweep() { "$bin" sweep "$@" --no-ros || echo "reference_fidelity: a run failed; run the script again to resume it" >&2; }
 for part in "${parts[@]}"; do
   for seed in 1 2 3 4 5; do
     case $part in
