@@ -55,6 +55,8 @@ expect() { # expect CODE NAME COMMAND...
 expect 0 rclpy_inject "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 180 --duration 20000 --id rclpy-rot --timeout 60
 expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 45 --id rclpy-bad --timeout 60
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
+# An id used before: the old answer in the results' history is not taken for the new command's.
+expect 2 rust_inject_reused_id "$bin" inject gw_swap --ns $ns --duration 100 --id cyclone-gw --timeout 30
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.seed1.env "shift reward_inversion"

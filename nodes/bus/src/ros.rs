@@ -267,10 +267,18 @@ impl<M: RosMessage + 'static> RosSubscription<M> {
     /// The next message, if one has arrived. A sample that does not decode (a stranger's bad
     /// message) is logged and skipped.
     pub fn try_take(&self) -> Option<M> {
+        self.try_take_stamped().map(|(message, _)| message)
+    }
+
+    /// As [`try_take`](Self::try_take), with the writer's source timestamp (nanoseconds since
+    /// the Unix epoch, on the writer's clock) when the sample carries one.
+    pub fn try_take_stamped(&self) -> Option<(M, Option<i64>)> {
         // Bounded, so a reader that keeps failing cannot stall the node's loop.
         for _ in 0..64 {
             match self.inner.take() {
-                Ok(Some((message, _info))) => return Some(message),
+                Ok(Some((message, info))) => {
+                    return Some((message, info.source_timestamp().map(|t| t.to_nanos())));
+                }
                 Ok(None) => return None,
                 Err(e) => {
                     tracing::warn!(topic = %self.topic, "skipped a sample that does not decode: {e:?}")

@@ -301,32 +301,62 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
     let results = node.subscription::<msgs::CommandResult>(topics::SHIFT_RESULT, qos::control())?;
     let commands = node.publisher::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?;
     // Transient-local: the command waits in the writer until the scheduler is discovered.
+    let sent_at = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as i64)
+        .unwrap_or(0);
     commands.publish(command)?;
     eprintln!("sent {request_id} to {}", commands.topic());
     let deadline = Instant::now() + Duration::from_secs(args.timeout);
-    while Instant::now() < deadline {
-        while let Some(r) = results.try_take() {
+    // The results topic keeps its last answers for late readers: an answer written before this
+    // command was sent belongs to an earlier command with the same id (the run refuses the
+    // reuse, and that refusal is this command's answer). Should no newer answer come (a writer
+    // whose clock runs behind this one's), the older one is reported, marked as such.
+    let mut earlier: Option<msgs::CommandResult> = None;
+    let answer = loop {
+        if Instant::now() >= deadline {
+            match earlier.take() {
+                Some(r) => {
+                    eprintln!(
+                        "{request_id}: only an answer stamped before this command was sent \
+                         came: an earlier command with this id, or a clock behind this one"
+                    );
+                    break r;
+                }
+                None => bail!(
+                    "no answer to {request_id} on {} within {} s: is a run with namespace {} up?",
+                    results.topic(),
+                    args.timeout,
+                    args.target.ns
+                ),
+            }
+        }
+        let mut got = None;
+        while let Some((r, stamp)) = results.try_take_stamped() {
             if r.request_id != request_id {
                 continue;
             }
-            if r.accepted {
-                println!(
-                    "{request_id}: accepted, takes effect at step {}",
-                    r.effective_step
-                );
-            } else {
-                println!("{request_id}: rejected: {}", r.reason);
+            if stamp.is_some_and(|t| t < sent_at) {
+                earlier = Some(r);
+                continue;
             }
-            // Let the writer's acknowledgements go out before the participant closes.
-            std::thread::sleep(Duration::from_millis(100));
-            return Ok(r.accepted);
+            got = Some(r);
+            break;
         }
-        std::thread::sleep(Duration::from_millis(10));
+        match got {
+            Some(r) => break r,
+            None => std::thread::sleep(Duration::from_millis(10)),
+        }
+    };
+    if answer.accepted {
+        println!(
+            "{request_id}: accepted, takes effect at step {}",
+            answer.effective_step
+        );
+    } else {
+        println!("{request_id}: rejected: {}", answer.reason);
     }
-    bail!(
-        "no answer to {request_id} on {} within {} s: is a run with namespace {} up?",
-        results.topic(),
-        args.timeout,
-        args.target.ns
-    )
+    // Let the writer's acknowledgements go out before the participant closes.
+    std::thread::sleep(Duration::from_millis(100));
+    Ok(answer.accepted)
 }
