@@ -5,5 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-/var/tmp/lifelong-target}
+if [ ! -x "$CARGO_TARGET_DIR/release/lifelong" ]; then
+  echo "main.sh: building the release binary into $CARGO_TARGET_DIR (the first build compiles burn, RustDDS and iceoryx2: about 10 minutes on 2 cores; later builds take seconds)" >&2
+else
+  echo "main.sh: bringing the release binary in $CARGO_TARGET_DIR up to date" >&2
+fi
 cargo build --release -p lifelong --quiet
 exec "$CARGO_TARGET_DIR"/release/lifelong demo "$@"

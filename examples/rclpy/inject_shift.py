@@ -6,8 +6,9 @@
 
 Publishes lifelong_msgs/ShiftCommand on <ns>/shift/inject and waits for the CommandResult with
 the same request_id on <ns>/shift/result. Exit status: 0 accepted, 2 rejected, 1 no answer.
-Both topics are reliable + transient-local (keep-last 32), so a command sent before discovery
-completes still arrives.
+Both topics are reliable + transient-local (keep-last 1024), so a command sent before discovery
+completes still arrives. The reader keeps as many: while other clients' answers stream in (a
+burst of 1,000), a shallower one can drop this command's answer before it is taken.
 """
 import argparse
 import math
@@ -25,7 +26,7 @@ CONTROL_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
-    depth=32,
+    depth=1024,
 )
 
 

@@ -103,7 +103,7 @@ SIGNAL = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.Ke
 CONTROL = Qos(
     Policy.Reliability.Reliable(duration(seconds=1)),
     Policy.Durability.TransientLocal,
-    Policy.History.KeepLast(32),
+    Policy.History.KeepLast(1024),
 )
 
 

@@ -60,6 +60,11 @@ expect 2 rust_inject_reused_id "$bin" inject gw_swap --ns $ns --duration 100 --i
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.seed1.env "shift reward_inversion"
+# A second run on the same namespace and domain is refused from the ROS graph, and leaves nothing.
+expect 1 second_run_same_ns "$bin" run "$work/interop.yaml" --out "$work/second" --steps 1000
+if grep -q "another run is live in namespace $ns on ROS domain 37" "$work/second_run_same_ns.log" && [ ! -e "$work/second" ]; then
+  ok "second run refused: $(grep -o 'another run is live[^(]*' "$work/second_run_same_ns.log")"
+else fail "second run on $ns"; cat "$work/second_run_same_ns.log"; fi
 for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy" "cyclone_flood:$flood_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi

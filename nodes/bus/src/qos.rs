@@ -26,10 +26,17 @@ pub fn state() -> QosProfile {
     reliable(Durability::TransientLocal, 1, WAIT)
 }
 
+/// How many commands, and answers, a control topic keeps. A keep-last writer evicts its oldest
+/// sample even when a reader has not acknowledged it yet, so under a burst of other clients'
+/// commands (live_run.sh sends 1,000 in a second) a depth of 32 lost one client's answer before
+/// its slower reader had it; 1,024 answers of about 100 bytes cost 100 kB.
+pub const CONTROL_DEPTH: usize = 1024;
+
 /// Commands and their answers (ShiftCommand, CommandResult): reliable, transient-local,
-/// keep-last 32, so a command sent just before discovery completes is not lost.
+/// keep-last [`CONTROL_DEPTH`], so a command sent just before discovery completes is not lost, nor
+/// an answer sent while a burst of others' answers goes out.
 pub fn control() -> QosProfile {
-    reliable(Durability::TransientLocal, 32, WAIT)
+    reliable(Durability::TransientLocal, CONTROL_DEPTH, WAIT)
 }
 
 /// Signals (changepoints, shift events, progress, clock): reliable, volatile, keep-last 10, as

@@ -2,6 +2,7 @@
 //! run directory alone (`shifts.csv`, `changepoints.csv`, `detector_signals.csv`).
 
 use lifelong_curiosity::evaluation::{DetectionScore, score};
+use lifelong_rundir::{CsvTable, CsvWriter, files};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -17,39 +18,24 @@ pub struct DetectionRow {
 }
 
 /// The header of `detection.csv`.
-pub const HEADER: &str = "detector,component,shifts,detected,missed,mean_delay,median_delay,false_alarms,false_alarms_per_million,delays";
+pub const HEADER: [&str; 10] = [
+    "detector",
+    "component",
+    "shifts",
+    "detected",
+    "missed",
+    "mean_delay",
+    "median_delay",
+    "false_alarms",
+    "false_alarms_per_million",
+    "delays",
+];
 
-fn read(path: &Path) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// Rows of a CSV file as fields, header skipped; a row with fewer than `min_fields` fields is
-/// an error naming the file and line.
-fn rows(path: &Path, min_fields: usize) -> Result<Vec<Vec<String>>, String> {
-    let text = read(path)?;
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        if line.is_empty() {
-            continue;
-        }
-        let f: Vec<String> = line.split(',').map(str::to_string).collect();
-        if f.len() < min_fields {
-            return Err(format!(
-                "{}:{}: {} fields, expected at least {min_fields}",
-                path.display(),
-                i + 1,
-                f.len()
-            ));
-        }
-        out.push(f);
-    }
-    Ok(out)
-}
-
-fn step(field: &str, path: &Path) -> Result<u64, String> {
-    field
-        .parse()
-        .map_err(|_| format!("{}: step {field:?} is not a whole number", path.display()))
+/// The named columns of a run file, header-based (the file's own column order does not matter).
+fn table<const N: usize>(path: &Path, names: [&str; N]) -> Result<(CsvTable, [usize; N]), String> {
+    let table = CsvTable::read(path).map_err(|e| e.to_string())?;
+    let columns = table.columns(names).map_err(|e| e.to_string())?;
+    Ok((table, columns))
 }
 
 /// Scores every (detector, signal) of the run in `run_dir`. A detection counts for a shift when
@@ -59,21 +45,28 @@ pub fn evaluate(
     total_steps: u64,
     max_delay: u64,
 ) -> Result<Vec<DetectionRow>, String> {
-    let shifts_path = run_dir.join("shifts.csv");
-    let shifts: Vec<u64> = rows(&shifts_path, 1)?
-        .iter()
-        .map(|f| step(&f[0], &shifts_path))
+    let (shifts, [step]) = table(&run_dir.join(files::SHIFTS), ["step"])?;
+    let shifts: Vec<u64> = (0..shifts.len())
+        .map(|r| shifts.number(r, step).map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
     let mut found: BTreeMap<(String, String), Vec<u64>> = BTreeMap::new();
-    let signals_path = run_dir.join("detector_signals.csv");
-    for f in rows(&signals_path, 3)? {
-        found.entry((f[1].clone(), f[2].clone())).or_default();
+    let (signals, [detector, component]) = table(
+        &run_dir.join(files::DETECTOR_SIGNALS),
+        ["detector", "component"],
+    )?;
+    for r in 0..signals.len() {
+        let key = (signals.text(r, detector), signals.text(r, component));
+        found.entry((key.0.into(), key.1.into())).or_default();
     }
-    let cp_path = run_dir.join("changepoints.csv");
-    for f in rows(&cp_path, 3)? {
-        let s = step(&f[0], &cp_path)?;
+    let (found_csv, [step, detector, component]) = table(
+        &run_dir.join(files::CHANGEPOINTS),
+        ["step", "detector", "component"],
+    )?;
+    for r in 0..found_csv.len() {
+        let s = found_csv.number(r, step).map_err(|e| e.to_string())?;
+        let key = (found_csv.text(r, detector), found_csv.text(r, component));
         found
-            .entry((f[1].clone(), f[2].clone()))
+            .entry((key.0.into(), key.1.into()))
             .or_default()
             .push(s);
     }
@@ -94,26 +87,26 @@ pub fn write(
     max_delay: u64,
 ) -> Result<Vec<DetectionRow>, String> {
     let rows = evaluate(run_dir, total_steps, max_delay)?;
-    let mut text = format!("{HEADER}\n");
+    let path = run_dir.join(files::DETECTION);
+    let mut csv = CsvWriter::create(&path, &HEADER).map_err(|e| e.to_string())?;
     for r in &rows {
         let s = &r.score;
         let delays: Vec<String> = s.delays.iter().map(u64::to_string).collect();
-        text.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{}\n",
-            r.detector,
-            r.component,
-            s.shifts,
-            s.detected,
-            s.missed,
-            s.mean_delay(),
-            s.median_delay(),
-            s.false_alarms,
-            s.false_alarms_per_million,
-            delays.join(" ")
-        ));
+        csv.row(&[
+            &r.detector,
+            &r.component,
+            &s.shifts,
+            &s.detected,
+            &s.missed,
+            &s.mean_delay(),
+            &s.median_delay(),
+            &s.false_alarms,
+            &s.false_alarms_per_million,
+            &delays.join(" "),
+        ])
+        .map_err(|e| e.to_string())?;
     }
-    let path = run_dir.join("detection.csv");
-    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    csv.flush().map_err(|e| e.to_string())?;
     Ok(rows)
 }
 
@@ -159,7 +152,11 @@ mod tests {
             "step,detector,component\nx,a,b\n",
         )
         .unwrap();
-        assert!(evaluate(&dir, 1, 1).unwrap_err().contains("step \"x\""));
+        let e = evaluate(&dir, 1, 1).unwrap_err();
+        assert!(
+            e.contains("column \"step\": \"x\" is not a finite number"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

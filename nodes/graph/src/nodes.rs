@@ -19,6 +19,7 @@ use lifelong_learner::checkpoint;
 use lifelong_learner::replay::ObsStorage;
 use lifelong_learner::{Dqn, Params, Policy, Ppo, Rollout, Selection};
 use lifelong_msgs as msgs;
+use lifelong_rundir::{CsvTable, files};
 use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -106,15 +107,12 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         .expect("plan and world come from one config")
         .with_soft_horizon(config.soft_horizon);
     let jellybean = matches!(config.world, WorldConfig::JellyBean(_));
-    let mut metrics = ctx.csv(
-        "metrics.csv",
-        if jellybean {
-            "step,reward_sum,reward_mean,bananas,onions,reward_weight"
-        } else {
-            "step,reward_sum,reward_mean,pole_resets,cart_mass,pole_half_length,force_mag"
-        },
-    )?;
-    let mut shifts = ctx.tailed_csv("shifts.csv", ShiftEvent::CSV_HEADER)?;
+    let mut metrics = if jellybean {
+        ctx.csv(files::METRICS, &files::METRICS_JELLYBEAN)?
+    } else {
+        ctx.csv(files::METRICS, &files::METRICS_CARTPOLE)?
+    };
+    let mut shifts = ctx.tailed_csv(files::SHIFTS, &files::SHIFTS_HEADER)?;
     let mut logged = 0;
     let total_steps = spec.total_steps;
     let mut log_events =
@@ -122,7 +120,8 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             // A state computed for the step after the last one never acts: it is not an event.
             for e in events.drain(..).filter(|e| e.step < total_steps) {
                 logged += 1;
-                shifts.row(&e.csv_row())?;
+                let fields = e.csv_fields();
+                shifts.row(&fields.each_ref().map(|f| f as &dyn std::fmt::Display))?;
                 tracing::info!(
                     step = e.step,
                     "shift {} {} (intensity {})",
@@ -137,7 +136,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     log_events(&mut events, &mut shifts)?;
 
     // The action log (one byte per step) is what a resumed run replays its first steps from.
-    let log_path = spec.run_dir.join("actions.u8");
+    let log_path = spec.run_dir.join(files::ACTIONS);
     let replay: Vec<u8> = match spec.resume_step {
         Some(t) => {
             let mut log = std::fs::read(&log_path).map_err(|source| NodeError::Io {
@@ -228,23 +227,23 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             let n = (done - 1) % config.metrics_interval + 1;
             let (sum, b, o) = window;
             let mean = sum / n as f64;
-            let row = match world.env() {
-                Env::JellyBean(..) => format!(
-                    "{done},{sum},{mean},{b},{o},{}",
-                    world.state().reward_weight()
-                ),
+            match world.env() {
+                Env::JellyBean(..) => {
+                    metrics.row(&[&done, &sum, &mean, &b, &o, &world.state().reward_weight()])?
+                }
                 Env::CartPole(p, _) => {
                     let q = p.params();
-                    format!(
-                        "{done},{sum},{mean},{},{},{},{}",
-                        p.pole_resets(),
-                        q.cart_mass,
-                        q.pole_half_length,
-                        q.force_mag
-                    )
+                    metrics.row(&[
+                        &done,
+                        &sum,
+                        &mean,
+                        &p.pole_resets(),
+                        &q.cart_mass,
+                        &q.pole_half_length,
+                        &q.force_mag,
+                    ])?
                 }
-            };
-            metrics.row(&row)?;
+            }
             ctx.live
                 .reward_milli
                 .store((mean * 1000.0).round() as i64, Ordering::Relaxed);
@@ -474,13 +473,13 @@ fn next_rollout(
 /// The checkpoint of the learner at `step`: `<run>/checkpoints/learner-<step>.ckpt`.
 pub fn checkpoint_path(run_dir: &std::path::Path, step: u64) -> std::path::PathBuf {
     run_dir
-        .join("checkpoints")
+        .join(files::CHECKPOINTS)
         .join(format!("learner-{step}.ckpt"))
 }
 
 /// The steps of the learner checkpoints in a run directory, oldest first.
 pub fn checkpoint_steps(run_dir: &std::path::Path) -> Vec<u64> {
-    let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join("checkpoints"))
+    let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join(files::CHECKPOINTS))
         .into_iter()
         .flatten()
         .filter_map(|e| {
@@ -528,7 +527,7 @@ pub fn newest_intact_checkpoint(
 /// Writes the checkpoint at `step` atomically (a reader never sees half a file) and keeps the
 /// one before it, in case the action log of the newest is not complete.
 fn save_checkpoint(ctx: &NodeContext, bytes: &[u8], step: u64) -> Result<(), NodeError> {
-    let dir = ctx.spec.run_dir.join("checkpoints");
+    let dir = ctx.spec.run_dir.join(files::CHECKPOINTS);
     let io = |path: &std::path::Path| {
         let path = path.to_path_buf();
         move |source| NodeError::Io { path, source }
@@ -563,35 +562,41 @@ fn checkpoint_error(ctx: &NodeContext, step: u64, e: checkpoint::CheckpointError
     ))
 }
 
-/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (`keep`) and then
-/// new rows, so the file has every row once.
+/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (those whose
+/// `step_column` is before the resume step, or at it with `at_too`) and then new rows, so the
+/// file has every row once. The old rows are read back whole before the file is rewritten.
 fn train_csv(
     ctx: &NodeContext,
-    header: &str,
-    keep: impl Fn(&[&str], u64) -> bool,
+    header: &[&str],
+    step_column: &str,
+    at_too: bool,
 ) -> Result<Csv, NodeError> {
+    let path = ctx.spec.run_dir.join(files::TRAIN);
     let old = match ctx.spec.resume_step {
-        Some(_) => std::fs::read_to_string(ctx.spec.run_dir.join("train.csv")).unwrap_or_default(),
-        None => String::new(),
+        Some(_) if path.exists() => Some(CsvTable::read(&path)?),
+        _ => None,
     };
-    let mut csv = ctx.csv("train.csv", header)?;
-    if let Some(t) = ctx.spec.resume_step {
-        for line in old.lines().skip(1) {
-            let fields: Vec<&str> = line.split(',').collect();
-            if keep(&fields, t) {
-                csv.row(line)?;
+    let mut csv = ctx.csv(files::TRAIN, header)?;
+    if let (Some(t), Some(old)) = (ctx.spec.resume_step, old) {
+        if old.header() != header {
+            return Err(NodeError::Unsupported(format!(
+                "{}: columns {:?}, but this run writes {header:?}",
+                path.display(),
+                old.header()
+            )));
+        }
+        let [step] = old.columns([step_column])?;
+        for row in 0..old.len() {
+            let s: u64 = old.number(row, step)?;
+            if s < t || (at_too && s == t) {
+                let texts: Vec<&str> = (0..header.len()).map(|c| old.text(row, c)).collect();
+                let fields: Vec<&dyn std::fmt::Display> =
+                    texts.iter().map(|f| f as &dyn std::fmt::Display).collect();
+                csv.row(&fields)?;
             }
         }
     }
     Ok(csv)
-}
-
-/// A column of a CSV row as a step number.
-fn step_field(fields: &[&str], i: usize) -> u64 {
-    fields
-        .get(i)
-        .and_then(|f| f.parse().ok())
-        .unwrap_or(u64::MAX)
 }
 
 /// A network policy version, or a replay marker while a resumed run replays.
@@ -652,8 +657,15 @@ fn learn_random(
         .send(&policy(version, replaying_from_start(ctx)))?;
     let mut train = train_csv(
         ctx,
-        "policy_version,first_step,steps,reward_mean,horizon_ends",
-        |f, t| step_field(f, 1) < t,
+        &[
+            "policy_version",
+            "first_step",
+            "steps",
+            "reward_mean",
+            "horizon_ends",
+        ],
+        "first_step",
+        false,
     )?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
@@ -661,12 +673,7 @@ fn learn_random(
         if !replay {
             let mean = mean_of(&r.rewards);
             let ends = r.dones.iter().filter(|&&d| d == 1).count();
-            train.row(&format!(
-                "{},{},{},{mean},{ends}",
-                r.policy_version,
-                r.first_step,
-                r.len()
-            ))?;
+            train.row(&[&r.policy_version, &r.first_step, &r.len(), &mean, &ends])?;
             publish_progress(
                 ctx,
                 progress,
@@ -679,13 +686,13 @@ fn learn_random(
         }
         if r.last {
             train.flush()?;
-            save_checkpoint(ctx, b"random", r.end_step())?;
+            save_checkpoint(ctx, &checkpoint::random_marker(), r.end_step())?;
             return Ok(version);
         }
         if !replay && ctx.spec.is_checkpoint_boundary(r.end_step()) {
             // The random policy has no state: the checkpoint only marks where a resume may start.
             train.flush()?;
-            save_checkpoint(ctx, b"random", r.end_step())?;
+            save_checkpoint(ctx, &checkpoint::random_marker(), r.end_step())?;
         }
         version += 1;
         ports
@@ -715,11 +722,28 @@ fn learn_ppo(
         .send(&policy(version, &ppo, replaying_from_start(ctx)))?;
     let mut mixer = agents::curiosity(&ctx.spec.config)
         .map(|(c, _)| lifelong_curiosity::Mixer::new(c.alpha, c.beta, c.auto_balance));
-    let mut header = "policy_version,first_step,steps,reward_mean,policy_loss,value_loss,entropy_loss,approx_kl,clip_fraction,grad_norm,explained_variance,gradient_steps".to_string();
+    let mut header = vec![
+        "policy_version",
+        "first_step",
+        "steps",
+        "reward_mean",
+        "policy_loss",
+        "value_loss",
+        "entropy_loss",
+        "approx_kl",
+        "clip_fraction",
+        "grad_norm",
+        "explained_variance",
+        "gradient_steps",
+    ];
     if mixer.is_some() {
-        header.push_str(",state_reward_mean,model_reward_mean,mixed_reward_mean");
+        header.extend([
+            "state_reward_mean",
+            "model_reward_mean",
+            "mixed_reward_mean",
+        ]);
     }
-    let mut train = train_csv(ctx, &header, |f, t| step_field(f, 1) < t)?;
+    let mut train = train_csv(ctx, &header, "first_step", false)?;
     loop {
         let r = next_rollout(&mut ports, ctx, version)?;
         // The last rollout of a run is not learned from: no policy would act on the result.
@@ -781,27 +805,26 @@ fn learn_ppo(
             evaluated,
         );
         let seconds = started.elapsed().as_secs_f64();
-        let mut row = format!(
-            "{},{},{},{mean},{},{},{},{},{},{},{},{}",
-            r.policy_version,
-            r.first_step,
-            r.len(),
-            s.policy_loss,
-            s.value_loss,
-            s.entropy_loss,
-            s.approx_kl,
-            s.clip_fraction,
-            s.grad_norm,
-            s.explained_variance,
-            s.gradient_steps
-        );
-        if let Some((i, m)) = &mixed {
-            row.push_str(&format!(
-                ",{},{},{}",
-                mean_of(&i.state),
-                mean_of(&i.reward),
-                mean_of(m)
-            ));
+        let len = r.len();
+        let mut row: Vec<&dyn std::fmt::Display> = vec![
+            &r.policy_version,
+            &r.first_step,
+            &len,
+            &mean,
+            &s.policy_loss,
+            &s.value_loss,
+            &s.entropy_loss,
+            &s.approx_kl,
+            &s.clip_fraction,
+            &s.grad_norm,
+            &s.explained_variance,
+            &s.gradient_steps,
+        ];
+        let means = mixed
+            .as_ref()
+            .map(|(i, m)| [mean_of(&i.state), mean_of(&i.reward), mean_of(m)]);
+        if let Some(means) = &means {
+            row.extend(means.iter().map(|m| m as &dyn std::fmt::Display));
         }
         train.row(&row)?;
         publish_progress(
@@ -853,8 +876,17 @@ fn learn_dqn(
         .send(&policy(version, &dqn, replaying_from_start(ctx)))?;
     let mut train = train_csv(
         ctx,
-        "step,gradient_steps,loss,q_mean,grad_norm,epsilon,replay_size",
-        |f, t| step_field(f, 0) <= t,
+        &[
+            "step",
+            "gradient_steps",
+            "loss",
+            "q_mean",
+            "grad_norm",
+            "epsilon",
+            "replay_size",
+        ],
+        "step",
+        true,
     )?;
     let interval = spec.config.metrics_interval.max(1);
     let obs_len = net.obs_len();
@@ -881,18 +913,17 @@ fn learn_dqn(
             if let Some(s) = dqn.observe(r.actions[i], r.rewards[i], r.dones[i] == 1, next) {
                 (loss, q, norm, n) = (loss + s.loss, q + s.q_mean, norm + s.grad_norm, n + 1);
             }
-            if dqn.steps % interval == 0 {
+            if dqn.steps.is_multiple_of(interval) {
                 let k = n.max(1) as f64;
-                train.row(&format!(
-                    "{},{},{},{},{},{},{}",
-                    dqn.steps,
-                    dqn.updates,
-                    loss / k,
-                    q / k,
-                    norm / k,
-                    epsilon(dqn.steps),
-                    dqn.replay.len()
-                ))?;
+                train.row(&[
+                    &dqn.steps,
+                    &dqn.updates,
+                    &(loss / k),
+                    &(q / k),
+                    &(norm / k),
+                    &epsilon(dqn.steps),
+                    &dqn.replay.len(),
+                ])?;
                 publish_progress(
                     ctx,
                     progress,
@@ -957,16 +988,19 @@ impl Signals<'_> {
         d: Detection,
     ) -> Result<(), NodeError> {
         let name = detector.name();
-        self.all.row(&format!(
-            "{step},{name},{component},{value},{},{},{}",
-            d.score, d.threshold, d.detected as u8
-        ))?;
+        self.all.row(&[
+            &step,
+            &name,
+            &component,
+            &value,
+            &d.score,
+            &d.threshold,
+            &(d.detected as u8),
+        ])?;
         if d.detected {
             self.detections += 1;
-            self.found.row(&format!(
-                "{step},{name},{component},{value},{},{}",
-                d.score, d.threshold
-            ))?;
+            self.found
+                .row(&[&step, &name, &component, &value, &d.score, &d.threshold])?;
             tracing::info!(step, "changepoint in {component} (score {:.2})", d.score);
             *self.ctx.live.last_changepoint.lock().expect("not poisoned") =
                 Some((step, component.to_string()));
@@ -1037,32 +1071,28 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                 .collect();
             // What the reward model expects a green and a red item to pay (the paper's
             // Figure 11), on JellyBean.
-            let items = if reactive.reward_model.is_some() && matches!(stats, Stats::JellyBean(_)) {
-                ",reward_model/predicted_green,reward_model/predicted_red"
-            } else {
-                ""
-            };
-            let csv = ctx.csv(
-                "curiosity.csv",
-                &format!(
-                    "step,first_step,steps,{},state_reward_mean,model_reward_mean,forward_loss,inverse_loss,rnd_loss,reward_loss{items}",
-                    components.join(",")
-                ),
-            )?;
+            let mut header = vec!["step", "first_step", "steps"];
+            header.extend(components.iter().map(String::as_str));
+            header.extend([
+                "state_reward_mean",
+                "model_reward_mean",
+                "forward_loss",
+                "inverse_loss",
+                "rnd_loss",
+                "reward_loss",
+            ]);
+            if reactive.reward_model.is_some() && matches!(stats, Stats::JellyBean(_)) {
+                header.extend(["reward_model/predicted_green", "reward_model/predicted_red"]);
+            }
+            let csv = ctx.csv(files::CURIOSITY, &header)?;
             Some((reactive, detectors, csv))
         }
         None => None,
     };
     let mut signals = Signals {
         ctx,
-        all: ctx.csv(
-            "detector_signals.csv",
-            "step,detector,component,value,score,threshold,detected",
-        )?,
-        found: ctx.tailed_csv(
-            "changepoints.csv",
-            "step,detector,component,value,score,threshold",
-        )?,
+        all: ctx.csv(files::DETECTOR_SIGNALS, &files::DETECTOR_SIGNALS_HEADER)?,
+        found: ctx.tailed_csv(files::CHANGEPOINTS, &files::CHANGEPOINTS_HEADER)?,
         out: MaybePublisher::<msgs::Changepoint>::new(&ros, topics::CHANGEPOINT, qos::signal())?,
         detections: 0,
     };
@@ -1105,8 +1135,6 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                     "curiosity models trained in {:.3} s",
                     started.elapsed().as_secs_f64()
                 );
-                let errors: Vec<String> =
-                    scores.errors.iter().map(|(_, v)| v.to_string()).collect();
                 let items = match &stats {
                     // The same condition as the header's, so every row has its columns.
                     Stats::JellyBean(j) if reactive.reward_model.is_some() => {
@@ -1117,20 +1145,28 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
                             rewards: &next.rewards,
                         };
                         let (green, red) = j.mean_by_item_ahead(&view, &scores.predicted);
-                        format!(",{green},{red}")
+                        vec![green, red]
                     }
-                    _ => String::new(),
+                    _ => Vec::new(),
                 };
-                csv.row(&format!(
-                    "{step},{},{},{},{state_mean},{reward_mean},{},{},{},{}{items}",
-                    next.first_step,
-                    next.len(),
-                    errors.join(","),
-                    l.forward,
-                    l.inverse,
-                    l.rnd,
-                    l.reward
-                ))?;
+                let len = next.len();
+                let mut row: Vec<&dyn std::fmt::Display> = vec![&step, &next.first_step, &len];
+                row.extend(
+                    scores
+                        .errors
+                        .iter()
+                        .map(|(_, v)| v as &dyn std::fmt::Display),
+                );
+                row.extend([
+                    &state_mean as &dyn std::fmt::Display,
+                    &reward_mean,
+                    &l.forward,
+                    &l.inverse,
+                    &l.rnd,
+                    &l.reward,
+                ]);
+                row.extend(items.iter().map(|v| v as &dyn std::fmt::Display));
+                csv.row(&row)?;
             }
         }
         let r = match window.take() {
@@ -1216,10 +1252,7 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
     let mut plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())
         .expect("the config checked its shifts");
     schedule_out.publish(plan.to_msg(&spec.namespace));
-    let mut log = ctx.tailed_csv(
-        "commands.csv",
-        "request_id,kind,at_step,duration_steps,accepted,effective_step,reason",
-    )?;
+    let mut log = ctx.tailed_csv(files::COMMANDS, &files::COMMANDS_HEADER)?;
     // At most IN_FLIGHT commands wait for the environment's answer, fewer than a link holds in
     // either direction, so neither side ever waits for the other to drain (a burst used to fill
     // both control links and stop the run). The rest queue here, and past MAX_QUEUED a command
@@ -1251,15 +1284,17 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         } else {
             tracing::warn!("shift command {:?} rejected: {reason}", command.request_id);
         }
-        log.row(&format!(
-            "{},{},{},{},{},{step},{}",
-            csv_field(&command.request_id),
-            csv_field(&command.shift.kind),
-            command.at_step,
-            command.duration_steps,
-            accepted as u8,
-            csv_field(&reason)
-        ))?;
+        // On disk before the answer goes out: a scheduler killed in between leaves the row, so
+        // a resume still sees the accepted command.
+        log.row(&[
+            &command.request_id,
+            &command.shift.kind,
+            &command.at_step,
+            &command.duration_steps,
+            &(accepted as u8),
+            &step,
+            &reason,
+        ])?;
         results_out.publish(msgs::CommandResult {
             request_id: command.request_id.clone(),
             accepted,
@@ -1337,12 +1372,3 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
 const IN_FLIGHT: usize = 8;
 /// Shift commands waiting in the scheduler, at most; more are refused with the reason.
 const MAX_QUEUED: usize = 4096;
-
-/// A text field for CSV: quoted when it holds a comma, a quote or a line break.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}

@@ -5,7 +5,7 @@ use lifelong_bus::link::LinkError;
 use lifelong_bus::{BusError, QosProfile, RosContext, RosNode, RosPublisher};
 use lifelong_config::{ExperimentConfig, LinkMedia};
 use lifelong_msgs::RosMessage;
-use std::io::Write;
+use lifelong_rundir::{CsvWriter, RunDirError, files};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -72,7 +72,7 @@ impl RunSpec {
     pub fn is_checkpoint_boundary(&self, end_step: u64) -> bool {
         let n = self.rollout_steps() as u64;
         let every = self.config.checkpoint_interval.max(1);
-        end_step % n == 0 && end_step >= n && end_step / every > (end_step - n) / every
+        end_step.is_multiple_of(n) && end_step >= n && end_step / every > (end_step - n) / every
     }
 
     /// Steps per rollout: PPO's n_steps, DQN's train_freq (the actor hands its transitions
@@ -93,6 +93,9 @@ pub enum NodeError {
     /// A link to another node failed.
     #[error(transparent)]
     Link(#[from] LinkError),
+    /// A file of the run directory could not be written (or read back on resume).
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
     /// A run file could not be written.
     #[error("cannot write {path}: {source}")]
     Io {
@@ -202,18 +205,16 @@ impl NodeContext {
         Ok(Some(node))
     }
 
-    /// A CSV file in the run directory with its header written.
-    pub fn csv(&self, name: &str, header: &str) -> Result<Csv, NodeError> {
-        Csv::create(&self.spec.run_dir.join(name), header)
+    /// A CSV file in the run directory (a name of [`lifelong_rundir::files`]), its header
+    /// written.
+    pub fn csv<S: AsRef<str>>(&self, name: &str, header: &[S]) -> Result<Csv, NodeError> {
+        Ok(CsvWriter::create(&self.spec.run_dir.join(name), header)?)
     }
 
     /// A CSV of the run directory that a user tails while the run goes on (shifts, commands,
-    /// changepoints): each row reaches the file as it is written. These files get a row now and
-    /// then, so the writes cost nothing measurable.
-    pub fn tailed_csv(&self, name: &str, header: &str) -> Result<Csv, NodeError> {
-        let mut csv = self.csv(name, header)?;
-        csv.per_row = true;
-        Ok(csv)
+    /// changepoints): each row reaches the file as it is written.
+    pub fn tailed_csv<S: AsRef<str>>(&self, name: &str, header: &[S]) -> Result<Csv, NodeError> {
+        Ok(CsvWriter::tailed(&self.spec.run_dir.join(name), header)?)
     }
 }
 
@@ -252,53 +253,8 @@ impl<M: RosMessage> MaybePublisher<M> {
     }
 }
 
-/// A CSV file written row by row, flushed on drop, its header on disk from the start (a run
-/// killed early leaves files with headers, not empty ones).
-pub struct Csv {
-    path: PathBuf,
-    out: std::io::BufWriter<std::fs::File>,
-    /// Flush after every row.
-    per_row: bool,
-}
-
-impl Csv {
-    /// Creates `path` with its header.
-    pub fn create(path: &Path, header: &str) -> Result<Self, NodeError> {
-        let io = |source| NodeError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        let file = std::fs::File::create(path).map_err(io)?;
-        let mut csv = Csv {
-            path: path.to_path_buf(),
-            out: std::io::BufWriter::new(file),
-            per_row: false,
-        };
-        csv.row(header)?;
-        csv.flush()?;
-        Ok(csv)
-    }
-
-    /// Writes one line (without its newline).
-    pub fn row(&mut self, line: &str) -> Result<(), NodeError> {
-        writeln!(self.out, "{line}").map_err(|source| NodeError::Io {
-            path: self.path.clone(),
-            source,
-        })?;
-        if self.per_row {
-            self.flush()?;
-        }
-        Ok(())
-    }
-
-    /// Writes everything out.
-    pub fn flush(&mut self) -> Result<(), NodeError> {
-        self.out.flush().map_err(|source| NodeError::Io {
-            path: self.path.clone(),
-            source,
-        })
-    }
-}
+/// A CSV file of the run directory (see [`lifelong_rundir::CsvWriter`]).
+pub type Csv = CsvWriter;
 
 /// How a run was launched, beside its config in `config.resolved.json`; a node process started on
 /// its own (`lifelong node NAME --run-dir DIR`) reads both from there.
@@ -345,14 +301,15 @@ pub fn write_resolved(spec: &RunSpec, launch: &Launch) -> Result<(), NodeError> 
         "links": launch.links,
         "resume_step": spec.resume_step,
     });
-    let path = spec.run_dir.join("config.resolved.json");
+    let path = spec.run_dir.join(files::CONFIG_RESOLVED);
     let text = serde_json::to_string_pretty(&json).expect("JSON values serialise");
-    std::fs::write(&path, text).map_err(|source| NodeError::Io { path, source })
+    // Atomic: a resume rewrites it, and a crash then must leave the old one, not half a file.
+    Ok(lifelong_rundir::write_atomic(&path, text.as_bytes())?)
 }
 
 /// Reads what [`write_resolved`] wrote. Errors name the file and the field.
 pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
-    let path = run_dir.join("config.resolved.json");
+    let path = run_dir.join(files::CONFIG_RESOLVED);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut json: serde_json::Value =

@@ -217,7 +217,9 @@ impl Wire for RolloutMsg {
             dones: d.blob()?.to_vec(),
         };
         let n = r.actions.len();
-        if r.rewards.len() != n || r.dones.len() != n || r.obs.len() != (n + 1) * r.obs_len {
+        // Checked: obs_len comes from the peer, and a huge one must not wrap into a match.
+        let obs_floats = (n + 1).checked_mul(r.obs_len);
+        if r.rewards.len() != n || r.dones.len() != n || obs_floats != Some(r.obs.len()) {
             return Err(WireError(format!(
                 "rollout of {n} actions with {} rewards, {} dones and {} observation floats of {} each",
                 r.rewards.len(),
@@ -546,6 +548,52 @@ mod tests {
                     T::from_bytes(&bytes[..cut]).is_err(),
                     "a {cut}-byte prefix decoded"
                 );
+            }
+        }
+        no_mutation_panics::<T>(&bytes);
+    }
+
+    /// A property over the bytes a peer process could put on a link: the valid encoding cut
+    /// short, with bits flipped, with a length prefix made huge, with garbage behind it, or
+    /// random. Decoding gives a message or an error, never a panic or an abort, and a message
+    /// that decodes encodes to bytes that decode to it again.
+    fn no_mutation_panics<T: Wire + PartialEq + std::fmt::Debug>(valid: &[u8]) {
+        let mut g = lifelong_env::rng::SplitMix64::new(valid.len() as u64);
+        let mut below = |n: usize| (g.next_u64() % n.max(1) as u64) as usize;
+        for case in 0..2000 {
+            let mut b = valid.to_vec();
+            match case % 5 {
+                0 => b.truncate(below(b.len() + 1)),
+                1 => {
+                    for _ in 0..1 + below(4) {
+                        let i = below(b.len());
+                        if i < b.len() {
+                            b[i] ^= 1 << below(8);
+                        }
+                    }
+                }
+                2 => {
+                    // Every field is 8-byte aligned or follows one: a u64 at any offset is a
+                    // length prefix somewhere.
+                    if b.len() >= 8 {
+                        let at = below(b.len() - 7);
+                        let huge = u64::MAX - below(1 << 20) as u64;
+                        b[at..at + 8].copy_from_slice(&huge.to_le_bytes());
+                    }
+                }
+                3 => b.extend((0..1 + below(64)).map(|_| below(256) as u8)),
+                _ => b = (0..below(256)).map(|_| below(256) as u8).collect(),
+            }
+            if let Ok(m) = T::from_bytes(&b) {
+                // Not always the same bytes (CDR padding inside a control message is not read),
+                // but a fixed point: the message's encoding decodes to the same encoding.
+                let once = m.to_bytes();
+                let twice = T::from_bytes(&once)
+                    .unwrap_or_else(|e| {
+                        panic!("case {case}: {m:?} re-encoded does not decode: {e}")
+                    })
+                    .to_bytes();
+                assert_eq!(once, twice, "case {case}: {m:?}");
             }
         }
     }

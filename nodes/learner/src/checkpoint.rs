@@ -131,12 +131,29 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// The checkpoint of the uniform-random learner, which has no state: it only marks a rollout
+/// boundary a resume may start from, in the format of the others so that `--resume` can check
+/// it as it checks them. (Runs before this version wrote the bare bytes `random`: [`verify`]
+/// takes those too.)
+pub fn random_marker() -> Vec<u8> {
+    let mut w = Writer(MAGIC.to_vec());
+    w.u64(RANDOM);
+    w.finish()
+}
+
+/// What an older version wrote as the random learner's checkpoint.
+const OLD_RANDOM_MARKER: &[u8] = b"random";
+
 /// Whether `bytes` are a whole checkpoint (magic bytes and checksum), without a learner to
 /// load it into: what `--resume` asks before it touches anything else of the run.
 pub fn verify(bytes: &[u8]) -> Result<(), CheckpointError> {
+    if bytes == OLD_RANDOM_MARKER {
+        return Ok(());
+    }
     Reader::new(bytes).map(|_| ())
 }
 
+const RANDOM: u64 = 0;
 const PPO: u64 = 1;
 const DQN: u64 = 2;
 
@@ -269,6 +286,22 @@ mod tests {
             ..Default::default()
         };
         Ppo::new(config, net, 3)
+    }
+
+    #[test]
+    fn the_random_learners_marker_verifies_and_a_cut_one_does_not() {
+        let marker = random_marker();
+        assert_eq!(&marker[..8], b"LLCKPT01");
+        assert_eq!(verify(&marker), Ok(()));
+        assert_eq!(
+            verify(b"random"),
+            Ok(()),
+            "as runs before this version wrote it"
+        );
+        assert!(matches!(
+            verify(&marker[..marker.len() - 1]),
+            Err(CheckpointError::Damaged(_))
+        ));
     }
 
     fn rollout(seed: u64) -> (Vec<f32>, Vec<u32>, Vec<f32>, Vec<u8>) {

@@ -154,10 +154,13 @@ impl Dqn {
     ) -> Option<DqnStats> {
         self.push(action, reward, done, next_obs);
         self.steps += 1;
-        if self.steps % self.config.target_update_interval.max(1) == 0 {
+        if self
+            .steps
+            .is_multiple_of(self.config.target_update_interval.max(1))
+        {
             self.update_target();
         }
-        if self.steps % self.config.train_freq.max(1) == 0
+        if self.steps.is_multiple_of(self.config.train_freq.max(1))
             && self.steps > self.config.learning_starts
         {
             let mut last = None;

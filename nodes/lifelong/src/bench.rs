@@ -209,15 +209,13 @@ fn agents() -> Result<()> {
             "  {name:<48} {rate:>7.0} steps/s  {:.1}x SB3's {sb3:.0}{goal}",
             rate / sb3
         );
-        let usage = std::fs::read_to_string(dir.join("resources.csv")).unwrap_or_default();
+        let usage = lifelong_rundir::CsvTable::read(&dir.join(lifelong_rundir::files::RESOURCES))?;
+        let [node, mib] = usage.columns(["node", "peak_rss_mib"])?;
         let mut total = 0.0;
         let mut parts = Vec::new();
-        for line in usage.lines().filter(|l| !l.starts_with("node,")) {
-            let f: Vec<&str> = line.split(',').collect();
-            if let [node, mib, _cpu] = f[..] {
-                total += mib.parse::<f64>().unwrap_or(0.0);
-                parts.push(format!("{node} {mib}"));
-            }
+        for r in 0..usage.len() {
+            total += usage.number::<f64>(r, mib)?;
+            parts.push(format!("{} {}", usage.text(r, node), usage.text(r, mib)));
         }
         println!(
             "      peak MiB per node: {} (sum {total:.0})",

@@ -10,6 +10,7 @@ mod walk;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use lifelong_config::{ConfigError, ExperimentConfig, Overrides, load_file, load_str, presets};
+use lifelong_rundir::{CsvTable, files};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -445,26 +446,30 @@ fn demo(out: &Path) -> Result<ExitCode> {
         "\n== 2. The node graph: five processes, ROS 2 on loopback, a random policy under reward inversions"
     );
     let run_dir = demo_run("jbw_reward_inversion_abrupt_1e5", "random", 400_000, out)?;
-    let changepoints =
-        std::fs::read_to_string(run_dir.join("changepoints.csv")).unwrap_or_default();
+    let changepoints = CsvTable::read(&run_dir.join(files::CHANGEPOINTS))?;
+    let [step, detector, component] = changepoints.columns(["step", "detector", "component"])?;
     println!("changepoints (step, detector, component):");
-    for line in changepoints.lines().skip(1).take(8) {
-        let f: Vec<&str> = line.split(',').collect();
-        println!("  {:>8}  {}  {}", f[0], f[1], f[2]);
+    for r in 0..changepoints.len().min(8) {
+        println!(
+            "  {:>8}  {}  {}",
+            changepoints.text(r, step),
+            changepoints.text(r, detector),
+            changepoints.text(r, component)
+        );
     }
     let mut dirs = vec![run_dir];
     println!(
         "\n== 3. PPO (Stable-Baselines3's defaults, the paper's CNN) learns JellyBean-Base: 61,440 steps, 30 updates"
     );
     let ppo_dir = demo_run("jbw_stationary", "ppo", 61_440, out)?;
-    let train = std::fs::read_to_string(ppo_dir.join("train.csv")).unwrap_or_default();
+    let train = CsvTable::read(&ppo_dir.join(files::TRAIN))?;
+    let [first_step, reward_mean] = train.columns(["first_step", "reward_mean"])?;
     println!("reward per step of the rollouts (random walk: about 0):");
-    for line in train.lines().skip(1).step_by(5) {
-        let f: Vec<&str> = line.split(',').collect();
+    for r in (0..train.len()).step_by(5) {
         println!(
             "  steps {:>6}..  {:+.3}",
-            f[1],
-            f[3].parse::<f64>().unwrap_or(f64::NAN)
+            train.text(r, first_step),
+            train.number::<f64>(r, reward_mean)?
         );
     }
     dirs.push(ppo_dir);
@@ -478,16 +483,17 @@ fn demo(out: &Path) -> Result<ExitCode> {
         "name: demo_colour_swap\ndescription: \"One colour swap at step 20480 that stays.\"\nworld: {kind: jellybean}\nshifts:\n  - kind: colour_swap\n    schedule: {kind: once, at: 20480}\nalgorithm: ppo_icm\n",
     )?;
     let icm_dir = demo_run(&config.display().to_string(), "ppo_icm", 32_768, out)?;
-    let curiosity = std::fs::read_to_string(icm_dir.join("curiosity.csv")).unwrap_or_default();
+    let curiosity = CsvTable::read(&icm_dir.join(files::CURIOSITY))?;
+    let [step, first_step, forward] =
+        curiosity.columns(["step", "first_step", "icm/forward_error"])?;
     println!("ICM forward-model error per rollout, before it trains on the rollout:");
-    for line in curiosity.lines().skip(1).skip(6) {
-        let f: Vec<&str> = line.split(',').collect();
-        let step: u64 = f[0].parse().unwrap_or(0);
+    for r in 6..curiosity.len() {
+        let at: u64 = curiosity.number(r, step)?;
         println!(
-            "  steps {:>6}..{step:<6} {:>9.3}{}",
-            f[1],
-            f[3].parse::<f64>().unwrap_or(f64::NAN),
-            if step > 20_480 && step <= 22_528 {
+            "  steps {:>6}..{at:<6} {:>9.3}{}",
+            curiosity.text(r, first_step),
+            curiosity.number::<f64>(r, forward)?,
+            if at > 20_480 && at <= 22_528 {
                 "   <- the first rollout after the swap"
             } else {
                 ""
@@ -564,7 +570,7 @@ impl ResourceUsage {
     /// per process, so the nodes of a run can write it side by side).
     pub fn append(&self, run_dir: &Path, node: &str) -> Result<()> {
         use std::io::Write;
-        let path = run_dir.join("resources.csv");
+        let path = run_dir.join(files::RESOURCES);
         let open = |new: bool| {
             std::fs::OpenOptions::new()
                 .create_new(new)
@@ -574,10 +580,10 @@ impl ResourceUsage {
         };
         // The process that creates the file writes the header with its row, in one write.
         let (mut f, header) = match open(true) {
-            Ok(f) => (f, "node,peak_rss_mib,cpu_seconds\n"),
+            Ok(f) => (f, format!("{}\n", files::RESOURCES_HEADER.join(","))),
             Err(_) => (
                 open(false).with_context(|| format!("opening {}", path.display()))?,
-                "",
+                String::new(),
             ),
         };
         let line = format!(

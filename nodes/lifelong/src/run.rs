@@ -6,6 +6,7 @@ use lifelong_bus::RosContext;
 use lifelong_config::Overrides;
 use lifelong_config::{LinkMedia, LinkMedium, TransportMode};
 use lifelong_graph::{Launch, Live, RunSpec, run_in_process, write_resolved};
+use lifelong_rundir::{CsvTable, RunLock, files};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -105,18 +106,37 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .clone()
         .unwrap_or_else(|| config.output_dir.clone());
     let run_dir = out.join(run_dir_name(&config, seed));
+    let domain = if args.no_ros {
+        None
+    } else {
+        Some(lifelong_bus::domain_id(
+            args.domain.or(config.ros.domain_id),
+        )?)
+    };
+    if run_dir.exists() && !args.force {
+        bail!(
+            "{} exists: pass --force to replace it, or --out for another place",
+            run_dir.display()
+        );
+    }
+    if let Some(d) = domain {
+        check_namespace_free(d, &config.ros.networks, &namespace)?;
+    }
     if run_dir.exists() {
-        if !args.force {
-            bail!(
-                "{} exists: pass --force to replace it, or --out for another place",
-                run_dir.display()
-            );
+        // Not even --force deletes the files of a run that is still going.
+        if let Some(holder) = RunLock::holder(&run_dir)? {
+            return Err(lifelong_rundir::RunDirError::Locked {
+                dir: run_dir,
+                holder,
+            }
+            .into());
         }
         std::fs::remove_dir_all(&run_dir)
             .with_context(|| format!("cannot remove {}", run_dir.display()))?;
     }
     std::fs::create_dir_all(&run_dir)
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
+    let lock = lock_run_dir(&run_dir)?;
 
     let in_process = args.in_process || config.transport == TransportMode::InProcess;
     let links = (!in_process).then_some(config.links);
@@ -126,13 +146,6 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
             config.links.describe()
         );
     }
-    let domain = if args.no_ros {
-        None
-    } else {
-        Some(lifelong_bus::domain_id(
-            args.domain.or(config.ros.domain_id),
-        )?)
-    };
     let spec = RunSpec {
         config: config.clone(),
         seed,
@@ -142,13 +155,65 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         patience: Duration::from_secs(args.patience),
         resume_step: None,
     };
-    execute(spec, links, domain)
+    execute(spec, links, domain, lock)
+}
+
+/// Takes the lock a launcher holds on its run directory while it runs (a second launcher on it,
+/// `--resume` or `--force`, is refused with who holds it).
+fn lock_run_dir(dir: &std::path::Path) -> Result<RunLock> {
+    let holder = format!(
+        "lifelong run, pid {}, since {}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0)
+    );
+    Ok(RunLock::acquire(dir, &holder)?)
+}
+
+/// How long a launcher listens for another live run in its namespace before it starts: the
+/// time DDS discovery takes on loopback, with room to spare.
+const NAMESPACE_PROBE: Duration = Duration::from_millis(1500);
+
+/// Refuses to start a run in a namespace where another live run already is, on the same domain:
+/// both would take every injected command, and their topics would mix. Another run's shift
+/// scheduler holds its plan on `shift/schedule` (transient-local), so a reader that joins gets
+/// it within discovery time; a run that ended has no writer left and is not seen. Best effort:
+/// a peer slower to discover than [`NAMESPACE_PROBE`] is missed.
+fn check_namespace_free(
+    domain: u16,
+    networks: &[std::net::Ipv4Addr],
+    namespace: &str,
+) -> Result<()> {
+    let ros = RosContext::new(domain, networks)?;
+    let mut node = ros.node(namespace, "launcher")?;
+    let schedules = node.subscription::<lifelong_msgs::ShiftSchedule>(
+        lifelong_graph::topics::SHIFT_SCHEDULE,
+        lifelong_bus::qos::state(),
+    )?;
+    let deadline = Instant::now() + NAMESPACE_PROBE;
+    while Instant::now() < deadline {
+        if let Some(plan) = schedules.try_take() {
+            bail!(
+                "another run is live in namespace {namespace} on ROS domain {domain} (its shift scheduler publishes {namespace}/{} for a {} world with {} shift(s)): \
+                 two runs there would both take every injected shift; give this one another namespace (--ns) or domain (--domain)",
+                lifelong_graph::topics::SHIFT_SCHEDULE,
+                plan.world,
+                plan.shifts.len()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Ok(())
 }
 
 /// `lifelong run --resume RUN_DIR`: the newest checkpoint whose steps the action log covers.
 fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     let (mut spec, launch) = lifelong_graph::read_resolved(dir).map_err(anyhow::Error::msg)?;
-    let log = dir.join("actions.u8");
+    // Before anything is read for the resume, so no other launcher changes the files meanwhile.
+    let lock = lock_run_dir(dir)?;
+    let log = dir.join(files::ACTIONS);
     let logged = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
     let steps = lifelong_graph::nodes::checkpoint_steps(dir);
     if steps.last() == Some(&spec.total_steps) {
@@ -180,14 +245,20 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     // Injected shifts are not replayed yet: a resumed run would miss them. Either file tells:
     // the scheduler's accepted commands, or the env's shifts that took effect (so a scheduler
     // killed before it logged its answer does not hide one).
-    let column_is = |file: &str, i: usize, value: &str| {
-        std::fs::read_to_string(dir.join(file))
-            .unwrap_or_default()
-            .lines()
-            .skip(1)
-            .any(|l| l.split(',').nth(i) == Some(value))
+    // A file a crash left without its header holds no row either; one that cannot be read
+    // makes the resume refuse, as it cannot tell.
+    let column_is = |file: &str, column: &str, value: &str| -> Result<bool> {
+        let path = dir.join(file);
+        if std::fs::metadata(&path).map_or(true, |m| m.len() == 0) {
+            return Ok(false);
+        }
+        let table = CsvTable::read(&path)?;
+        let [c] = table.columns([column])?;
+        Ok(table.texts(c).any(|v| v == value))
     };
-    if column_is("commands.csv", 4, "1") || column_is("shifts.csv", 4, "injected") {
+    if column_is(files::COMMANDS, "accepted", "1")?
+        || column_is(files::SHIFTS, "source", "injected")?
+    {
         bail!(
             "{} had shifts injected while it ran: resuming such a run is not supported yet",
             dir.display()
@@ -213,17 +284,25 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             )?),
         }
     };
+    if let Some(d) = domain {
+        check_namespace_free(d, &spec.config.ros.networks, &spec.namespace)?;
+    }
     println!(
         "resuming {} at step {step} of {} (replaying the logged actions up to it)",
         dir.display(),
         spec.total_steps
     );
-    execute(spec, links, domain)
+    execute(spec, links, domain, lock)
 }
 
 /// Launches a prepared run, waits for it and writes `run.json`.
-/// `links` is `None` for an in-process run (every link in memory).
-fn execute(spec: RunSpec, links: Option<LinkMedia>, domain: Option<u16>) -> Result<PathBuf> {
+/// `links` is `None` for an in-process run (every link in memory). `lock` is held to the end.
+fn execute(
+    spec: RunSpec,
+    links: Option<LinkMedia>,
+    domain: Option<u16>,
+    _lock: RunLock,
+) -> Result<PathBuf> {
     let in_process = links.is_none();
     let config = spec.config.clone();
     let (seed, total_steps) = (spec.seed, spec.total_steps);
@@ -349,9 +428,9 @@ fn execute(spec: RunSpec, links: Option<LinkMedia>, domain: Option<u16>) -> Resu
         "seconds": elapsed,
         "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
     });
-    std::fs::write(
-        run_dir.join("run.json"),
-        serde_json::to_string_pretty(&run_json)?,
+    lifelong_rundir::write_atomic(
+        &run_dir.join(files::RUN_JSON),
+        serde_json::to_string_pretty(&run_json)?.as_bytes(),
     )?;
     if status == "interrupted" {
         return Err(Interrupted {

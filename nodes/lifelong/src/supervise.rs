@@ -24,6 +24,21 @@ struct Running {
     exit: Option<ExitStatus>,
 }
 
+/// Whether process `pid` is stopped (state `T`, by a signal, or `t`, by a debugger).
+fn is_stopped(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|stat| {
+            // The state follows the command name, which is in parentheses and may hold spaces.
+            let after = &stat[stat.rfind(')')? + 1..];
+            after
+                .split_whitespace()
+                .next()
+                .map(|s| s == "T" || s == "t")
+        })
+        .unwrap_or(false)
+}
+
 fn describe(status: ExitStatus, log: &Path) -> String {
     if status.code() == Some(EXIT_STOPPED) {
         return "stopped".into();
@@ -133,6 +148,7 @@ pub fn run_processes(
         });
     }
     let mut first_failure: Option<String> = None;
+    let mut stopped_culprit: Option<String> = None;
     let mut stopping_since: Option<Instant> = None;
     loop {
         if let Some((_, progress, changepoints)) = &mut watch {
@@ -153,16 +169,41 @@ pub fn run_processes(
             }
         }
         show(bar, live);
+        let mut failed_now = None;
         for c in children.iter_mut().filter(|c| c.exit.is_none()) {
             if let Some(status) = c.child.try_wait()? {
                 c.exit = Some(status);
                 if !status.success()
                     && first_failure.is_none()
+                    && failed_now.is_none()
                     && status.code() != Some(EXIT_STOPPED)
                 {
-                    let why = describe(status, &logs.join(format!("{}.log", c.name)));
-                    bar.suspend(|| eprintln!("node {} {why}: stopping the run", c.name));
-                    first_failure = Some(c.name.to_string());
+                    failed_now = Some((c.name.clone(), status));
+                }
+            }
+        }
+        if let Some((name, status)) = failed_now {
+            let why = describe(status, &logs.join(format!("{name}.log")));
+            // A node that waited out its patience fails first, but the culprit is the one it
+            // waited for: a node stopped by SIGSTOP (or a debugger) is named instead.
+            let stopped: Vec<&Running> = children
+                .iter()
+                .filter(|c| c.exit.is_none() && is_stopped(c.child.id()))
+                .collect();
+            match stopped.first() {
+                Some(culprit) => {
+                    bar.suspend(|| {
+                        eprintln!(
+                            "node {} is stopped (SIGSTOP or a debugger), so node {name} {why}: stopping the run",
+                            culprit.name
+                        )
+                    });
+                    first_failure = Some(culprit.name.to_string());
+                    stopped_culprit = Some(culprit.name.to_string());
+                }
+                None => {
+                    bar.suspend(|| eprintln!("node {name} {why}: stopping the run"));
+                    first_failure = Some(name.to_string());
                 }
             }
         }
@@ -187,18 +228,24 @@ pub fn run_processes(
             Err(e) => bar.suspend(|| eprintln!("warning: {e}")),
         }
     }
-    let failures = children
+    let mut failures: Vec<(String, String)> = children
         .iter()
         .filter_map(|c| {
             let status = c.exit.expect("all exited");
             (!status.success()).then(|| {
-                (
-                    c.name.to_string(),
-                    describe(status, &logs.join(format!("{}.log", c.name))),
-                )
+                let why = describe(status, &logs.join(format!("{}.log", c.name)));
+                let why = match &stopped_culprit {
+                    Some(n) if *n == c.name => {
+                        format!("was stopped (SIGSTOP) past the patience, then {why}")
+                    }
+                    _ => why,
+                };
+                (c.name.to_string(), why)
             })
         })
         .collect();
+    // The node that caused the end first (run.json lists it first).
+    failures.sort_by_key(|(name, _)| Some(name) != first_failure.as_ref());
     Ok(Outcome {
         failures,
         summary: None,

@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lifelong_config::Overrides;
 use lifelong_config::figure::{Figure, figure_preset};
+use lifelong_rundir::{CsvTable, CsvWriter, files};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -232,7 +233,7 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>> {
 }
 
 fn status(dir: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
+    let text = std::fs::read_to_string(dir.join(files::RUN_JSON)).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v["status"].as_str().map(str::to_string)
 }
@@ -250,13 +251,13 @@ fn tail(path: &Path, n: usize) -> String {
 
 /// The step of the last row of a run's metrics.csv.
 fn progress(dir: &Path) -> u64 {
-    std::fs::read_to_string(dir.join("metrics.csv"))
+    let last = |table: CsvTable| -> Option<u64> {
+        let [step] = table.columns(["step"]).ok()?;
+        table.number(table.len().checked_sub(1)?, step).ok()
+    };
+    CsvTable::read(&dir.join(files::METRICS))
         .ok()
-        .and_then(|t| {
-            t.lines()
-                .last()
-                .and_then(|l| l.split(',').next()?.parse().ok())
-        })
+        .and_then(last)
         .unwrap_or(0)
 }
 
@@ -455,7 +456,18 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     });
     overall.finish_and_clear();
     let results = results.lock().expect("not poisoned").clone();
-    let mut csv = String::from("experiment,algorithm,seed,status,seconds,run_dir\n");
+    let path = out_dir.join(files::SWEEP_CSV);
+    let mut csv = CsvWriter::create(
+        &path,
+        &[
+            "experiment",
+            "algorithm",
+            "seed",
+            "status",
+            "seconds",
+            "run_dir",
+        ],
+    )?;
     let mut failed = 0;
     for (job, r) in jobs.iter().zip(&results) {
         let (state, seconds) = match r {
@@ -473,19 +485,19 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
                 ("not run (stopped)".to_string(), String::new())
             }
         };
-        csv.push_str(&format!(
-            "{},{},{},{state},{seconds},{}\n",
-            job.config,
-            job.algo,
-            job.seed,
-            job.dir.display()
-        ));
+        csv.row(&[
+            &job.config,
+            &job.algo,
+            &job.seed,
+            &state,
+            &seconds,
+            &job.dir.display(),
+        ])?;
     }
-    let path = out_dir.join("sweep.csv");
-    std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    csv.flush()?;
     // What `lifelong report` puts at the top: which figure this is and what it cost, summed
     // over every invocation (a re-run adds the time it spent finishing the missing runs).
-    let json_path = out_dir.join("sweep.json");
+    let json_path = out_dir.join(files::SWEEP_JSON);
     let before: f64 = std::fs::read_to_string(&json_path)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -503,8 +515,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         "wall_seconds": before + sweep_started.elapsed().as_secs_f64(),
         "host_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     });
-    std::fs::write(&json_path, format!("{summary:#}\n"))
-        .with_context(|| format!("cannot write {}", json_path.display()))?;
+    lifelong_rundir::write_atomic(&json_path, format!("{summary:#}\n").as_bytes())?;
     println!(
         "{} run(s), {failed} failed; status per run: {}",
         jobs.len(),

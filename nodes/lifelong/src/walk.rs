@@ -5,9 +5,9 @@ use anyhow::{Context, Result, bail};
 use lifelong_config::Overrides;
 use lifelong_env::scripted::{GreenSeeker, PoleBalancer, RandomPolicy};
 use lifelong_env::{Env, WorldConfig};
+use lifelong_rundir::{CsvWriter, files};
 use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -98,25 +98,20 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     let dir = run_dir(&args.out, &config.name, seed)?;
     let mut resolved = config.to_json();
     resolved["walk"] = serde_json::json!({ "seed": seed, "steps": steps, "compress": args.compress, "policy": format!("{:?}", args.policy).to_lowercase() });
-    std::fs::write(
-        dir.join("config.resolved.json"),
-        serde_json::to_string_pretty(&resolved)?,
+    lifelong_rundir::write_atomic(
+        &dir.join(files::CONFIG_RESOLVED),
+        serde_json::to_string_pretty(&resolved)?.as_bytes(),
     )?;
-    let mut metrics = csv(&dir, "metrics.csv")?;
     let jellybean = matches!(config.world, WorldConfig::JellyBean(_));
-    if jellybean {
-        writeln!(
-            metrics,
-            "step,reward_sum,reward_mean,bananas,onions,reward_weight,patches"
-        )?;
+    // A walk's metrics add the grid's size (patches) to a run's JellyBean columns.
+    let mut metrics = if jellybean {
+        let mut header = files::METRICS_JELLYBEAN.to_vec();
+        header.push("patches");
+        CsvWriter::create(&dir.join(files::METRICS), &header)?
     } else {
-        writeln!(
-            metrics,
-            "step,reward_sum,reward_mean,pole_resets,cart_mass,pole_half_length,force_mag"
-        )?;
-    }
-    let mut shifts_csv = csv(&dir, "shifts.csv")?;
-    writeln!(shifts_csv, "{}", ShiftEvent::CSV_HEADER)?;
+        CsvWriter::create(&dir.join(files::METRICS), &files::METRICS_CARTPOLE)?
+    };
+    let mut shifts_csv = CsvWriter::create(&dir.join(files::SHIFTS), &files::SHIFTS_HEADER)?;
     let mut views = String::new();
 
     let mut obs = vec![0.0f32; world.env().obs_len()];
@@ -154,26 +149,26 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         if (t.step + 1) % config.metrics_interval == 0 {
             let (sum, n, b, o) = window;
             match world.env() {
-                Env::JellyBean(w, _) => writeln!(
-                    metrics,
-                    "{},{sum},{},{b},{o},{},{}",
-                    t.step + 1,
-                    sum / n as f64,
-                    world.state().reward_weight(),
-                    w.patch_count()
-                )?,
+                Env::JellyBean(w, _) => metrics.row(&[
+                    &(t.step + 1),
+                    &sum,
+                    &(sum / n as f64),
+                    &b,
+                    &o,
+                    &world.state().reward_weight(),
+                    &w.patch_count(),
+                ])?,
                 Env::CartPole(p, _) => {
                     let q = p.params();
-                    writeln!(
-                        metrics,
-                        "{},{sum},{},{},{},{},{}",
-                        t.step + 1,
-                        sum / n as f64,
-                        p.pole_resets(),
-                        q.cart_mass,
-                        q.pole_half_length,
-                        q.force_mag
-                    )?
+                    metrics.row(&[
+                        &(t.step + 1),
+                        &sum,
+                        &(sum / n as f64),
+                        &p.pole_resets(),
+                        &q.cart_mass,
+                        &q.pole_half_length,
+                        &q.force_mag,
+                    ])?
                 }
             }
             window = (0.0, 0, 0, 0);
@@ -284,7 +279,7 @@ fn describe(events: &[ShiftEvent]) -> String {
 
 fn log_events(
     events: &[ShiftEvent],
-    out: &mut impl std::io::Write,
+    out: &mut CsvWriter,
     phases: &mut Vec<Phase>,
     quiet: bool,
 ) -> Result<()> {
@@ -292,7 +287,8 @@ fn log_events(
         return Ok(());
     }
     for e in events {
-        writeln!(out, "{}", e.csv_row())?;
+        let fields = e.csv_fields();
+        out.row(&fields.each_ref().map(|f| f as &dyn std::fmt::Display))?;
     }
     let label = describe(events);
     if !quiet {
@@ -328,13 +324,6 @@ fn run_dir(out: &Path, name: &str, seed: u64) -> Result<PathBuf> {
         "cannot find a free run directory name under {}",
         out.display()
     )
-}
-
-fn csv(dir: &Path, name: &str) -> Result<std::io::BufWriter<std::fs::File>> {
-    let path = dir.join(name);
-    let file = std::fs::File::create(&path)
-        .with_context(|| format!("cannot create {}", path.display()))?;
-    Ok(std::io::BufWriter::new(file))
 }
 
 /// The view as text, front at the top: `A` agent, `g` green, `r` red, `.` empty, and the shifted

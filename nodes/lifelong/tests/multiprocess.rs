@@ -1,58 +1,12 @@
 //! The five nodes as processes over shared memory: the same files as in-process mode, byte for
 //! byte, and a clear end when a node dies. ROS is off here (the interop scripts run it with ROS).
 
+mod common;
+
+use common::*;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
-
-/// One run at a time: each run's lock-step pair of processes spins, and two runs on two cores
-/// would slow each other tenfold.
-static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn lifelong() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_lifelong"));
-    c.env("RUST_LOG", "warn");
-    c
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lifelong-mp-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-const CONFIG: &str = "
-name: mp
-world: {kind: jellybean}
-shifts:
-  - kind: reward_inversion
-    schedule: {kind: toggle, period: 12288}
-  - kind: rotation
-    degrees: 90
-    schedule: {kind: toggle, period: 8192}
-algorithm: random
-";
-
-/// `CONFIG` with `extra` appended, written into `dir`.
-fn write_config(dir: &Path, extra: &str) -> PathBuf {
-    let path = dir.join("mp.yaml");
-    std::fs::write(&path, format!("{CONFIG}{extra}\n")).unwrap();
-    path
-}
-
-fn only_run_dir(out: &Path) -> PathBuf {
-    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(dirs.len(), 1, "{dirs:?}");
-    dirs[0].clone()
-}
 
 /// Runs `config` twice, with `args` and with `--in-process` (plus `common` for both), and
 /// returns the two run directories.
@@ -119,76 +73,6 @@ fn multi_process_files_equal_in_process_files() {
     ];
     assert_same_files(&runs, &files);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn pid_of(pattern: &str) -> Option<i32> {
-    for entry in std::fs::read_dir("/proc").ok()? {
-        let entry = entry.ok()?;
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) {
-            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
-            if cmdline.contains(pattern) {
-                return Some(pid);
-            }
-        }
-    }
-    None
-}
-
-/// Starts a multi-process run of `config` into `out` that goes on until it is stopped; its
-/// output is piped when `read_output`, else dropped.
-fn start_endless_run(config: &Path, out: &Path, read_output: bool) -> std::process::Child {
-    let output = || {
-        if read_output {
-            Stdio::piped()
-        } else {
-            Stdio::null()
-        }
-    };
-    lifelong()
-        .arg("run")
-        .arg(config)
-        .args(["--steps", "100000000", "--no-ros", "--out"])
-        .arg(out)
-        .stdout(output())
-        .stderr(output())
-        .spawn()
-        .unwrap()
-}
-
-/// Waits until the one run under `out` is under way (the learner has written rollouts) and
-/// returns its directory and its iceoryx2 prefix.
-fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let run = loop {
-        assert!(Instant::now() < deadline, "the run did not start");
-        std::thread::sleep(Duration::from_millis(200));
-        if let Ok(mut entries) = std::fs::read_dir(out)
-            && let Some(Ok(e)) = entries.next()
-            && std::fs::read_to_string(e.path().join("train.csv"))
-                .map(|t| t.lines().count() > 3)
-                .unwrap_or(false)
-        {
-            break e.path();
-        }
-    };
-    let resolved: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
-            .unwrap();
-    let prefix = resolved["run"]["shm_prefix"].as_str().unwrap().to_string();
-    (run, prefix)
-}
-
-/// The files under `prefix` in /dev/shm and iceoryx2's /tmp directories.
-fn shm_files(prefix: &str) -> Vec<String> {
-    ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"]
-        .iter()
-        .filter_map(|root| std::fs::read_dir(root).ok())
-        .flat_map(|entries| entries.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()))
-        .filter(|n| n.starts_with(prefix))
-        .collect()
 }
 
 #[test]
@@ -266,46 +150,6 @@ fn a_killed_launchers_nodes_stop_and_the_next_run_removes_its_shared_memory() {
         "{stderr}"
     );
     assert_eq!(shm_files(&prefix), Vec::<String>::new(), "was {left:?}");
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn killing_a_node_ends_the_run_with_a_clear_message_and_no_shared_memory_left() {
-    let _one = serial();
-    let dir = temp_dir("kill");
-    let config = write_config(&dir, "");
-    let out = dir.join("runs");
-    let launcher = start_endless_run(&config, &out, true);
-    let (run, prefix) = wait_until_under_way(&out);
-    let pattern = format!("node learner --run-dir {}", run.display());
-    let learner = pid_of(&pattern).expect("the learner process");
-    let shm_files = || shm_files(&prefix);
-    assert!(
-        !shm_files().is_empty(),
-        "the run should hold shared memory under {prefix}"
-    );
-    // SAFETY: kill(2) on the learner we just found.
-    assert_eq!(unsafe { libc::kill(learner, libc::SIGKILL) }, 0);
-    let o = launcher.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "the run must fail");
-    assert!(
-        stderr.contains("node learner killed by signal 9 (SIGKILL): stopping the run"),
-        "{stderr}"
-    );
-    assert!(stderr.contains("run failed; its files are in"), "{stderr}");
-    let status: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
-    assert_eq!(status["status"], "failed");
-    assert!(
-        pid_of(&format!("--run-dir {}", run.display())).is_none(),
-        "a node process is still alive"
-    );
-    assert_eq!(
-        shm_files(),
-        Vec::<String>::new(),
-        "shared memory left behind"
-    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

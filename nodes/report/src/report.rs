@@ -227,7 +227,12 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         runs.len()
     );
     for r in runs.iter().filter(|r| r.status != "finished") {
-        let _ = writeln!(out, "- not finished ({}): `{}`", r.status, r.dir.display());
+        let what = if r.status.starts_with("damaged") {
+            "left out"
+        } else {
+            "not finished"
+        };
+        let _ = writeln!(out, "- {what} ({}): `{}`", r.status, r.dir.display());
     }
     for c in comparisons {
         let _ = writeln!(out, "\n## {}\n", c.experiment);

@@ -1,6 +1,7 @@
 //! Run directories as data: which experiment, algorithm and seed, the reward curve
 //! (`metrics.csv`), the true shifts (`shifts.csv`) and the detection scores (`detection.csv`).
 
+use lifelong_rundir::{CsvTable, RunDirError, files};
 use std::path::{Path, PathBuf};
 
 /// Why a run directory could not be read.
@@ -98,54 +99,40 @@ fn format_error(path: &Path, reason: String) -> ReportError {
     }
 }
 
-/// The named columns of a CSV text, each row checked to have every column.
-fn columns(path: &Path, text: &str, wanted: &[&str]) -> Result<Vec<Vec<String>>, ReportError> {
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| format_error(path, "empty file, expected a header".into()))?
-        .split(',')
-        .collect();
-    let idx: Vec<usize> = wanted
-        .iter()
-        .map(|w| {
-            header
-                .iter()
-                .position(|h| h == w)
-                .ok_or_else(|| format_error(path, format!("no column {w:?} in the header")))
-        })
-        .collect::<Result<_, _>>()?;
-    let mut rows = Vec::new();
-    for (i, line) in lines.enumerate() {
-        if line.is_empty() {
-            continue;
+impl From<RunDirError> for ReportError {
+    fn from(e: RunDirError) -> Self {
+        match e {
+            RunDirError::Io { path, source } => ReportError::Io { path, source },
+            RunDirError::Format { path, reason } => ReportError::Format { path, reason },
+            other @ RunDirError::Locked { .. } => ReportError::Format {
+                path: PathBuf::new(),
+                reason: other.to_string(),
+            },
         }
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() < header.len() {
-            return Err(format_error(
-                path,
-                format!(
-                    "line {}: {} fields, expected {} (a truncated file?)",
-                    i + 2,
-                    f.len(),
-                    header.len()
-                ),
-            ));
-        }
-        rows.push(idx.iter().map(|&k| f[k].to_string()).collect());
     }
-    Ok(rows)
 }
 
-fn number<T: std::str::FromStr>(path: &Path, field: &str, what: &str) -> Result<T, ReportError> {
-    field
-        .parse()
-        .map_err(|_| format_error(path, format!("{what} {field:?} is not a number")))
+/// A run file's table and the positions of the named columns.
+fn table<const N: usize>(
+    path: &Path,
+    names: [&str; N],
+) -> Result<(CsvTable, [usize; N]), ReportError> {
+    let table = CsvTable::read(path)?;
+    let columns = table.columns(names)?;
+    Ok((table, columns))
+}
+
+/// A run file that may be absent (a run without curiosity has no curiosity.csv).
+fn optional(path: &Path) -> Result<Option<CsvTable>, ReportError> {
+    match path.exists() {
+        true => Ok(Some(CsvTable::read(path)?)),
+        false => Ok(None),
+    }
 }
 
 /// Reads one run directory.
 pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
-    let config_path = dir.join("config.resolved.json");
+    let config_path = dir.join(files::CONFIG_RESOLVED);
     let config: serde_json::Value = serde_json::from_str(&read(&config_path)?)
         .map_err(|e| format_error(&config_path, e.to_string()))?;
     let text = |v: &serde_json::Value, what: &str| {
@@ -158,7 +145,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let seed = config["run"]["seed"]
         .as_u64()
         .ok_or_else(|| format_error(&config_path, "no run.seed".into()))?;
-    let status = match std::fs::read_to_string(dir.join("run.json")) {
+    let status = match std::fs::read_to_string(dir.join(files::RUN_JSON)) {
         Ok(t) => serde_json::from_str::<serde_json::Value>(&t)
             .ok()
             .and_then(|v| v["status"].as_str().map(str::to_string))
@@ -202,102 +189,73 @@ struct RunFiles {
 }
 
 fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
-    let metrics_path = dir.join("metrics.csv");
-    let rewards = columns(
-        &metrics_path,
-        &read(&metrics_path)?,
-        &["step", "reward_mean"],
-    )?
-    .iter()
-    .map(|r| {
-        Ok((
-            number(&metrics_path, &r[0], "step")?,
-            number(&metrics_path, &r[1], "reward_mean")?,
-        ))
-    })
-    .collect::<Result<_, ReportError>>()?;
-    let shifts_path = dir.join("shifts.csv");
-    let shift_events: Vec<(u64, String, f64)> = columns(
-        &shifts_path,
-        &read(&shifts_path)?,
-        &["step", "name", "intensity"],
-    )?
-    .iter()
-    .map(|r| {
-        Ok((
-            number(&shifts_path, &r[0], "step")?,
-            r[1].clone(),
-            number(&shifts_path, &r[2], "intensity")?,
-        ))
-    })
-    .collect::<Result<_, ReportError>>()?;
+    let (metrics, [step, reward]) = table(&dir.join(files::METRICS), ["step", "reward_mean"])?;
+    let rewards = (0..metrics.len())
+        .map(|r| Ok((metrics.number(r, step)?, metrics.number(r, reward)?)))
+        .collect::<Result<_, ReportError>>()?;
+    let (events, [step, name, intensity]) =
+        table(&dir.join(files::SHIFTS), ["step", "name", "intensity"])?;
+    let shift_events: Vec<(u64, String, f64)> = (0..events.len())
+        .map(|r| {
+            Ok((
+                events.number(r, step)?,
+                events.text(r, name).to_string(),
+                events.number(r, intensity)?,
+            ))
+        })
+        .collect::<Result<_, ReportError>>()?;
     let mut shifts: Vec<u64> = shift_events.iter().map(|e| e.0).collect();
     shifts.dedup();
-    let sig_path = dir.join("detector_signals.csv");
-    let signals = match std::fs::read_to_string(&sig_path) {
-        Ok(t) => columns(
-            &sig_path,
-            &t,
-            &["step", "detector", "component", "value", "detected"],
-        )?
-        .iter()
-        .map(|r| {
-            Ok(Signal {
-                step: number(&sig_path, &r[0], "step")?,
-                detector: r[1].clone(),
-                component: r[2].clone(),
-                value: number(&sig_path, &r[3], "value")?,
-                detected: r[4] == "1",
-            })
-        })
-        .collect::<Result<_, ReportError>>()?,
-        Err(_) => Vec::new(),
+    let signals = match optional(&dir.join(files::DETECTOR_SIGNALS))? {
+        Some(t) => {
+            let [step, detector, component, value, detected] =
+                t.columns(["step", "detector", "component", "value", "detected"])?;
+            (0..t.len())
+                .map(|r| {
+                    Ok(Signal {
+                        step: t.number(r, step)?,
+                        detector: t.text(r, detector).to_string(),
+                        component: t.text(r, component).to_string(),
+                        value: t.number(r, value)?,
+                        detected: t.text(r, detected) == "1",
+                    })
+                })
+                .collect::<Result<_, ReportError>>()?
+        }
+        None => Vec::new(),
     };
-    let det_path = dir.join("detection.csv");
-    let detection = match std::fs::read_to_string(&det_path) {
-        Ok(t) => columns(
-            &det_path,
-            &t,
-            &[
+    let detection = match optional(&dir.join(files::DETECTION))? {
+        Some(t) => {
+            let [detector, component, detected, shifts, median, false_alarms] = t.columns([
                 "detector",
                 "component",
                 "detected",
                 "shifts",
                 "median_delay",
                 "false_alarms_per_million",
-            ],
-        )?
-        .iter()
-        .map(|r| {
-            Ok(DetectionSummary {
-                detector: r[0].clone(),
-                component: r[1].clone(),
-                detected: number(&det_path, &r[2], "detected")?,
-                shifts: number(&det_path, &r[3], "shifts")?,
-                median_delay: number(&det_path, &r[4], "median_delay")?,
-                false_alarms_per_million: number(&det_path, &r[5], "false_alarms_per_million")?,
-            })
-        })
-        .collect::<Result<_, ReportError>>()?,
-        Err(_) => Vec::new(),
-    };
-    let cur_path = dir.join("curiosity.csv");
-    let predicted = [
-        "step",
-        "reward_model/predicted_green",
-        "reward_model/predicted_red",
-    ];
-    let predictions = match std::fs::read_to_string(&cur_path) {
-        Ok(t) if t.lines().next().is_some_and(|h| h.contains(predicted[1])) => {
-            columns(&cur_path, &t, &predicted)?
-                .iter()
+            ])?;
+            (0..t.len())
                 .map(|r| {
-                    Ok((
-                        number(&cur_path, &r[0], "step")?,
-                        number(&cur_path, &r[1], predicted[1])?,
-                        number(&cur_path, &r[2], predicted[2])?,
-                    ))
+                    Ok(DetectionSummary {
+                        detector: t.text(r, detector).to_string(),
+                        component: t.text(r, component).to_string(),
+                        detected: t.number(r, detected)?,
+                        shifts: t.number(r, shifts)?,
+                        // NaN where nothing was detected, as detection.csv writes it.
+                        median_delay: t.number_or_nan(r, median)?,
+                        false_alarms_per_million: t.number(r, false_alarms)?,
+                    })
                 })
+                .collect::<Result<_, ReportError>>()?
+        }
+        None => Vec::new(),
+    };
+    let predicted = ["reward_model/predicted_green", "reward_model/predicted_red"];
+    let predictions = match optional(&dir.join(files::CURIOSITY))? {
+        Some(t) if t.has(predicted[0]) => {
+            let [step, green, red] = t.columns(["step", predicted[0], predicted[1]])?;
+            (0..t.len())
+                .map(|r| Ok((t.number(r, step)?, t.number(r, green)?, t.number(r, red)?)))
                 .collect::<Result<_, ReportError>>()?
         }
         _ => Vec::new(),
@@ -316,7 +274,7 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
 pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
     let mut dirs = Vec::new();
     let mut visit = |d: &Path| {
-        if d.join("config.resolved.json").is_file() && d.join("metrics.csv").is_file() {
+        if d.join(files::CONFIG_RESOLVED).is_file() && d.join(files::METRICS).is_file() {
             dirs.push(d.to_path_buf());
         }
     };
@@ -337,10 +295,32 @@ pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
             visit(&b);
         }
     }
-    dirs.iter().map(|d| load_run(d)).collect()
+    // One damaged run does not cost the report of the others: it is listed, with why, and
+    // left out of every table.
+    Ok(dirs
+        .iter()
+        .map(|d| load_run(d).unwrap_or_else(|e| RunData::damaged(d, &e)))
+        .collect())
 }
 
 impl RunData {
+    /// A run directory that could not be read: listed with the reason, in no table.
+    fn damaged(dir: &Path, e: &ReportError) -> RunData {
+        RunData {
+            dir: dir.to_path_buf(),
+            experiment: String::new(),
+            label: String::new(),
+            seed: 0,
+            status: format!("damaged, left out: {e}"),
+            rewards: Vec::new(),
+            shifts: Vec::new(),
+            shift_events: Vec::new(),
+            detection: Vec::new(),
+            signals: Vec::new(),
+            predictions: Vec::new(),
+        }
+    }
+
     /// A finished run of experiment `e` with one metrics row per 1000 steps, for tests.
     #[cfg(test)]
     pub(crate) fn for_test(label: &str, seed: u64, rewards: &[f64], shifts: &[u64]) -> RunData {
@@ -468,6 +448,42 @@ mod tests {
         std::fs::write(dir.join("run.json"), r#"{"status": "finished"}"#).unwrap();
         let e = load_run(&dir).unwrap_err().to_string();
         assert!(e.contains("shifts.csv") && e.contains("empty file"), "{e}");
+        // In a folder of runs it is left out, with why, and the others still read.
+        let root = dir
+            .parent()
+            .unwrap()
+            .join(format!("lifelong-runs-folder-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).unwrap();
+        let good = run_dir("good");
+        std::fs::write(good.join("shifts.csv"), "step,name,intensity\n").unwrap();
+        std::fs::write(good.join("run.json"), r#"{"status": "finished"}"#).unwrap();
+        std::fs::rename(&good, root.join("good")).unwrap();
+        let bad = root.join("truncated");
+        std::fs::create_dir_all(&bad).unwrap();
+        for f in ["config.resolved.json", "run.json", "shifts.csv"] {
+            std::fs::copy(root.join("good").join(f), bad.join(f)).unwrap();
+        }
+        std::fs::write(bad.join("metrics.csv"), "step,reward_mean\n1000,0.5\n2000").unwrap();
+        let runs = find_runs(&root).unwrap();
+        assert_eq!(runs.len(), 2);
+        assert_eq!(runs[0].status, "finished");
+        assert!(
+            runs[1].status.starts_with("damaged, left out: ")
+                && runs[1]
+                    .status
+                    .contains("metrics.csv: line 3: 1 fields, expected 2"),
+            "{}",
+            runs[1].status
+        );
+        // A field that is not a number names its line and column; NaN is not taken for one.
+        std::fs::write(bad.join("metrics.csv"), "step,reward_mean\n1000,nan\n").unwrap();
+        let e = load_run(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("line 2, column \"reward_mean\": \"nan\" is not a finite number"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&root);
         // With a header it reads.
         std::fs::write(dir.join("shifts.csv"), "step,name,intensity\n").unwrap();
         let r = load_run(&dir).unwrap();

@@ -118,7 +118,7 @@ impl ShiftedEnv {
         Ok(Transition {
             step,
             outcome,
-            horizon_end: (step + 1) % self.soft_horizon == 0,
+            horizon_end: (step + 1).is_multiple_of(self.soft_horizon),
         })
     }
 

@@ -45,22 +45,21 @@ pub struct ShiftEvent {
 }
 
 impl ShiftEvent {
-    /// The header of `shifts.csv`, the columns of [`ShiftEvent::csv_row`].
-    pub const CSV_HEADER: &'static str = "step,name,kind,intensity,source,request_id";
-
-    /// The event as a row of `shifts.csv`.
-    pub fn csv_row(&self) -> String {
+    /// The event as the fields of a row of `shifts.csv`: step, name, kind, intensity, source
+    /// (`schedule` or `injected`) and request id (empty for the schedule).
+    pub fn csv_fields(&self) -> [String; 6] {
         let (source, id) = match &self.source {
             Source::Schedule => ("schedule", ""),
             Source::Injected { request_id } => ("injected", request_id.as_str()),
         };
-        format!(
-            "{},{},{},{},{source},{id}",
-            self.step,
-            self.name,
-            self.kind.name(),
-            self.intensity
-        )
+        [
+            self.step.to_string(),
+            self.name.clone(),
+            self.kind.name().to_string(),
+            self.intensity.to_string(),
+            source.to_string(),
+            id.to_string(),
+        ]
     }
 
     /// The event as the ROS message `lifelong_msgs/msg/ShiftEvent`.

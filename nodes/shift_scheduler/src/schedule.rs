@@ -142,7 +142,7 @@ impl Schedule {
         match *self {
             Schedule::Toggle { period }
             | Schedule::Gradual { period }
-            | Schedule::Sawtooth { period } => t > 0 && t % period == 0,
+            | Schedule::Sawtooth { period } => t > 0 && t.is_multiple_of(period),
             Schedule::Once { at } => t == at,
             Schedule::Window { start, end } => t == start || t == end,
         }

@@ -1,0 +1,138 @@
+//! What the multi-process and fault tests share: the binary, scratch directories, a small
+//! config, and ways to find a run's processes and shared memory.
+// Each test binary uses only some of these.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// One run at a time: each run's lock-step pair of processes spins, and two runs on two cores
+/// would slow each other tenfold.
+static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub fn lifelong() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lifelong"));
+    c.env("RUST_LOG", "warn");
+    c
+}
+
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lifelong-mp-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub const CONFIG: &str = "
+name: mp
+world: {kind: jellybean}
+shifts:
+  - kind: reward_inversion
+    schedule: {kind: toggle, period: 12288}
+  - kind: rotation
+    degrees: 90
+    schedule: {kind: toggle, period: 8192}
+algorithm: random
+";
+
+/// `CONFIG` with `extra` appended, written into `dir`.
+pub fn write_config(dir: &Path, extra: &str) -> PathBuf {
+    let path = dir.join("mp.yaml");
+    std::fs::write(&path, format!("{CONFIG}{extra}\n")).unwrap();
+    path
+}
+
+pub fn only_run_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+pub fn pid_of(pattern: &str) -> Option<i32> {
+    for entry in std::fs::read_dir("/proc").ok()? {
+        let entry = entry.ok()?;
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) {
+            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+            if cmdline.contains(pattern) {
+                return Some(pid);
+            }
+        }
+    }
+    None
+}
+
+/// Starts a multi-process run of `config` into `out` that goes on until it is stopped; its
+/// output is piped when `read_output`, else dropped.
+pub fn start_endless_run(config: &Path, out: &Path, read_output: bool) -> std::process::Child {
+    start_run_with(config, out, read_output, &[])
+}
+
+/// [`start_endless_run`] with more arguments for `lifelong run`.
+pub fn start_run_with(
+    config: &Path,
+    out: &Path,
+    read_output: bool,
+    extra: &[&str],
+) -> std::process::Child {
+    let output = || {
+        if read_output {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        }
+    };
+    lifelong()
+        .arg("run")
+        .arg(config)
+        .args(["--steps", "100000000", "--no-ros", "--out"])
+        .arg(out)
+        .args(extra)
+        .stdout(output())
+        .stderr(output())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until the one run under `out` is under way (the learner has written rollouts) and
+/// returns its directory and its iceoryx2 prefix.
+pub fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let run = loop {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(mut entries) = std::fs::read_dir(out)
+            && let Some(Ok(e)) = entries.next()
+            && std::fs::read_to_string(e.path().join("train.csv"))
+                .map(|t| t.lines().count() > 3)
+                .unwrap_or(false)
+        {
+            break e.path();
+        }
+    };
+    let resolved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.resolved.json")).unwrap())
+            .unwrap();
+    let prefix = resolved["run"]["shm_prefix"].as_str().unwrap().to_string();
+    (run, prefix)
+}
+
+/// The files under `prefix` in /dev/shm and iceoryx2's /tmp directories.
+pub fn shm_files(prefix: &str) -> Vec<String> {
+    ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"]
+        .iter()
+        .filter_map(|root| std::fs::read_dir(root).ok())
+        .flat_map(|entries| entries.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.starts_with(prefix))
+        .collect()
+}

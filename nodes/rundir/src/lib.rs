@@ -1,0 +1,420 @@
+//! The files of a run directory, with one owner.
+//!
+//! Every file a run writes is named here ([`files`]), CSV goes through the `csv` crate (a
+//! request id with a comma or a newline is quoted, never a broken row), a header is on disk from
+//! the moment a file exists (a node killed early leaves a file with its header, not an empty
+//! one), readers look columns up by header name and say which line and column is wrong, JSON and
+//! checkpoints are replaced atomically (written beside, then renamed), and a launcher holds
+//! [`RunLock`] on its directory for as long as it runs, so a second launcher, `--force`
+//! included, is refused instead of deleting files under a live run.
+//!
+//! ```
+//! use lifelong_rundir::{CsvTable, CsvWriter};
+//! let dir = std::env::temp_dir().join(format!("rundir-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let path = dir.join("commands.csv");
+//! let mut csv = CsvWriter::create(&path, &["request_id", "accepted"])?;
+//! csv.row(&[&"exp1,try2", &1])?;
+//! drop(csv);
+//! let table = CsvTable::read(&path)?;
+//! let [id, accepted] = table.columns(["request_id", "accepted"])?;
+//! assert_eq!(table.text(0, id), "exp1,try2");
+//! assert_eq!(table.number::<u8>(0, accepted)?, 1);
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::fmt::Display;
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub mod files;
+mod lock;
+
+pub use lock::RunLock;
+
+/// What can go wrong with a run directory's files.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The file system refused.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file's content is not what this crate writes.
+    #[error("{}: {reason}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What was found and what was expected.
+        reason: String,
+    },
+    /// Another launcher holds the run directory.
+    #[error(
+        "{} is in use by a run that is still going ({holder}): wait for it to end, or stop it, before replacing or resuming it",
+        dir.display()
+    )]
+    Locked {
+        /// The run directory.
+        dir: PathBuf,
+        /// Who holds it, as it wrote itself into the lock file.
+        holder: String,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
+    move |source| RunDirError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A CSV file written row by row, its header on disk from creation, flushed on drop.
+pub struct CsvWriter {
+    path: PathBuf,
+    out: csv::Writer<File>,
+    columns: usize,
+    per_row: bool,
+}
+
+impl CsvWriter {
+    /// Creates (or truncates) `path` and writes `header` to disk.
+    pub fn create<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunDirError> {
+        let file = File::create(path).map_err(io(path))?;
+        let mut csv = CsvWriter {
+            path: path.to_path_buf(),
+            out: csv::WriterBuilder::new().flexible(false).from_writer(file),
+            columns: header.len(),
+            per_row: false,
+        };
+        csv.out
+            .write_record(header.iter().map(|h| h.as_ref()))
+            .map_err(|e| csv.error(e))?;
+        csv.flush()?;
+        Ok(csv)
+    }
+
+    /// A file a user tails while the run goes on (shifts, commands, changepoints): each row
+    /// reaches the file as it is written. These get a row now and then, so it costs nothing.
+    pub fn tailed<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunDirError> {
+        let mut csv = Self::create(path, header)?;
+        csv.per_row = true;
+        Ok(csv)
+    }
+
+    /// Writes one row, one field per column of the header (a field is quoted when it must be).
+    pub fn row(&mut self, fields: &[&dyn Display]) -> Result<(), RunDirError> {
+        if fields.len() != self.columns {
+            return Err(RunDirError::Format {
+                path: self.path.clone(),
+                reason: format!(
+                    "a row of {} fields for a header of {} columns",
+                    fields.len(),
+                    self.columns
+                ),
+            });
+        }
+        let mut text = String::new();
+        for f in fields {
+            use std::fmt::Write as _;
+            text.clear();
+            write!(text, "{f}").expect("writing to a String cannot fail");
+            self.out.write_field(&text).map_err(|e| self.error(e))?;
+        }
+        self.out
+            .write_record(None::<&[u8]>)
+            .map_err(|e| self.error(e))?;
+        if self.per_row {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Writes out what is buffered.
+    pub fn flush(&mut self) -> Result<(), RunDirError> {
+        self.out.flush().map_err(io(&self.path))
+    }
+
+    /// The file written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn error(&self, e: csv::Error) -> RunDirError {
+        match e.into_kind() {
+            csv::ErrorKind::Io(source) => RunDirError::Io {
+                path: self.path.clone(),
+                source,
+            },
+            other => RunDirError::Format {
+                path: self.path.clone(),
+                reason: format!("{other:?}"),
+            },
+        }
+    }
+}
+
+/// A whole CSV file read back: its header and rows, every row checked to have every column.
+#[derive(Debug, Clone)]
+pub struct CsvTable {
+    path: PathBuf,
+    header: Vec<String>,
+    rows: Vec<csv::StringRecord>,
+}
+
+impl CsvTable {
+    /// Reads `path`. A row with fewer or more fields than the header is an error naming its
+    /// line (a truncated file ends with one).
+    pub fn read(path: &Path) -> Result<Self, RunDirError> {
+        let file = File::open(path).map_err(io(path))?;
+        let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(file);
+        let format = |reason: String| RunDirError::Format {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| format(e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if header.is_empty() || header == [""] {
+            return Err(format("empty file, expected a header".into()));
+        }
+        let mut rows = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| format(e.to_string()))?;
+            if record.len() != header.len() {
+                let line = record.position().map_or(0, |p| p.line());
+                return Err(format(format!(
+                    "line {line}: {} fields, expected {} (a truncated file?)",
+                    record.len(),
+                    header.len()
+                )));
+            }
+            rows.push(record);
+        }
+        Ok(CsvTable {
+            path: path.to_path_buf(),
+            header,
+            rows,
+        })
+    }
+
+    /// The header's column names.
+    pub fn header(&self) -> &[String] {
+        &self.header
+    }
+
+    /// How many rows (the header not counted).
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// No rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Whether the header names `column`.
+    pub fn has(&self, column: &str) -> bool {
+        self.header.iter().any(|h| h == column)
+    }
+
+    /// The positions of the named columns; an error names the first one missing.
+    pub fn columns<const N: usize>(&self, names: [&str; N]) -> Result<[usize; N], RunDirError> {
+        let mut out = [0; N];
+        for (slot, name) in out.iter_mut().zip(names) {
+            *slot =
+                self.header
+                    .iter()
+                    .position(|h| h == name)
+                    .ok_or_else(|| RunDirError::Format {
+                        path: self.path.clone(),
+                        reason: format!("no column {name:?} in the header {:?}", self.header),
+                    })?;
+        }
+        Ok(out)
+    }
+
+    /// The text of row `row`, column `column` (positions from [`CsvTable::columns`]).
+    pub fn text(&self, row: usize, column: usize) -> &str {
+        self.rows[row].get(column).unwrap_or("")
+    }
+
+    /// The number in row `row`, column `column`. `NaN` and infinities are refused: no file of a
+    /// run holds one where a number is read back, so one means the file is not what it seems.
+    pub fn number<T: std::str::FromStr + Finite>(
+        &self,
+        row: usize,
+        column: usize,
+    ) -> Result<T, RunDirError> {
+        let field = self.text(row, column);
+        match field.parse::<T>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(RunDirError::Format {
+                path: self.path.clone(),
+                reason: format!(
+                    "line {}, column {:?}: {field:?} is not a finite number",
+                    self.rows[row].position().map_or(0, |p| p.line()),
+                    self.header[column]
+                ),
+            }),
+        }
+    }
+
+    /// A float that may be `NaN` where the file says so on purpose (`median_delay` of
+    /// `detection.csv` when nothing was detected); any other text is an error as in
+    /// [`CsvTable::number`].
+    pub fn number_or_nan(&self, row: usize, column: usize) -> Result<f64, RunDirError> {
+        match self.text(row, column) {
+            "NaN" => Ok(f64::NAN),
+            _ => self.number(row, column),
+        }
+    }
+
+    /// Every row's text in column `column`.
+    pub fn texts(&self, column: usize) -> impl Iterator<Item = &str> {
+        self.rows.iter().map(move |r| r.get(column).unwrap_or(""))
+    }
+}
+
+/// Numbers that may be infinite or NaN say whether they are not.
+pub trait Finite {
+    /// Neither NaN nor infinite.
+    fn is_finite(&self) -> bool;
+}
+
+macro_rules! always_finite {
+    ($($t:ty),*) => {$(impl Finite for $t { fn is_finite(&self) -> bool { true } })*};
+}
+always_finite!(u8, u16, u32, u64, usize, i32, i64);
+
+impl Finite for f64 {
+    fn is_finite(&self) -> bool {
+        f64::is_finite(*self)
+    }
+}
+
+impl Finite for f32 {
+    fn is_finite(&self) -> bool {
+        f32::is_finite(*self)
+    }
+}
+
+/// Replaces `path` with `bytes` atomically: written to a file beside it, synced, then renamed
+/// over it, so a reader (or a resume after a crash) sees the old content or the new, never half.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
+    let name = path.file_name().ok_or_else(|| RunDirError::Format {
+        path: path.to_path_buf(),
+        reason: "not a file path".into(),
+    })?;
+    let mut beside = name.to_os_string();
+    beside.push(".partial");
+    let partial = path.with_file_name(beside);
+    let mut file = File::create(&partial).map_err(io(&partial))?;
+    file.write_all(bytes).map_err(io(&partial))?;
+    file.sync_all().map_err(io(&partial))?;
+    drop(file);
+    std::fs::rename(&partial, path).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("rundir-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_field_with_a_comma_a_quote_or_a_newline_reads_back_as_written() {
+        let dir = scratch("quoting");
+        let path = dir.join("commands.csv");
+        let ids = ["exp1,try2", "say \"hi\"", "two\nlines", "plain"];
+        let mut csv = CsvWriter::create(&path, &["request_id", "step"]).unwrap();
+        for (i, id) in ids.iter().enumerate() {
+            csv.row(&[id, &i]).unwrap();
+        }
+        drop(csv);
+        let table = CsvTable::read(&path).unwrap();
+        let [id, step] = table.columns(["request_id", "step"]).unwrap();
+        assert_eq!(table.texts(id).collect::<Vec<_>>(), ids);
+        assert_eq!(table.number::<usize>(3, step).unwrap(), 3);
+        // Plain fields are written as they are: the files of earlier runs keep their bytes.
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.starts_with("request_id,step\n\"exp1,try2\",0\n"),
+            "{text}"
+        );
+        assert!(text.ends_with("plain,3\n"), "{text}");
+    }
+
+    #[test]
+    fn the_header_is_on_disk_before_any_row_and_a_tailed_row_at_once() {
+        let dir = scratch("header");
+        let path = dir.join("shifts.csv");
+        let mut csv = CsvWriter::tailed(&path, &["step", "name"]).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "step,name\n");
+        csv.row(&[&5, &"swap"]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "step,name\n5,swap\n"
+        );
+    }
+
+    #[test]
+    fn a_row_that_does_not_fit_the_header_is_refused() {
+        let dir = scratch("width");
+        let mut csv = CsvWriter::create(&dir.join("m.csv"), &["a", "b"]).unwrap();
+        let e = csv.row(&[&1]).unwrap_err().to_string();
+        assert!(
+            e.contains("a row of 1 fields for a header of 2 columns"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_truncated_row_names_its_line_and_a_nan_its_column() {
+        let dir = scratch("truncated");
+        let path = dir.join("metrics.csv");
+        std::fs::write(&path, "step,reward_mean\n1000,0.5\n2000,NaN\n3000").unwrap();
+        let e = CsvTable::read(&path).unwrap_err().to_string();
+        assert!(e.contains("line 4: 1 fields, expected 2"), "{e}");
+        std::fs::write(&path, "step,reward_mean\n1000,0.5\n2000,NaN\n").unwrap();
+        let table = CsvTable::read(&path).unwrap();
+        let [_, reward] = table.columns(["step", "reward_mean"]).unwrap();
+        assert_eq!(table.number::<f64>(0, reward).unwrap(), 0.5);
+        let e = table.number::<f64>(1, reward).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3, column \"reward_mean\": \"NaN\" is not a finite number"),
+            "{e}"
+        );
+        let e = table.columns(["bananas"]).unwrap_err().to_string();
+        assert!(e.contains("no column \"bananas\""), "{e}");
+        std::fs::write(&path, "").unwrap();
+        let e = CsvTable::read(&path).unwrap_err().to_string();
+        assert!(e.contains("empty file, expected a header"), "{e}");
+    }
+
+    #[test]
+    fn an_atomic_write_leaves_the_new_content_and_nothing_beside_it() {
+        let dir = scratch("atomic");
+        let path = dir.join("run.json");
+        std::fs::write(&path, "old").unwrap();
+        write_atomic(&path, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["run.json"]);
+    }
+}
