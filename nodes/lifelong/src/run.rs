@@ -431,7 +431,17 @@ fn execute(
     lifelong_rundir::write_atomic(
         &run_dir.join(files::RUN_JSON),
         serde_json::to_string_pretty(&run_json)?.as_bytes(),
-    )?;
+    )
+    .with_context(|| {
+        let first = failures
+            .first()
+            .map(|(n, e)| format!(" (node {n}: {})", plain_text(e)))
+            .unwrap_or_default();
+        format!(
+            "the run {status}{first}, and its status could not be saved; `lifelong run --resume {}` continues it once there is room",
+            run_dir.display()
+        )
+    })?;
     if status == "interrupted" {
         return Err(Interrupted {
             run_dir,

@@ -102,7 +102,10 @@ fn format_error(path: &Path, reason: String) -> ReportError {
 impl From<RunDirError> for ReportError {
     fn from(e: RunDirError) -> Self {
         match e {
-            RunDirError::Io { path, source } => ReportError::Io { path, source },
+            RunDirError::Io { path, reason } => ReportError::Io {
+                path,
+                source: reason,
+            },
             RunDirError::Format { path, reason } => ReportError::Format { path, reason },
             other @ RunDirError::Locked { .. } => ReportError::Format {
                 path: PathBuf::new(),

@@ -37,13 +37,14 @@ pub use lock::RunLock;
 /// What can go wrong with a run directory's files.
 #[derive(Debug, thiserror::Error)]
 pub enum RunDirError {
-    /// The file system refused.
-    #[error("{}: {source}", path.display())]
+    /// The file system refused. (The reason is part of the message, not a separate source,
+    /// so a chain of errors does not say it twice.)
+    #[error("{}: {reason}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// A file's content is not what this crate writes.
     #[error("{}: {reason}", path.display())]
@@ -67,9 +68,9 @@ pub enum RunDirError {
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
-    move |source| RunDirError::Io {
+    move |reason| RunDirError::Io {
         path: path.to_path_buf(),
-        source,
+        reason,
     }
 }
 
@@ -146,9 +147,9 @@ impl CsvWriter {
 
     fn error(&self, e: csv::Error) -> RunDirError {
         match e.into_kind() {
-            csv::ErrorKind::Io(source) => RunDirError::Io {
+            csv::ErrorKind::Io(reason) => RunDirError::Io {
                 path: self.path.clone(),
-                source,
+                reason,
             },
             other => RunDirError::Format {
                 path: self.path.clone(),
@@ -316,10 +317,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
     let mut beside = name.to_os_string();
     beside.push(".partial");
     let partial = path.with_file_name(beside);
-    let mut file = File::create(&partial).map_err(io(&partial))?;
-    file.write_all(bytes).map_err(io(&partial))?;
-    file.sync_all().map_err(io(&partial))?;
-    drop(file);
+    let written = File::create(&partial).and_then(|mut file| {
+        file.write_all(bytes)?;
+        file.sync_all()
+    });
+    if let Err(reason) = written {
+        // A full disk: the old file stays as it was, and no half-written one is left beside it.
+        let _ = std::fs::remove_file(&partial);
+        return Err(RunDirError::Io {
+            path: path.to_path_buf(),
+            reason,
+        });
+    }
     std::fs::rename(&partial, path).map_err(io(path))
 }
 

@@ -41,7 +41,7 @@ impl RunLock {
                     },
                 });
             }
-            Err(TryLockError::Error(source)) => return Err(RunDirError::Io { path, source }),
+            Err(TryLockError::Error(reason)) => return Err(RunDirError::Io { path, reason }),
         }
         file.set_len(0).map_err(io(&path))?;
         file.rewind().map_err(io(&path))?;
@@ -60,7 +60,7 @@ impl RunLock {
         let mut file = match File::open(&path) {
             Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(RunDirError::Io { path, source }),
+            Err(reason) => return Err(RunDirError::Io { path, reason }),
         };
         match file.try_lock_shared() {
             Ok(()) => Ok(None),
@@ -69,7 +69,7 @@ impl RunLock {
                 let _ = file.read_to_string(&mut text);
                 Ok(Some(text.trim().to_string()))
             }
-            Err(TryLockError::Error(source)) => Err(RunDirError::Io { path, source }),
+            Err(TryLockError::Error(reason)) => Err(RunDirError::Io { path, reason }),
         }
     }
 
