@@ -33,9 +33,7 @@ pub const HEADER: [&str; 10] = [
 
 /// The named columns of a run file, header-based (the file's own column order does not matter).
 fn table<const N: usize>(path: &Path, names: [&str; N]) -> Result<(CsvTable, [usize; N]), String> {
-    let table = CsvTable::read(path).map_err(|e| e.to_string())?;
-    let columns = table.columns(names).map_err(|e| e.to_string())?;
-    Ok((table, columns))
+    CsvTable::read_columns(path, names).map_err(|e| e.to_string())
 }
 
 /// Scores every (detector, signal) of the run in `run_dir`. A detection counts for a shift when

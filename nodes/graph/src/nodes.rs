@@ -120,8 +120,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             // A state computed for the step after the last one never acts: it is not an event.
             for e in events.drain(..).filter(|e| e.step < total_steps) {
                 logged += 1;
-                let fields = e.csv_fields();
-                shifts.row(&fields.each_ref().map(|f| f as &dyn std::fmt::Display))?;
+                shifts.text_row(&e.csv_fields())?;
                 tracing::info!(
                     step = e.step,
                     "shift {} {} (intensity {})",
@@ -590,9 +589,7 @@ fn train_csv(
             let s: u64 = old.number(row, step)?;
             if s < t || (at_too && s == t) {
                 let texts: Vec<&str> = (0..header.len()).map(|c| old.text(row, c)).collect();
-                let fields: Vec<&dyn std::fmt::Display> =
-                    texts.iter().map(|f| f as &dyn std::fmt::Display).collect();
-                csv.row(&fields)?;
+                csv.text_row(&texts)?;
             }
         }
     }

@@ -233,7 +233,7 @@ pub fn check_memory(config: &ExperimentConfig) -> Result<()> {
         .map(|kib| kib * 1024);
     match total {
         Some(total) if need > total => bail!(
-            "{} with {} needs about {:.1} GiB for its rollouts or replay buffer, more than this              machine's {:.1} GiB: expected a smaller algorithm.n_steps or algorithm.buffer_size",
+            "{} with {} needs about {:.1} GiB for its rollouts or replay buffer, more than this machine's {:.1} GiB: expected a smaller algorithm.n_steps or algorithm.buffer_size",
             config.name,
             config.algorithm.label,
             need as f64 / (1u64 << 30) as f64,

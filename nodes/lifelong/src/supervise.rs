@@ -186,11 +186,10 @@ pub fn run_processes(
             let why = describe(status, &logs.join(format!("{name}.log")));
             // A node that waited out its patience fails first, but the culprit is the one it
             // waited for: a node stopped by SIGSTOP (or a debugger) is named instead.
-            let stopped: Vec<&Running> = children
+            let stopped = children
                 .iter()
-                .filter(|c| c.exit.is_none() && is_stopped(c.child.id()))
-                .collect();
-            match stopped.first() {
+                .find(|c| c.exit.is_none() && is_stopped(c.child.id()));
+            match stopped {
                 Some(culprit) => {
                     bar.suspend(|| {
                         eprintln!(

@@ -287,8 +287,7 @@ fn log_events(
         return Ok(());
     }
     for e in events {
-        let fields = e.csv_fields();
-        out.row(&fields.each_ref().map(|f| f as &dyn std::fmt::Display))?;
+        out.text_row(&e.csv_fields())?;
     }
     let label = describe(events);
     if !quiet {

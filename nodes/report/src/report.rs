@@ -227,7 +227,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         runs.len()
     );
     for r in runs.iter().filter(|r| r.status != "finished") {
-        let what = if r.status.starts_with("damaged") {
+        let what = if r.is_damaged() {
             "left out"
         } else {
             "not finished"

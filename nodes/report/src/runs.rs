@@ -115,16 +115,6 @@ impl From<RunDirError> for ReportError {
     }
 }
 
-/// A run file's table and the positions of the named columns.
-fn table<const N: usize>(
-    path: &Path,
-    names: [&str; N],
-) -> Result<(CsvTable, [usize; N]), ReportError> {
-    let table = CsvTable::read(path)?;
-    let columns = table.columns(names)?;
-    Ok((table, columns))
-}
-
 /// A run file that may be absent (a run without curiosity has no curiosity.csv).
 fn optional(path: &Path) -> Result<Option<CsvTable>, ReportError> {
     match path.exists() {
@@ -192,12 +182,13 @@ struct RunFiles {
 }
 
 fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
-    let (metrics, [step, reward]) = table(&dir.join(files::METRICS), ["step", "reward_mean"])?;
+    let (metrics, [step, reward]) =
+        CsvTable::read_columns(&dir.join(files::METRICS), ["step", "reward_mean"])?;
     let rewards = (0..metrics.len())
         .map(|r| Ok((metrics.number(r, step)?, metrics.number(r, reward)?)))
         .collect::<Result<_, ReportError>>()?;
     let (events, [step, name, intensity]) =
-        table(&dir.join(files::SHIFTS), ["step", "name", "intensity"])?;
+        CsvTable::read_columns(&dir.join(files::SHIFTS), ["step", "name", "intensity"])?;
     let shift_events: Vec<(u64, String, f64)> = (0..events.len())
         .map(|r| {
             Ok((
@@ -306,7 +297,15 @@ pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
         .collect())
 }
 
+/// How the status of a run directory that could not be read begins.
+pub const DAMAGED: &str = "damaged, left out";
+
 impl RunData {
+    /// Whether the directory could not be read (see [`DAMAGED`]).
+    pub fn is_damaged(&self) -> bool {
+        self.status.starts_with(DAMAGED)
+    }
+
     /// A run directory that could not be read: listed with the reason, in no table.
     fn damaged(dir: &Path, e: &ReportError) -> RunData {
         RunData {
@@ -314,7 +313,7 @@ impl RunData {
             experiment: String::new(),
             label: String::new(),
             seed: 0,
-            status: format!("damaged, left out: {e}"),
+            status: format!("{DAMAGED}: {e}"),
             rewards: Vec::new(),
             shifts: Vec::new(),
             shift_events: Vec::new(),

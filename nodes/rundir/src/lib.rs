@@ -109,16 +109,7 @@ impl CsvWriter {
 
     /// Writes one row, one field per column of the header (a field is quoted when it must be).
     pub fn row(&mut self, fields: &[&dyn Display]) -> Result<(), RunDirError> {
-        if fields.len() != self.columns {
-            return Err(RunDirError::Format {
-                path: self.path.clone(),
-                reason: format!(
-                    "a row of {} fields for a header of {} columns",
-                    fields.len(),
-                    self.columns
-                ),
-            });
-        }
+        self.check_width(fields.len())?;
         let mut text = String::new();
         for f in fields {
             use std::fmt::Write as _;
@@ -126,6 +117,34 @@ impl CsvWriter {
             write!(text, "{f}").expect("writing to a String cannot fail");
             self.out.write_field(&text).map_err(|e| self.error(e))?;
         }
+        self.end_row()
+    }
+
+    /// [`CsvWriter::row`] of fields that are text already (a row read back, an event's fields).
+    pub fn text_row<S: AsRef<str>>(&mut self, fields: &[S]) -> Result<(), RunDirError> {
+        self.check_width(fields.len())?;
+        for f in fields {
+            self.out
+                .write_field(f.as_ref())
+                .map_err(|e| self.error(e))?;
+        }
+        self.end_row()
+    }
+
+    fn check_width(&self, fields: usize) -> Result<(), RunDirError> {
+        if fields == self.columns {
+            return Ok(());
+        }
+        Err(RunDirError::Format {
+            path: self.path.clone(),
+            reason: format!(
+                "a row of {fields} fields for a header of {} columns",
+                self.columns
+            ),
+        })
+    }
+
+    fn end_row(&mut self) -> Result<(), RunDirError> {
         self.out
             .write_record(None::<&[u8]>)
             .map_err(|e| self.error(e))?;
@@ -204,6 +223,17 @@ impl CsvTable {
             header,
             rows,
         })
+    }
+
+    /// Reads `path` and finds the named columns in its header, as [`CsvTable::read`] and
+    /// [`CsvTable::columns`] do.
+    pub fn read_columns<const N: usize>(
+        path: &Path,
+        names: [&str; N],
+    ) -> Result<(Self, [usize; N]), RunDirError> {
+        let table = Self::read(path)?;
+        let columns = table.columns(names)?;
+        Ok((table, columns))
     }
 
     /// The header's column names.
@@ -373,9 +403,10 @@ mod tests {
         let mut csv = CsvWriter::tailed(&path, &["step", "name"]).unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "step,name\n");
         csv.row(&[&5, &"swap"]).unwrap();
+        csv.text_row(&["6", "a, b"]).unwrap();
         assert_eq!(
             std::fs::read_to_string(&path).unwrap(),
-            "step,name\n5,swap\n"
+            "step,name\n5,swap\n6,\"a, b\"\n"
         );
     }
 
