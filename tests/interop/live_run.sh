@@ -17,16 +17,19 @@ ns=/interop/seed1
 
 cat > "$work/interop.yaml" <<'YAML'
 name: interop
-description: "Reward inversion every 20480 steps (10 rollouts), for the live interop test."
+description: "Reward inversion every 20480 steps (10 rollouts), for the live interop test; it runs until the test stops it."
 world: {kind: jellybean}
 shifts:
   - kind: reward_inversion
     schedule: {kind: toggle, period: 20480}
 algorithm: random
-total_steps: 500000
+total_steps: 50000000
 ros: {namespace: /interop/seed1}
 YAML
 
+# The run is far longer than the test (50M steps, about 1.5 h here): the peers below never race its
+# end however fast or loaded the machine is, and the test stops it with SIGTERM once they are done,
+# which is also how a user stops a run (files flushed, status interrupted, exit 130).
 "$bin" run "$work/interop.yaml" --out "$work/runs" > "$work/run.log" 2>&1 &
 run_pid=$!
 
@@ -69,7 +72,10 @@ for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shift
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
 done
-if wait $run_pid; then ok "run: $(grep -E '^[0-9]+ steps' "$work/run.log")"; else fail "run"; cat "$work/run.log"; fi
+kill -TERM $run_pid
+set +e; wait $run_pid; run_exit=$?; set -e
+if [ "$run_exit" = 130 ] && grep -q 'run interrupted at step' "$work/run.log"; then ok "run stopped by SIGTERM (exit 130): $(grep -o 'run interrupted at step [0-9]*' "$work/run.log")"
+else fail "run: exit $run_exit, expected 130 after SIGTERM"; cat "$work/run.log"; fi
 
 dir=$(ls -d "$work"/runs/*)
 for id in rclpy-rot cyclone-gw; do

@@ -1,8 +1,8 @@
 //! What the curiosity/changepoint node computes:
 //!
 //! - [`models`] and [`reactive`]: Reactive Exploration (SPEC section 4): the ICM, the reward
-//!   model, RND, RIDE and NovelD, scored and trained once per rollout;
-//! - [`mix`]: the reward the learner learns from, optionally auto-balanced;
+//!   model, RND, RIDE and NovelD, scored and trained once per rollout (the learner mixes their
+//!   rewards into its own: `lifelong_learner::mix`);
 //! - [`detector`] and [`bocpd`]: online changepoint detectors (Page-Hinkley by default, BOCPD as
 //!   an option) over the models' prediction errors and over cheap statistics ([`stats`]) that
 //!   reveal every kind of shift even under a random policy;
@@ -12,11 +12,9 @@
 pub mod bocpd;
 pub mod detector;
 pub mod evaluation;
-pub mod mix;
 pub mod models;
 pub mod reactive;
 pub mod stats;
 
 pub use detector::{Detection, Detector, PageHinkley, PageHinkleyConfig};
-pub use mix::Mixer;
 pub use reactive::{Reactive, Transitions};

@@ -1,11 +1,12 @@
 //! The five node loops. Each takes its links as traits and its ROS node from the context, so the
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
-use crate::agents;
+use crate::fit::RunShape;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{
     ActionMsg, ControlMsg, IntrinsicMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg,
 };
+use crate::{agents, checkpoints};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
@@ -16,8 +17,12 @@ use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
 use lifelong_learner::checkpoint;
+use lifelong_learner::learning::{AsRollout, IntrinsicRewards, TrainColumns, mean_of};
 use lifelong_learner::replay::ObsStorage;
-use lifelong_learner::{Dqn, Params, Policy, Ppo, Rollout, Selection};
+use lifelong_learner::{
+    Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Params, Plan, Policy, Ppo, PpoAgent, RandomAgent,
+    RolloutRef,
+};
 use lifelong_msgs as msgs;
 use lifelong_rundir::{CsvTable, files};
 use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
@@ -86,6 +91,7 @@ pub struct EnvReport {
 pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, NodeError> {
     let spec = &ctx.spec;
     let config = &spec.config;
+    let fit = RunShape::of(spec);
     let ros = ctx.ros_node("env")?;
     let events_out =
         MaybePublisher::<msgs::ShiftEvent>::new(&ros, topics::SHIFT_EVENTS, qos::signal())?;
@@ -194,6 +200,8 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             replay_action,
         })?;
         let action = wait(ports.actions.as_mut(), ctx, "actions")?;
+        fit.action_msg(&action)
+            .map_err(|reason| NodeError::misfit("actions", "actor", reason))?;
         if action.step != t || replay_action.is_some_and(|a| a != action.action) {
             return Err(lifelong_bus::link::LinkError::Transport {
                 link: "actions".into(),
@@ -335,12 +343,19 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
         ))
     };
     let mut rng = rollout_rng(0);
-    let first = wait(ports.policy.as_mut(), ctx, "policy")?;
+    let fit = RunShape::of(&ctx.spec);
+    let policy_fits = |p: PolicyMsg| match fit.policy(&p) {
+        Ok(()) => Ok(p),
+        Err(reason) => Err(NodeError::misfit("policy", "learner", reason)),
+    };
+    let first = policy_fits(wait(ports.policy.as_mut(), ctx, "policy")?)?;
     let mut version = first.version;
     let mut policy = adopt(first);
     let mut rollout: Option<RolloutMsg> = None;
     loop {
         let step = wait(ports.steps.as_mut(), ctx, "steps")?;
+        fit.step(&step)
+            .map_err(|reason| NodeError::misfit("steps", "env", reason))?;
         let r = rollout.get_or_insert_with(|| RolloutMsg::starting_at(&step, n_steps, version));
         if step.step > r.first_step {
             // The observation after the previous transition, and that transition's outcome.
@@ -355,7 +370,7 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
             if step.last {
                 return Ok(step.step);
             }
-            let next = wait(ports.policy.as_mut(), ctx, "policy")?;
+            let next = policy_fits(wait(ports.policy.as_mut(), ctx, "policy")?)?;
             if next.version != version + 1 {
                 return Err(lifelong_bus::link::LinkError::Transport {
                     link: "policy".into(),
@@ -405,9 +420,10 @@ pub struct LearnerPorts {
 }
 
 /// Serves the policy and learns from each rollout: the uniform-random baseline (`random`), PPO
-/// (one update per rollout) or DQN (rollouts of `train_freq` steps into the replay buffer).
-/// Each update is a new policy version for the actor. Writes `train.csv`. What is not built yet
-/// (curiosity, LSTM, prioritised replay) is refused by name, never silently replaced.
+/// (one update per rollout, on mixed rewards with curiosity) or DQN (rollouts of `train_freq`
+/// steps into the replay buffer), each an agent behind the learner's one loop
+/// ([`lifelong_learner::learning`]). Writes `train.csv`. What is not built yet (LSTM) is
+/// refused by name, never silently replaced.
 pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
     let ros = ctx.ros_node("learner")?;
     let progress = MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
@@ -416,10 +432,171 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
     }
     // Adam's moments decay into subnormal floats, which x86 computes many times slower.
     lifelong_learner::adam::flush_subnormals();
-    match &ctx.spec.config.algorithm.config {
-        AlgorithmConfig::Random => learn_random(ctx, ports, &progress),
-        AlgorithmConfig::Ppo(p) => learn_ppo(ctx, ports, &progress, p.clone()),
-        AlgorithmConfig::Dqn(d) => learn_dqn(ctx, ports, &progress, d.clone()),
+    let spec = &ctx.spec;
+    let net = agents::net_for(&spec.config);
+    let seed = learner_seed(ctx);
+    let plan = Plan {
+        rollout_steps: spec.rollout_steps() as u64,
+        checkpoint_interval: spec.config.checkpoint_interval,
+        resume: resume_checkpoint(ctx)?,
+    };
+    let node = LearnerNode {
+        ctx,
+        fit: RunShape::of(spec),
+        ports,
+        progress,
+        train: None,
+    };
+    match &spec.config.algorithm.config {
+        AlgorithmConfig::Random => node.serve(RandomAgent::new(seed), &plan),
+        AlgorithmConfig::Ppo(p) => {
+            let mixer = agents::curiosity(&spec.config)
+                .map(|(c, _)| Mixer::new(c.alpha, c.beta, c.auto_balance));
+            if mixer.is_some() && node.ports.intrinsic.is_none() {
+                return Err(NodeError::Unsupported(
+                    "the learner of a run with curiosity has no intrinsic-reward link".into(),
+                ));
+            }
+            let ppo = Ppo::new(p.clone(), net, seed);
+            node.serve(PpoAgent::new(ppo, mixer), &plan)
+        }
+        AlgorithmConfig::Dqn(d) => {
+            let selection = agents::dqn_selection(d, &spec.config, spec.total_steps);
+            let storage = match spec.config.world {
+                WorldConfig::JellyBean(_) => ObsStorage::U8,
+                WorldConfig::CartPole(_) => ObsStorage::F32,
+            };
+            let dqn = Dqn::new(d.clone(), net, storage, seed);
+            let agent = DqnAgent::new(dqn, selection, spec.config.metrics_interval);
+            node.serve(agent, &plan)
+        }
+    }
+}
+
+/// The learner's links and files behind the learner loop's ports.
+struct LearnerNode<'a> {
+    ctx: &'a NodeContext,
+    fit: RunShape,
+    ports: LearnerPorts,
+    progress: MaybePublisher<msgs::Progress>,
+    /// `train.csv`, open once the agent's columns are known.
+    train: Option<Csv>,
+}
+
+impl LearnerNode<'_> {
+    fn serve<A: Agent>(mut self, mut agent: A, plan: &Plan) -> Result<u64, NodeError> {
+        let columns = agent.train_columns();
+        self.train = Some(train_csv(self.ctx, &columns)?);
+        lifelong_learner::learning::run(&mut agent, &mut self, plan)
+    }
+
+    fn train(&mut self) -> &mut Csv {
+        self.train.as_mut().expect("opened in serve")
+    }
+}
+
+impl AsRollout for RolloutMsg {
+    fn rollout(&self) -> RolloutRef<'_> {
+        RolloutRef {
+            first_step: self.first_step,
+            obs: &self.obs,
+            actions: &self.actions,
+            rewards: &self.rewards,
+            dones: &self.dones,
+            policy_version: self.policy_version,
+            last: self.last,
+        }
+    }
+}
+
+impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
+    type Error = NodeError;
+    type Rollout = RolloutMsg;
+
+    /// The next rollout, checked against the run before any of it is used.
+    fn next_rollout(&mut self, version: u64) -> Result<RolloutMsg, NodeError> {
+        let r = wait(self.ports.rollouts.as_mut(), self.ctx, "rollouts")?;
+        self.fit
+            .rollout(&r)
+            .map_err(|reason| NodeError::misfit("rollouts", "actor", reason))?;
+        if r.policy_version != version {
+            return Err(NodeError::misfit(
+                "rollouts",
+                "actor",
+                format!(
+                    "rollout acted by policy version {} while the current one is {version}",
+                    r.policy_version
+                ),
+            ));
+        }
+        Ok(r)
+    }
+
+    fn intrinsic(&mut self, r: &RolloutRef<'_>) -> Result<IntrinsicRewards, NodeError> {
+        let Some(rx) = self.ports.intrinsic.as_mut() else {
+            return Err(NodeError::Unsupported(
+                "the learner of a run with curiosity has no intrinsic-reward link".into(),
+            ));
+        };
+        let i = wait(rx.as_mut(), self.ctx, "intrinsic")?;
+        let fits = i.first_step == r.first_step
+            && i.state.len() == r.len()
+            && (i.reward.is_empty() || i.reward.len() == r.len());
+        if !fits {
+            return Err(NodeError::misfit(
+                "intrinsic",
+                "curiosity",
+                format!(
+                    "intrinsic rewards for {} transitions ({} of the reward model) from step {} while the rollout has {} from step {}",
+                    i.state.len(),
+                    i.reward.len(),
+                    i.first_step,
+                    r.len(),
+                    r.first_step
+                ),
+            ));
+        }
+        Ok(IntrinsicRewards {
+            state: i.state,
+            reward: i.reward,
+        })
+    }
+
+    fn send_policy(&mut self, version: u64, policy: Option<AgentPolicy>) -> Result<(), NodeError> {
+        let kind = match policy {
+            None => PolicyKind::Replay,
+            Some(AgentPolicy::Random { seed }) => PolicyKind::Random { seed },
+            Some(AgentPolicy::Net {
+                net,
+                selection,
+                params,
+            }) => PolicyKind::Net {
+                net,
+                selection,
+                params,
+            },
+        };
+        Ok(self.ports.policy.send(&PolicyMsg { version, kind })?)
+    }
+
+    fn train_row(&mut self, row: &[&dyn std::fmt::Display]) -> Result<(), NodeError> {
+        Ok(self.train().row(row)?)
+    }
+
+    fn progress(&mut self, step: u64, metrics: &[(&str, f64)]) {
+        publish_progress(self.ctx, &self.progress, step, metrics);
+    }
+
+    fn save_checkpoint(&mut self, checkpoint: &[u8], step: u64) -> Result<(), NodeError> {
+        self.train().flush()?;
+        checkpoints::save(&self.ctx.spec.run_dir, checkpoint, step)
+    }
+
+    fn unloadable_checkpoint(&self, step: u64, e: checkpoint::CheckpointError) -> NodeError {
+        NodeError::Unsupported(format!(
+            "{}: {e}",
+            checkpoints::checkpoint_path(&self.ctx.spec.run_dir, step).display()
+        ))
     }
 }
 
@@ -444,132 +621,22 @@ fn publish_progress(
     });
 }
 
-/// Mean of `v` (0 when empty; `+ 0.0` because an empty sum of floats is -0).
-fn mean_of(v: &[f32]) -> f64 {
-    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0
-}
-
-/// The next rollout, which must come from the policy version the learner last sent.
-fn next_rollout(
-    ports: &mut LearnerPorts,
-    ctx: &NodeContext,
-    version: u64,
-) -> Result<RolloutMsg, NodeError> {
-    let r = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
-    if r.policy_version != version {
-        return Err(lifelong_bus::link::LinkError::Transport {
-            link: "rollouts".into(),
-            reason: format!(
-                "rollout acted by policy version {} while the current one is {version}",
-                r.policy_version
-            ),
-        }
-        .into());
-    }
-    Ok(r)
-}
-
-/// The checkpoint of the learner at `step`: `<run>/checkpoints/learner-<step>.ckpt`.
-pub fn checkpoint_path(run_dir: &std::path::Path, step: u64) -> std::path::PathBuf {
-    run_dir
-        .join(files::CHECKPOINTS)
-        .join(format!("learner-{step}.ckpt"))
-}
-
-/// The steps of the learner checkpoints in a run directory, oldest first.
-pub fn checkpoint_steps(run_dir: &std::path::Path) -> Vec<u64> {
-    let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join(files::CHECKPOINTS))
-        .into_iter()
-        .flatten()
-        .filter_map(|e| {
-            let name = e.ok()?.file_name().into_string().ok()?;
-            name.strip_prefix("learner-")?
-                .strip_suffix(".ckpt")?
-                .parse()
-                .ok()
-        })
-        .collect();
-    steps.sort_unstable();
-    steps
-}
-
-/// The newest checkpoint at or before `last` whose file is whole (magic bytes and checksum): what
-/// a resumed run can start from. A damaged one is renamed `learner-<step>.ckpt.damaged` (kept,
-/// and no longer a candidate) and named in the returned notes, and the one before it is tried.
-pub fn newest_intact_checkpoint(
-    run_dir: &std::path::Path,
-    last: u64,
-) -> (Option<u64>, Vec<String>) {
-    let mut notes = Vec::new();
-    for step in checkpoint_steps(run_dir).into_iter().rev() {
-        if step > last {
-            continue;
-        }
-        let path = checkpoint_path(run_dir, step);
-        let problem = match std::fs::read(&path) {
-            Ok(bytes) => match checkpoint::verify(&bytes) {
-                Ok(()) => return (Some(step), notes),
-                Err(e) => e.to_string(),
-            },
-            Err(e) => format!("cannot read it: {e}"),
-        };
-        let kept = path.with_extension("ckpt.damaged");
-        let fate = match std::fs::rename(&path, &kept) {
-            Ok(()) => format!("kept as {}", kept.display()),
-            Err(e) => format!("could not be set aside ({e})"),
-        };
-        notes.push(format!("{}: {problem}; {fate}", path.display()));
-    }
-    (None, notes)
-}
-
-/// Writes the checkpoint at `step` atomically (a reader never sees half a file) and keeps the
-/// one before it, in case the action log of the newest is not complete.
-fn save_checkpoint(ctx: &NodeContext, bytes: &[u8], step: u64) -> Result<(), NodeError> {
-    let dir = ctx.spec.run_dir.join(files::CHECKPOINTS);
-    let io = |path: &std::path::Path| {
-        let path = path.to_path_buf();
-        move |source| NodeError::Io { path, source }
-    };
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    let tmp = dir.join("learner.ckpt.tmp");
-    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    let path = checkpoint_path(&ctx.spec.run_dir, step);
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
-    let steps = checkpoint_steps(&ctx.spec.run_dir);
-    for old in &steps[..steps.len().saturating_sub(2)] {
-        let _ = std::fs::remove_file(checkpoint_path(&ctx.spec.run_dir, *old));
-    }
-    tracing::debug!(step, "checkpoint written: {}", path.display());
-    Ok(())
-}
-
 /// The checkpoint a resumed run starts from.
 fn resume_checkpoint(ctx: &NodeContext) -> Result<Option<(u64, Vec<u8>)>, NodeError> {
     let Some(step) = ctx.spec.resume_step else {
         return Ok(None);
     };
-    let path = checkpoint_path(&ctx.spec.run_dir, step);
+    let path = checkpoints::checkpoint_path(&ctx.spec.run_dir, step);
     let bytes = std::fs::read(&path).map_err(|source| NodeError::Io { path, source })?;
     Ok(Some((step, bytes)))
 }
 
-fn checkpoint_error(ctx: &NodeContext, step: u64, e: checkpoint::CheckpointError) -> NodeError {
-    NodeError::Unsupported(format!(
-        "{}: {e}",
-        checkpoint_path(&ctx.spec.run_dir, step).display()
-    ))
-}
-
-/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (those whose
-/// `step_column` is before the resume step, or at it with `at_too`) and then new rows, so the
-/// file has every row once. The old rows are read back whole before the file is rewritten.
-fn train_csv(
-    ctx: &NodeContext,
-    header: &[&str],
-    step_column: &str,
-    at_too: bool,
-) -> Result<Csv, NodeError> {
+/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (those whose step
+/// column is before the resume step, or at it where the agent keeps that row) and then new rows,
+/// so the file has every row once. The old rows are read back whole before the file is
+/// rewritten.
+fn train_csv(ctx: &NodeContext, columns: &TrainColumns) -> Result<Csv, NodeError> {
+    let header = &columns.header;
     let path = ctx.spec.run_dir.join(files::TRAIN);
     let old = match ctx.spec.resume_step {
         Some(_) if path.exists() => Some(CsvTable::read(&path)?),
@@ -577,17 +644,17 @@ fn train_csv(
     };
     let mut csv = ctx.csv(files::TRAIN, header)?;
     if let (Some(t), Some(old)) = (ctx.spec.resume_step, old) {
-        if old.header() != header {
+        if old.header() != header.as_slice() {
             return Err(NodeError::Unsupported(format!(
                 "{}: columns {:?}, but this run writes {header:?}",
                 path.display(),
                 old.header()
             )));
         }
-        let [step] = old.columns([step_column])?;
+        let [step] = old.columns([columns.step_column])?;
         for row in 0..old.len() {
             let s: u64 = old.number(row, step)?;
-            if s < t || (at_too && s == t) {
+            if s < t || (columns.keeps_row_at_resume_step && s == t) {
                 let texts: Vec<&str> = (0..header.len()).map(|c| old.text(row, c)).collect();
                 csv.text_row(&texts)?;
             }
@@ -596,362 +663,8 @@ fn train_csv(
     Ok(csv)
 }
 
-/// A network policy version, or a replay marker while a resumed run replays.
-fn net_policy(
-    version: u64,
-    net: lifelong_learner::NetSpec,
-    selection: Selection,
-    params: &[f32],
-    replay: bool,
-) -> PolicyMsg {
-    PolicyMsg {
-        version,
-        kind: if replay {
-            PolicyKind::Replay
-        } else {
-            PolicyKind::Net {
-                net,
-                selection,
-                params: params.to_vec(),
-            }
-        },
-    }
-}
-
 fn learner_seed(ctx: &NodeContext) -> u64 {
     lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
-}
-
-/// Whether a rollout ending at `end_step` is one the resumed run replays.
-fn replayed(ctx: &NodeContext, end_step: u64) -> bool {
-    ctx.spec.resume_step.is_some_and(|t| end_step <= t)
-}
-
-/// The first policy message: a replay while a resumed run replays.
-fn replaying_from_start(ctx: &NodeContext) -> bool {
-    ctx.spec.resume_step.is_some_and(|t| t > 0)
-}
-
-fn learn_random(
-    ctx: &NodeContext,
-    mut ports: LearnerPorts,
-    progress: &MaybePublisher<msgs::Progress>,
-) -> Result<u64, NodeError> {
-    let seed = learner_seed(ctx);
-    let policy = |version: u64, replay: bool| PolicyMsg {
-        version,
-        kind: if replay {
-            PolicyKind::Replay
-        } else {
-            PolicyKind::Random {
-                seed: lifelong_env::rng::mix64(seed ^ version),
-            }
-        },
-    };
-    let mut version = 0;
-    ports
-        .policy
-        .send(&policy(version, replaying_from_start(ctx)))?;
-    let mut train = train_csv(
-        ctx,
-        &[
-            "policy_version",
-            "first_step",
-            "steps",
-            "reward_mean",
-            "horizon_ends",
-        ],
-        "first_step",
-        false,
-    )?;
-    loop {
-        let r = next_rollout(&mut ports, ctx, version)?;
-        let replay = replayed(ctx, r.end_step());
-        if !replay {
-            let mean = mean_of(&r.rewards);
-            let ends = r.dones.iter().filter(|&&d| d == 1).count();
-            train.row(&[&r.policy_version, &r.first_step, &r.len(), &mean, &ends])?;
-            publish_progress(
-                ctx,
-                progress,
-                r.end_step(),
-                &[
-                    ("rollout/reward_mean", mean),
-                    ("train/policy_version", version as f64),
-                ],
-            );
-        }
-        if r.last {
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::random_marker(), r.end_step())?;
-            return Ok(version);
-        }
-        if !replay && ctx.spec.is_checkpoint_boundary(r.end_step()) {
-            // The random policy has no state: the checkpoint only marks where a resume may start.
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::random_marker(), r.end_step())?;
-        }
-        version += 1;
-        ports
-            .policy
-            .send(&policy(version, replayed(ctx, r.end_step() + 1)))?;
-    }
-}
-
-fn learn_ppo(
-    ctx: &NodeContext,
-    mut ports: LearnerPorts,
-    progress: &MaybePublisher<msgs::Progress>,
-    config: lifelong_config::algorithm::PpoConfig,
-) -> Result<u64, NodeError> {
-    let net = agents::net_for(&ctx.spec.config);
-    let mut ppo = Ppo::new(config, net, learner_seed(ctx));
-    if let Some((step, bytes)) = resume_checkpoint(ctx)? {
-        checkpoint::load_ppo(&mut ppo, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
-        tracing::info!(step, "resuming PPO after {} updates", ppo.updates);
-    }
-    let policy = |version: u64, ppo: &Ppo, replay: bool| {
-        net_policy(version, net, Selection::Sample, &ppo.params.values, replay)
-    };
-    let mut version = 0;
-    ports
-        .policy
-        .send(&policy(version, &ppo, replaying_from_start(ctx)))?;
-    let mut mixer = agents::curiosity(&ctx.spec.config)
-        .map(|(c, _)| lifelong_curiosity::Mixer::new(c.alpha, c.beta, c.auto_balance));
-    let mut header = vec![
-        "policy_version",
-        "first_step",
-        "steps",
-        "reward_mean",
-        "policy_loss",
-        "value_loss",
-        "entropy_loss",
-        "approx_kl",
-        "clip_fraction",
-        "grad_norm",
-        "explained_variance",
-        "gradient_steps",
-    ];
-    if mixer.is_some() {
-        header.extend([
-            "state_reward_mean",
-            "model_reward_mean",
-            "mixed_reward_mean",
-        ]);
-    }
-    let mut train = train_csv(ctx, &header, "first_step", false)?;
-    loop {
-        let r = next_rollout(&mut ports, ctx, version)?;
-        // The last rollout of a run is not learned from: no policy would act on the result.
-        if r.last {
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
-            return Ok(version);
-        }
-        let replay = replayed(ctx, r.end_step());
-        // Values and log-probabilities need no rewards: computed while the curiosity node
-        // scores the rollout.
-        let evaluated = (!replay).then(|| ppo.evaluate(&r.obs, &r.actions));
-        // Reactive Exploration: the curiosity node scores every rollout but the last, replayed
-        // ones too (the mixer's running scales are rebuilt on the way).
-        let mixed = match (&mut mixer, ports.intrinsic.as_mut()) {
-            (Some(m), Some(rx)) => {
-                let i = wait(rx.as_mut(), ctx, "intrinsic")?;
-                if i.first_step != r.first_step || i.state.len() != r.len() {
-                    return Err(lifelong_bus::link::LinkError::Transport {
-                        link: "intrinsic".into(),
-                        reason: format!(
-                            "intrinsic rewards for {} transitions from step {} while the rollout has {} from step {}",
-                            i.state.len(),
-                            i.first_step,
-                            r.len(),
-                            r.first_step
-                        ),
-                    }
-                    .into());
-                }
-                let mixed = m.mix(&r.rewards, &i.state, &i.reward);
-                Some((i, mixed))
-            }
-            (Some(_), None) => {
-                return Err(NodeError::Unsupported(
-                    "the learner of a run with curiosity has no intrinsic-reward link".into(),
-                ));
-            }
-            _ => None,
-        };
-        let Some(evaluated) = evaluated else {
-            // What this rollout taught is in the checkpoint; after its last replayed rollout
-            // the actor gets the checkpoint's network.
-            version += 1;
-            ports
-                .policy
-                .send(&policy(version, &ppo, replayed(ctx, r.end_step() + 1)))?;
-            continue;
-        };
-        let mean = mean_of(&r.rewards);
-        let started = std::time::Instant::now();
-        let s = ppo.learn_evaluated(
-            &Rollout {
-                obs: &r.obs,
-                actions: &r.actions,
-                rewards: mixed.as_ref().map_or(&r.rewards, |(_, m)| m),
-                dones: &r.dones,
-            },
-            evaluated,
-        );
-        let seconds = started.elapsed().as_secs_f64();
-        let len = r.len();
-        let mut row: Vec<&dyn std::fmt::Display> = vec![
-            &r.policy_version,
-            &r.first_step,
-            &len,
-            &mean,
-            &s.policy_loss,
-            &s.value_loss,
-            &s.entropy_loss,
-            &s.approx_kl,
-            &s.clip_fraction,
-            &s.grad_norm,
-            &s.explained_variance,
-            &s.gradient_steps,
-        ];
-        let means = mixed
-            .as_ref()
-            .map(|(i, m)| [mean_of(&i.state), mean_of(&i.reward), mean_of(m)]);
-        if let Some(means) = &means {
-            row.extend(means.iter().map(|m| m as &dyn std::fmt::Display));
-        }
-        train.row(&row)?;
-        publish_progress(
-            ctx,
-            progress,
-            r.end_step(),
-            &[
-                ("rollout/reward_mean", mean),
-                ("train/policy_version", (version + 1) as f64),
-                ("train/value_loss", s.value_loss),
-                ("train/approx_kl", s.approx_kl),
-                // Wall time stays out of train.csv, which is a pure function of config and seed.
-                ("time/update_seconds", seconds),
-            ],
-        );
-        if ctx.spec.is_checkpoint_boundary(r.end_step()) {
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::save_ppo(&ppo), r.end_step())?;
-        }
-        version += 1;
-        ports.policy.send(&policy(version, &ppo, false))?;
-    }
-}
-
-fn learn_dqn(
-    ctx: &NodeContext,
-    mut ports: LearnerPorts,
-    progress: &MaybePublisher<msgs::Progress>,
-    config: lifelong_config::algorithm::DqnConfig,
-) -> Result<u64, NodeError> {
-    let spec = &ctx.spec;
-    let net = agents::net_for(&spec.config);
-    let selection = agents::dqn_selection(&config, &spec.config, spec.total_steps);
-    let storage = match spec.config.world {
-        WorldConfig::JellyBean(_) => ObsStorage::U8,
-        WorldConfig::CartPole(_) => ObsStorage::F32,
-    };
-    let mut dqn = Dqn::new(config, net, storage, learner_seed(ctx));
-    if let Some((step, bytes)) = resume_checkpoint(ctx)? {
-        checkpoint::load_dqn(&mut dqn, &bytes).map_err(|e| checkpoint_error(ctx, step, e))?;
-        tracing::info!(step, "resuming DQN after {} gradient steps", dqn.updates);
-    }
-    let policy = |version: u64, dqn: &Dqn, replay: bool| {
-        net_policy(version, net, selection, &dqn.params.values, replay)
-    };
-    let mut version = 0;
-    ports
-        .policy
-        .send(&policy(version, &dqn, replaying_from_start(ctx)))?;
-    let mut train = train_csv(
-        ctx,
-        &[
-            "step",
-            "gradient_steps",
-            "loss",
-            "q_mean",
-            "grad_norm",
-            "epsilon",
-            "replay_size",
-        ],
-        "step",
-        true,
-    )?;
-    let interval = spec.config.metrics_interval.max(1);
-    let obs_len = net.obs_len();
-    let (mut loss, mut q, mut norm, mut n) = (0.0, 0.0, 0.0, 0u64);
-    let epsilon = |t: u64| match selection {
-        Selection::EpsilonGreedy { epsilon, .. } => epsilon.at(t),
-        _ => f64::NAN,
-    };
-    loop {
-        let r = next_rollout(&mut ports, ctx, version)?;
-        if !dqn.replay.started() {
-            dqn.start(&r.obs[..obs_len]);
-        }
-        let replay = replayed(ctx, r.end_step());
-        for i in 0..r.len() {
-            let next = &r.obs[(i + 1) * obs_len..(i + 2) * obs_len];
-            if replay {
-                // Rebuilds the replay buffer, which the checkpoint does not hold; the steps,
-                // weights and optimiser come from the checkpoint. (Under prioritised replay
-                // the priorities restart at the maximum: not exact.)
-                dqn.push(r.actions[i], r.rewards[i], r.dones[i] == 1, next);
-                continue;
-            }
-            if let Some(s) = dqn.observe(r.actions[i], r.rewards[i], r.dones[i] == 1, next) {
-                (loss, q, norm, n) = (loss + s.loss, q + s.q_mean, norm + s.grad_norm, n + 1);
-            }
-            if dqn.steps.is_multiple_of(interval) {
-                let k = n.max(1) as f64;
-                train.row(&[
-                    &dqn.steps,
-                    &dqn.updates,
-                    &(loss / k),
-                    &(q / k),
-                    &(norm / k),
-                    &epsilon(dqn.steps),
-                    &dqn.replay.len(),
-                ])?;
-                publish_progress(
-                    ctx,
-                    progress,
-                    dqn.steps,
-                    &[
-                        ("train/loss", loss / k),
-                        ("train/q_mean", q / k),
-                        ("rollout/exploration_rate", epsilon(dqn.steps)),
-                    ],
-                );
-                (loss, q, norm, n) = (0.0, 0.0, 0.0, 0);
-            }
-        }
-        if r.last {
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
-            return Ok(version);
-        }
-        if !replay && spec.is_checkpoint_boundary(r.end_step()) {
-            // Exact when the interval is a multiple of metrics_interval (the default is): no
-            // train.csv window is open at a checkpoint.
-            train.flush()?;
-            save_checkpoint(ctx, &checkpoint::save_dqn(&dqn), dqn.steps)?;
-        }
-        version += 1;
-        // Before learning starts the weights do not change; the actor still gets each version
-        // so it never wonders whether it is behind.
-        ports
-            .policy
-            .send(&policy(version, &dqn, replayed(ctx, r.end_step() + 1)))?;
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1027,6 +740,7 @@ impl Signals<'_> {
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
     let ros = ctx.ros_node("curiosity")?;
     let config = &ctx.spec.config;
+    let fit = RunShape::of(&ctx.spec);
     // The curiosity models train with Adam too: without this their updates slow down by a
     // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
     lifelong_learner::adam::flush_subnormals();
@@ -1099,6 +813,8 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     let mut window: Option<RolloutMsg> = None;
     loop {
         let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        fit.rollout(&next)
+            .map_err(|reason| NodeError::misfit("rollouts", "actor", reason))?;
         if let Some((reactive, detectors, csv)) = models.as_mut()
             && !next.is_empty()
         {

@@ -70,9 +70,11 @@ impl RunSpec {
     /// rollout end at or after each multiple of the checkpoint interval. The env flushes its
     /// action log there too, so a checkpoint never refers to actions not yet on disk.
     pub fn is_checkpoint_boundary(&self, end_step: u64) -> bool {
-        let n = self.rollout_steps() as u64;
-        let every = self.config.checkpoint_interval.max(1);
-        end_step.is_multiple_of(n) && end_step >= n && end_step / every > (end_step - n) / every
+        lifelong_learner::learning::checkpoint_boundary(
+            end_step,
+            self.rollout_steps() as u64,
+            self.config.checkpoint_interval,
+        )
     }
 
     /// Steps per rollout: PPO's n_steps, DQN's train_freq (the actor hands its transitions
@@ -116,6 +118,27 @@ pub enum NodeError {
     /// The config asks for something this version cannot do.
     #[error("{0}")]
     Unsupported(String),
+    /// A message from another node does not fit this run ([`crate::fit`]).
+    #[error("link {link}: a message from the {peer} node does not fit this run: {reason}")]
+    Misfit {
+        /// The link it came on.
+        link: String,
+        /// The node that sent it.
+        peer: String,
+        /// What does not fit.
+        reason: String,
+    },
+}
+
+impl NodeError {
+    /// A misfit on `link` from `peer`.
+    pub fn misfit(link: &str, peer: &str, reason: impl Into<String>) -> Self {
+        NodeError::Misfit {
+            link: link.into(),
+            peer: peer.into(),
+            reason: reason.into(),
+        }
+    }
 }
 
 /// Counters the launcher reads to show progress, and the flag that stops every node.

@@ -3,6 +3,7 @@
 //! surrogate, an unclipped MSE value loss, the entropy bonus, and Adam after a global-norm clip.
 
 use crate::adam::{Adam, clip_global_norm};
+use crate::math::{explained_variance, log_softmax_at, shuffle};
 use crate::nets::NetSpec;
 use crate::params::{Params, flat_grads, to_vec};
 use burn::tensor::activation::log_softmax;
@@ -317,36 +318,6 @@ fn scalar(t: Tensor<1>) -> f64 {
     to_vec(t.detach())[0] as f64
 }
 
-/// `log softmax(logits)[k]`, computed stably.
-pub fn log_softmax_at(logits: &[f32], k: usize) -> f32 {
-    let m = logits.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-    let lse = m + logits.iter().map(|&l| (l - m).exp()).sum::<f32>().ln();
-    logits[k] - lse
-}
-
-/// Fisher-Yates with our RNG.
-pub fn shuffle(v: &mut [usize], rng: &mut Xoshiro256PlusPlus) {
-    for i in (1..v.len()).rev() {
-        let j = rng.below(i as u64 + 1) as usize;
-        v.swap(i, j);
-    }
-}
-
-/// `1 - Var(returns - values) / Var(returns)` (SB3's explained variance; NaN when Var = 0).
-pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
-    let var = |x: &mut dyn Iterator<Item = f64>| {
-        let v: Vec<f64> = x.collect();
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / v.len() as f64
-    };
-    let vr = var(&mut returns.iter().map(|&r| r as f64));
-    if vr == 0.0 {
-        return f64::NAN;
-    }
-    let vd = var(&mut returns.iter().zip(values).map(|(&r, &v)| (r - v) as f64));
-    1.0 - vd / vr
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -412,15 +383,5 @@ mod tests {
         assert!((ent - 2f64.ln()).abs() < 1e-5);
         let total = scalar(l.total);
         assert!((total - (policy - 0.01 * ent + 0.5 * 5.0 / 3.0)).abs() < 1e-5);
-    }
-
-    #[test]
-    fn shuffle_is_a_permutation() {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let mut v: Vec<usize> = (0..100).collect();
-        shuffle(&mut v, &mut rng);
-        assert_ne!(v, (0..100).collect::<Vec<_>>());
-        v.sort();
-        assert_eq!(v, (0..100).collect::<Vec<_>>());
     }
 }

@@ -215,7 +215,7 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     let lock = lock_run_dir(dir)?;
     let log = dir.join(files::ACTIONS);
     let logged = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
-    let steps = lifelong_graph::nodes::checkpoint_steps(dir);
+    let steps = lifelong_graph::checkpoints::checkpoint_steps(dir);
     if steps.last() == Some(&spec.total_steps) {
         bail!(
             "{} is complete ({} steps): nothing to resume",
@@ -226,7 +226,7 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     // Checked before any node starts (and so before the env rewrites the action log): a damaged
     // newest checkpoint is set aside and the one before it taken.
     let last = logged.min(spec.total_steps.saturating_sub(1));
-    let (step, notes) = lifelong_graph::nodes::newest_intact_checkpoint(dir, last);
+    let (step, notes) = lifelong_graph::checkpoints::newest_intact_checkpoint(dir, last);
     for note in &notes {
         eprintln!("warning: {note}");
     }

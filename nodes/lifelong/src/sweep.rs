@@ -239,7 +239,7 @@ fn status(dir: &Path) -> Option<String> {
 }
 
 fn has_checkpoint(dir: &Path) -> bool {
-    !lifelong_graph::nodes::checkpoint_steps(dir).is_empty()
+    !lifelong_graph::checkpoints::checkpoint_steps(dir).is_empty()
 }
 
 /// The last `n` lines of a file, for a failure message.

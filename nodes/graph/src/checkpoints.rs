@@ -1,0 +1,79 @@
+//! The learner's checkpoint files in a run directory: `checkpoints/learner-<step>.ckpt`, written
+//! atomically, the newest two kept, and the newest whole one found for `--resume`.
+
+use crate::run::NodeError;
+use lifelong_learner::checkpoint;
+use lifelong_rundir::files;
+use std::path::{Path, PathBuf};
+
+/// The checkpoint of the learner at `step`: `<run>/checkpoints/learner-<step>.ckpt`.
+pub fn checkpoint_path(run_dir: &Path, step: u64) -> PathBuf {
+    run_dir
+        .join(files::CHECKPOINTS)
+        .join(format!("learner-{step}.ckpt"))
+}
+
+/// The steps of the learner checkpoints in a run directory, oldest first.
+pub fn checkpoint_steps(run_dir: &Path) -> Vec<u64> {
+    let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join(files::CHECKPOINTS))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            name.strip_prefix("learner-")?
+                .strip_suffix(".ckpt")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    steps
+}
+
+/// The newest checkpoint at or before `last` whose file is whole (magic bytes and checksum): what
+/// a resumed run can start from. A damaged one is renamed `learner-<step>.ckpt.damaged` (kept,
+/// and no longer a candidate) and named in the returned notes, and the one before it is tried.
+pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<String>) {
+    let mut notes = Vec::new();
+    for step in checkpoint_steps(run_dir).into_iter().rev() {
+        if step > last {
+            continue;
+        }
+        let path = checkpoint_path(run_dir, step);
+        let problem = match std::fs::read(&path) {
+            Ok(bytes) => match checkpoint::verify(&bytes) {
+                Ok(()) => return (Some(step), notes),
+                Err(e) => e.to_string(),
+            },
+            Err(e) => format!("cannot read it: {e}"),
+        };
+        let kept = path.with_extension("ckpt.damaged");
+        let fate = match std::fs::rename(&path, &kept) {
+            Ok(()) => format!("kept as {}", kept.display()),
+            Err(e) => format!("could not be set aside ({e})"),
+        };
+        notes.push(format!("{}: {problem}; {fate}", path.display()));
+    }
+    (None, notes)
+}
+
+/// Writes the checkpoint at `step` atomically (a reader never sees half a file) and keeps the
+/// one before it, in case the action log of the newest is not complete.
+pub fn save(run_dir: &Path, bytes: &[u8], step: u64) -> Result<(), NodeError> {
+    let dir = run_dir.join(files::CHECKPOINTS);
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| NodeError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let tmp = dir.join("learner.ckpt.tmp");
+    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+    let path = checkpoint_path(run_dir, step);
+    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    let steps = checkpoint_steps(run_dir);
+    for old in &steps[..steps.len().saturating_sub(2)] {
+        let _ = std::fs::remove_file(checkpoint_path(run_dir, *old));
+    }
+    tracing::debug!(step, "checkpoint written: {}", path.display());
+    Ok(())
+}
