@@ -17,7 +17,7 @@ use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::scripted::RandomPolicy;
 use lifelong_env::{Env, WorldConfig};
 use lifelong_learner::checkpoint;
-use lifelong_learner::learning::{AsRollout, IntrinsicRewards, TrainColumns, mean_of};
+use lifelong_learner::learning::{IntrinsicRewards, TrainColumns, mean_of};
 use lifelong_learner::replay::ObsStorage;
 use lifelong_learner::{
     Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Params, Plan, Policy, Ppo, PpoAgent, RandomAgent,
@@ -492,20 +492,6 @@ impl LearnerNode<'_> {
 
     fn train(&mut self) -> &mut Csv {
         self.train.as_mut().expect("opened in serve")
-    }
-}
-
-impl AsRollout for RolloutMsg {
-    fn rollout(&self) -> RolloutRef<'_> {
-        RolloutRef {
-            first_step: self.first_step,
-            obs: &self.obs,
-            actions: &self.actions,
-            rewards: &self.rewards,
-            dones: &self.dones,
-            policy_version: self.policy_version,
-            last: self.last,
-        }
     }
 }
 

@@ -1,6 +1,7 @@
 //! The messages that travel between the nodes of a run (not ROS topics: these are the per-step
 //! and per-rollout data that go over shared memory or in-memory channels).
 
+use lifelong_learner::learning::{AsRollout, RolloutRef};
 use lifelong_learner::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
 use lifelong_msgs::ShiftCommand;
 
@@ -80,17 +81,32 @@ impl RolloutMsg {
 
     /// Transitions in the rollout.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.rollout().len()
     }
 
     /// Whether the rollout holds no transition.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.rollout().is_empty()
     }
 
     /// The step after the last transition.
     pub fn end_step(&self) -> u64 {
-        self.first_step + self.len() as u64
+        self.rollout().end_step()
+    }
+}
+
+/// The learner's view of a rollout message.
+impl AsRollout for RolloutMsg {
+    fn rollout(&self) -> RolloutRef<'_> {
+        RolloutRef {
+            first_step: self.first_step,
+            obs: &self.obs,
+            actions: &self.actions,
+            rewards: &self.rewards,
+            dones: &self.dones,
+            policy_version: self.policy_version,
+            last: self.last,
+        }
     }
 }
 

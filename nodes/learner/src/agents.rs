@@ -284,8 +284,10 @@ impl DqnAgent {
             }
             if let Some(s) = self.dqn.observe(action, reward, done, next) {
                 let w = &mut self.window;
-                (w.loss, w.q, w.norm, w.n) =
-                    (w.loss + s.loss, w.q + s.q_mean, w.norm + s.grad_norm, w.n + 1);
+                w.loss += s.loss;
+                w.q += s.q_mean;
+                w.norm += s.grad_norm;
+                w.n += 1;
             }
             if self.dqn.steps.is_multiple_of(self.metrics_interval) {
                 let w = std::mem::take(&mut self.window);
