@@ -125,6 +125,69 @@ fn a_node_stopped_past_the_patience_is_named_not_the_node_that_waited_for_it() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The pids of a run's launcher and its node processes.
+fn run_processes(launcher: u32, run: &Path) -> Vec<i32> {
+    let mut pids = vec![launcher as i32];
+    for node in ["env", "actor", "learner", "curiosity", "shift_scheduler"] {
+        pids.extend(pid_of(&format!("node {node} --run-dir {}", run.display())));
+    }
+    pids
+}
+
+fn train_rows(run: &Path) -> usize {
+    std::fs::read_to_string(run.join("train.csv"))
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_run_stopped_and_continued_as_a_whole_goes_on_where_it_was() {
+    // A laptop put to sleep, `kill -STOP` of a job, a debugger on every process: stopped for
+    // longer than the patience (10 s; 3 s would fail a loaded CI machine's rollouts on their
+    // own) and continued, the graph goes on. Linux wakes the waits
+    // of a stopped process with EINTR on SIGCONT (signal(7)); iceoryx2 reports that as an
+    // interrupt, which is not a failure.
+    let _one = serial();
+    let dir = temp_dir("stop-continue");
+    // Checkpoints (and so train.csv flushes) every 4 rollouts: progress shows in the file soon.
+    let config = write_config(&dir, "checkpoint_interval: 8192");
+    let out = dir.join("runs");
+    let launcher = start_run_with(&config, &out, true, &["--patience", "10"]);
+    let (run, prefix) = wait_until_under_way(&out);
+    let pids = run_processes(launcher.id(), &run);
+    assert_eq!(pids.len(), 6, "launcher and five nodes: {pids:?}");
+    for &pid in &pids {
+        // SAFETY: kill(2) on the processes of the run we started.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    }
+    std::thread::sleep(Duration::from_secs(12));
+    let rows_while_stopped = train_rows(&run);
+    for &pid in &pids {
+        // SAFETY: as above.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGCONT) }, 0);
+    }
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while train_rows(&run) <= rows_while_stopped + 2 {
+        assert!(
+            Instant::now() < deadline,
+            "no progress after SIGCONT: {} train rows",
+            train_rows(&run)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { libc::kill(launcher.id() as i32, libc::SIGTERM) },
+        0
+    );
+    let o = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert_eq!(run_json(&run)["status"], "interrupted", "{stderr}");
+    assert_nothing_left(&run, &prefix);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_second_launcher_on_a_live_run_directory_is_refused_even_with_force() {
     let _one = serial();
