@@ -618,35 +618,18 @@ fn resume_checkpoint(ctx: &NodeContext) -> Result<Option<(u64, Vec<u8>)>, NodeEr
 }
 
 /// `train.csv`: fresh, or on resume the rows the checkpoint already covers (those whose step
-/// column is before the resume step, or at it where the agent keeps that row) and then new rows,
-/// so the file has every row once. The old rows are read back whole before the file is
-/// rewritten.
+/// column is before the resume step, or at it where the agent keeps that row) and then new rows.
 fn train_csv(ctx: &NodeContext, columns: &TrainColumns) -> Result<Csv, NodeError> {
-    let header = &columns.header;
-    let path = ctx.spec.run_dir.join(files::TRAIN);
-    let old = match ctx.spec.resume_step {
-        Some(_) if path.exists() => Some(CsvTable::read(&path)?),
-        _ => None,
+    let Some(t) = ctx.spec.resume_step else {
+        return ctx.csv(files::TRAIN, &columns.header);
     };
-    let mut csv = ctx.csv(files::TRAIN, header)?;
-    if let (Some(t), Some(old)) = (ctx.spec.resume_step, old) {
-        if old.header() != header.as_slice() {
-            return Err(NodeError::Unsupported(format!(
-                "{}: columns {:?}, but this run writes {header:?}",
-                path.display(),
-                old.header()
-            )));
-        }
+    let covered = |old: &CsvTable, row: usize| {
         let [step] = old.columns([columns.step_column])?;
-        for row in 0..old.len() {
-            let s: u64 = old.number(row, step)?;
-            if s < t || (columns.keeps_row_at_resume_step && s == t) {
-                let texts: Vec<&str> = (0..header.len()).map(|c| old.text(row, c)).collect();
-                csv.text_row(&texts)?;
-            }
-        }
-    }
-    Ok(csv)
+        let s: u64 = old.number(row, step)?;
+        Ok(s < t || (columns.keeps_row_at_resume_step && s == t))
+    };
+    let path = ctx.spec.run_dir.join(files::TRAIN);
+    Ok(Csv::resume(&path, &columns.header, covered)?)
 }
 
 fn learner_seed(ctx: &NodeContext) -> u64 {

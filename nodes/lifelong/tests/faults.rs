@@ -226,16 +226,17 @@ fn a_second_launcher_on_a_live_run_directory_is_refused_even_with_force() {
         stderr.contains("is in use by a run that is still going"),
         "{stderr}"
     );
-    // The first run goes on, its files untouched, and ends as it should when told to.
+    // The first run goes on, its files untouched, and ends as it should when told to. (Its
+    // shifts reach shifts.csv row by row, every 8192 or 12288 steps.)
     let rows = |run: &Path| {
-        std::fs::read_to_string(run.join("train.csv"))
+        std::fs::read_to_string(run.join("shifts.csv"))
             .map(|t| t.lines().count())
             .unwrap_or(0)
     };
     let before = rows(&run);
     let deadline = Instant::now() + Duration::from_secs(30);
     while rows(&run) <= before {
-        assert!(Instant::now() < deadline, "the first run stopped learning");
+        assert!(Instant::now() < deadline, "the first run stopped");
         std::thread::sleep(Duration::from_millis(100));
     }
     // SAFETY: kill(2) on the launcher we spawned: what Ctrl-C sends.

@@ -99,6 +99,40 @@ impl CsvWriter {
         Ok(csv)
     }
 
+    /// The file of a resumed run: the old file's rows that `keep` takes (those the checkpoint
+    /// already covers), then the new rows as the run writes them, so the file has every row
+    /// once. The old file is read whole before it is rewritten; a missing one starts fresh, and
+    /// one with other columns is refused before anything is written.
+    pub fn resume<S: AsRef<str>>(
+        path: &Path,
+        header: &[S],
+        mut keep: impl FnMut(&CsvTable, usize) -> Result<bool, RunDirError>,
+    ) -> Result<Self, RunDirError> {
+        if !path.exists() {
+            return Self::create(path, header);
+        }
+        let old = CsvTable::read(path)?;
+        let wanted: Vec<&str> = header.iter().map(|h| h.as_ref()).collect();
+        if old.header() != wanted.as_slice() {
+            return Err(RunDirError::Format {
+                path: path.to_path_buf(),
+                reason: format!("columns {:?}, but this run writes {wanted:?}", old.header()),
+            });
+        }
+        let mut kept = Vec::new();
+        for row in 0..old.len() {
+            if keep(&old, row)? {
+                kept.push(row);
+            }
+        }
+        let mut csv = Self::create(path, header)?;
+        for row in kept {
+            let texts: Vec<&str> = (0..wanted.len()).map(|c| old.text(row, c)).collect();
+            csv.text_row(&texts)?;
+        }
+        Ok(csv)
+    }
+
     /// A file a user tails while the run goes on (shifts, commands, changepoints): each row
     /// reaches the file as it is written. These get a row now and then, so it costs nothing.
     pub fn tailed<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunDirError> {
@@ -394,6 +428,39 @@ mod tests {
             "{text}"
         );
         assert!(text.ends_with("plain,3\n"), "{text}");
+    }
+
+    #[test]
+    fn a_resumed_file_keeps_the_rows_it_is_told_to_then_takes_new_ones() {
+        let dir = scratch("resume");
+        let path = dir.join("train.csv");
+        std::fs::write(&path, "step,loss\n1000,0.5\n2000,\"0.25\"\n3000,0.125\n").unwrap();
+        let before_3000 = |t: &CsvTable, row: usize| {
+            let [step] = t.columns(["step"])?;
+            Ok(t.number::<u64>(row, step)? < 3000)
+        };
+        let mut csv = CsvWriter::resume(&path, &["step", "loss"], before_3000).unwrap();
+        csv.row(&[&3000, &0.0625]).unwrap();
+        drop(csv);
+        // The kept rows as the csv crate writes them (the needless quotes gone), then the new.
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text, "step,loss\n1000,0.5\n2000,0.25\n3000,0.0625\n");
+
+        // Other columns: refused, and the old file is left as it was.
+        let Err(e) = CsvWriter::resume(&path, &["step", "q"], |_, _| Ok(true)) else {
+            panic!("a file of other columns was taken");
+        };
+        assert!(
+            e.to_string()
+                .ends_with("columns [\"step\", \"loss\"], but this run writes [\"step\", \"q\"]"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+
+        // No old file: a fresh one.
+        let fresh = dir.join("none.csv");
+        drop(CsvWriter::resume(&fresh, &["step"], |_, _| Ok(true)).unwrap());
+        assert_eq!(std::fs::read_to_string(&fresh).unwrap(), "step\n");
     }
 
     #[test]

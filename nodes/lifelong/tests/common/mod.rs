@@ -11,8 +11,35 @@ use std::time::{Duration, Instant};
 /// would slow each other tenfold.
 static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-pub fn serial() -> std::sync::MutexGuard<'static, ()> {
-    ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+/// The launchers this test started (see [`Serial`]).
+static LAUNCHERS: std::sync::Mutex<Vec<u32>> = std::sync::Mutex::new(Vec::new());
+
+/// Held for the whole of a test that starts runs. When it drops (at the end of the test, also
+/// when an assertion failed) it kills the launchers the test started that are still alive, so a
+/// failed test does not leave an endless run behind to slow every test after it.
+pub struct Serial {
+    _one: std::sync::MutexGuard<'static, ()>,
+}
+
+impl Drop for Serial {
+    fn drop(&mut self) {
+        let pids = std::mem::take(&mut *LAUNCHERS.lock().unwrap_or_else(|e| e.into_inner()));
+        for pid in pids {
+            // Only a launcher of ours: a pid that was reaped may since belong to another process.
+            let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            if String::from_utf8_lossy(&cmdline).contains(env!("CARGO_BIN_EXE_lifelong")) {
+                // SAFETY: kill(2) on a launcher this test spawned; its nodes follow it
+                // (PR_SET_PDEATHSIG).
+                unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            }
+        }
+    }
+}
+
+pub fn serial() -> Serial {
+    Serial {
+        _one: ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner()),
+    }
 }
 
 pub fn lifelong() -> Command {
@@ -92,7 +119,7 @@ pub fn start_run_with(
             Stdio::null()
         }
     };
-    lifelong()
+    let launcher = lifelong()
         .arg("run")
         .arg(config)
         .args(["--steps", "100000000", "--no-ros", "--out"])
@@ -101,20 +128,26 @@ pub fn start_run_with(
         .stdout(output())
         .stderr(output())
         .spawn()
-        .unwrap()
+        .unwrap();
+    LAUNCHERS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(launcher.id());
+    launcher
 }
 
-/// Waits until the one run under `out` is under way (the learner has written rollouts) and
+/// Waits until the one run under `out` is under way (its first shift, at step 8192, is in
+/// shifts.csv, which reaches the disk row by row; train.csv is flushed only at checkpoints) and
 /// returns its directory and its iceoryx2 prefix.
 pub fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
-    let deadline = Instant::now() + Duration::from_secs(60);
+    let deadline = Instant::now() + Duration::from_secs(90);
     let run = loop {
         assert!(Instant::now() < deadline, "the run did not start");
         std::thread::sleep(Duration::from_millis(200));
         if let Ok(mut entries) = std::fs::read_dir(out)
             && let Some(Ok(e)) = entries.next()
-            && std::fs::read_to_string(e.path().join("train.csv"))
-                .map(|t| t.lines().count() > 3)
+            && std::fs::read_to_string(e.path().join("shifts.csv"))
+                .map(|t| t.lines().count() > 1)
                 .unwrap_or(false)
         {
             break e.path();
