@@ -440,25 +440,13 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
         checkpoint_interval: spec.config.checkpoint_interval,
         resume: resume_checkpoint(ctx)?,
     };
-    let node = LearnerNode {
-        ctx,
-        fit: RunShape::of(spec),
-        ports,
-        progress,
-        train: None,
-    };
     match &spec.config.algorithm.config {
-        AlgorithmConfig::Random => node.serve(RandomAgent::new(seed), &plan),
+        AlgorithmConfig::Random => serve(ctx, ports, progress, RandomAgent::new(seed), &plan),
         AlgorithmConfig::Ppo(p) => {
             let mixer = agents::curiosity(&spec.config)
                 .map(|(c, _)| Mixer::new(c.alpha, c.beta, c.auto_balance));
-            if mixer.is_some() && node.ports.intrinsic.is_none() {
-                return Err(NodeError::Unsupported(
-                    "the learner of a run with curiosity has no intrinsic-reward link".into(),
-                ));
-            }
             let ppo = Ppo::new(p.clone(), net, seed);
-            node.serve(PpoAgent::new(ppo, mixer), &plan)
+            serve(ctx, ports, progress, PpoAgent::new(ppo, mixer), &plan)
         }
         AlgorithmConfig::Dqn(d) => {
             let selection = agents::dqn_selection(d, &spec.config, spec.total_steps);
@@ -468,9 +456,27 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
             };
             let dqn = Dqn::new(d.clone(), net, storage, seed);
             let agent = DqnAgent::new(dqn, selection, spec.config.metrics_interval);
-            node.serve(agent, &plan)
+            serve(ctx, ports, progress, agent, &plan)
         }
     }
+}
+
+/// Runs `agent` behind the learner's links and its `train.csv`.
+fn serve<A: Agent>(
+    ctx: &NodeContext,
+    ports: LearnerPorts,
+    progress: MaybePublisher<msgs::Progress>,
+    mut agent: A,
+    plan: &Plan,
+) -> Result<u64, NodeError> {
+    let mut node = LearnerNode {
+        ctx,
+        fit: RunShape::of(&ctx.spec),
+        train: train_csv(ctx, &agent.train_columns())?,
+        ports,
+        progress,
+    };
+    lifelong_learner::learning::run(&mut agent, &mut node, plan)
 }
 
 /// The learner's links and files behind the learner loop's ports.
@@ -479,20 +485,7 @@ struct LearnerNode<'a> {
     fit: RunShape,
     ports: LearnerPorts,
     progress: MaybePublisher<msgs::Progress>,
-    /// `train.csv`, open once the agent's columns are known.
-    train: Option<Csv>,
-}
-
-impl LearnerNode<'_> {
-    fn serve<A: Agent>(mut self, mut agent: A, plan: &Plan) -> Result<u64, NodeError> {
-        let columns = agent.train_columns();
-        self.train = Some(train_csv(self.ctx, &columns)?);
-        lifelong_learner::learning::run(&mut agent, &mut self, plan)
-    }
-
-    fn train(&mut self) -> &mut Csv {
-        self.train.as_mut().expect("opened in serve")
-    }
+    train: Csv,
 }
 
 impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
@@ -566,7 +559,7 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
     }
 
     fn train_row(&mut self, row: &[&dyn std::fmt::Display]) -> Result<(), NodeError> {
-        Ok(self.train().row(row)?)
+        Ok(self.train.row(row)?)
     }
 
     fn progress(&mut self, step: u64, metrics: &[(&str, f64)]) {
@@ -574,7 +567,7 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
     }
 
     fn save_checkpoint(&mut self, checkpoint: &[u8], step: u64) -> Result<(), NodeError> {
-        self.train().flush()?;
+        self.train.flush()?;
         checkpoints::save(&self.ctx.spec.run_dir, checkpoint, step)
     }
 
