@@ -6,15 +6,18 @@
 //! - [`detector`] and [`bocpd`]: online changepoint detectors (Page-Hinkley by default, BOCPD as
 //!   an option) over the models' prediction errors and over cheap statistics ([`stats`]) that
 //!   reveal every kind of shift even under a random policy;
+//! - [`curiosity_core`]: the node's core, per rollout: score, train, watch (no link, no file);
 //! - [`evaluation`]: detection delay, false alarms and missed shifts against the true shifts.
 #![warn(missing_docs)]
 
 pub mod bocpd;
+pub mod curiosity_core;
 pub mod detector;
 pub mod evaluation;
 pub mod models;
 pub mod reactive;
 pub mod stats;
 
+pub use curiosity_core::{CuriosityCore, CuriosityRow, Rollout, Scored, Signal};
 pub use detector::{Detection, Detector, PageHinkley, PageHinkleyConfig};
 pub use reactive::{Reactive, Transitions};

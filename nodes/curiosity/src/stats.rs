@@ -210,6 +210,56 @@ impl CartPoleStats {
     }
 }
 
+/// The statistics of one world, as the changepoint node uses them: named components, one value
+/// each per window of steps.
+pub trait WorldStats: Send {
+    /// Component names, in the order [`WorldStats::compute`] returns values.
+    fn components(&self) -> Vec<String>;
+    /// One value per component; NaN where the window gives no sample.
+    fn compute(&self, r: &RolloutView<'_>) -> Vec<f64>;
+    /// The mean of `values` (one per transition) over the steps onto a green item and over
+    /// those onto a red one, in worlds that have items ([`JellyBeanStats::mean_by_item_ahead`]).
+    fn mean_by_item(&self, _r: &RolloutView<'_>, _values: &[f32]) -> Option<(f64, f64)> {
+        None
+    }
+    /// Whether [`WorldStats::mean_by_item`] gives values.
+    fn has_items(&self) -> bool {
+        false
+    }
+}
+
+impl WorldStats for JellyBeanStats {
+    fn components(&self) -> Vec<String> {
+        JellyBeanStats::components()
+    }
+    fn compute(&self, r: &RolloutView<'_>) -> Vec<f64> {
+        JellyBeanStats::compute(self, r)
+    }
+    fn mean_by_item(&self, r: &RolloutView<'_>, values: &[f32]) -> Option<(f64, f64)> {
+        Some(self.mean_by_item_ahead(r, values))
+    }
+    fn has_items(&self) -> bool {
+        true
+    }
+}
+
+impl WorldStats for CartPoleStats {
+    fn components(&self) -> Vec<String> {
+        CartPoleStats::components()
+    }
+    fn compute(&self, r: &RolloutView<'_>) -> Vec<f64> {
+        CartPoleStats::compute(self, r)
+    }
+}
+
+/// The statistics of `world`.
+pub fn for_world(world: &lifelong_env::WorldConfig) -> Box<dyn WorldStats> {
+    match world {
+        lifelong_env::WorldConfig::JellyBean(c) => Box::new(JellyBeanStats::new(c.view_side())),
+        lifelong_env::WorldConfig::CartPole(p) => Box::new(CartPoleStats::new(*p)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

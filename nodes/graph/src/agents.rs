@@ -60,6 +60,19 @@ pub fn curiosity(
     }
 }
 
+/// The curiosity models of a run with Reactive Exploration, fresh, drawn from the run's seed.
+pub fn reactive(config: &ExperimentConfig, seed: u64) -> Option<lifelong_curiosity::Reactive> {
+    let (c, p) = curiosity(config)?;
+    Some(lifelong_curiosity::Reactive::new(
+        c.clone(),
+        lifelong_curiosity::models::Input::for_world(&config.world),
+        config.world.n_actions(),
+        c.epochs.unwrap_or(p.n_epochs),
+        p.batch_size as usize,
+        lifelong_env::rng::mix64(seed ^ 0xC021_0517),
+    ))
+}
+
 /// The period of the first periodic shift (what the informed epsilon restarts with).
 pub fn shift_period(config: &ExperimentConfig) -> Option<u64> {
     config.shifts.iter().find_map(|s| match s.schedule {

@@ -12,10 +12,13 @@
 //! Each node loop ([`nodes`]) sees its links only as [`lifelong_bus::link::Sender`] and [`lifelong_bus::link::Receiver`]
 //! traits, so one loop serves every mode; [`inprocess`] wires them with in-memory channels.
 //! Every message a node takes from a link is checked against the run first ([`fit`]); the
+//! actor node is [`actor::ActorCore`] behind its links, the environment's and the scheduler's
+//! are `lifelong_shift::EnvCore` and `SchedulerCore`, the
 //! learner node is the learner crate's one loop ([`lifelong_learner::learning`]) behind the
 //! node's links and files; [`checkpoints`] keeps its checkpoint files.
 #![warn(missing_docs)]
 
+pub mod actor;
 pub mod agents;
 pub mod checkpoints;
 pub mod detection;

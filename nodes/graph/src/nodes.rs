@@ -1,6 +1,7 @@
 //! The five node loops. Each takes its links as traits and its ROS node from the context, so the
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
+use crate::actor::{ActorCore, ActorError, Observed};
 use crate::fit::RunShape;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{
@@ -10,22 +11,18 @@ use crate::{agents, checkpoints};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
-use lifelong_curiosity::models::Input;
-use lifelong_curiosity::stats::{CartPoleStats, JellyBeanStats, RolloutView};
-use lifelong_curiosity::{Detection, Detector, Reactive, Transitions};
-use lifelong_env::rng::Xoshiro256PlusPlus;
-use lifelong_env::scripted::RandomPolicy;
+use lifelong_curiosity::stats::{self, RolloutView};
+use lifelong_curiosity::{CuriosityCore, Rollout, Signal};
 use lifelong_env::{Env, WorldConfig};
 use lifelong_learner::checkpoint;
-use lifelong_learner::learning::{IntrinsicRewards, TrainColumns, mean_of};
+use lifelong_learner::learning::{IntrinsicRewards, TrainColumns};
 use lifelong_learner::replay::ObsStorage;
 use lifelong_learner::{
-    Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Params, Plan, Policy, Ppo, PpoAgent, RandomAgent,
-    RolloutRef,
+    Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Plan, Ppo, PpoAgent, RandomAgent, RolloutRef,
 };
 use lifelong_msgs as msgs;
 use lifelong_rundir::{CsvTable, files};
-use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
+use lifelong_shift::{Answer, EnvCore, SchedulerCore, ShiftPlan};
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
@@ -108,37 +105,33 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     let plan = ShiftPlan::new(config.world.kind(), config.shifts.clone())
         .expect("the config checked its shifts");
     let env = Env::new(&config.world, spec.seed)?;
-    let mut events = Vec::new();
-    let mut world = ShiftedEnv::new(env, plan, &mut events)
-        .expect("plan and world come from one config")
-        .with_soft_horizon(config.soft_horizon);
-    let jellybean = matches!(config.world, WorldConfig::JellyBean(_));
-    let mut metrics = if jellybean {
-        ctx.csv(files::METRICS, &files::METRICS_JELLYBEAN)?
-    } else {
-        ctx.csv(files::METRICS, &files::METRICS_CARTPOLE)?
-    };
+    let mut core = EnvCore::new(
+        env,
+        plan,
+        config.soft_horizon,
+        spec.total_steps,
+        config.metrics_interval,
+    )
+    .expect("plan and world come from one config");
+    let mut metrics = ctx.csv(files::METRICS, core.metrics_header())?;
     let mut shifts = ctx.tailed_csv(files::SHIFTS, &files::SHIFTS_HEADER)?;
     let mut logged = 0;
-    let total_steps = spec.total_steps;
-    let mut log_events =
-        |events: &mut Vec<ShiftEvent>, shifts: &mut Csv| -> Result<(), NodeError> {
-            // A state computed for the step after the last one never acts: it is not an event.
-            for e in events.drain(..).filter(|e| e.step < total_steps) {
-                logged += 1;
-                shifts.text_row(&e.csv_fields())?;
-                tracing::info!(
-                    step = e.step,
-                    "shift {} {} (intensity {})",
-                    e.name,
-                    e.kind.name(),
-                    e.intensity
-                );
-                events_out.publish(e.to_msg());
-            }
-            Ok(())
-        };
-    log_events(&mut events, &mut shifts)?;
+    let mut log_events = |core: &mut EnvCore, shifts: &mut Csv| -> Result<(), NodeError> {
+        for e in core.take_events() {
+            logged += 1;
+            shifts.text_row(&e.csv_fields())?;
+            tracing::info!(
+                step = e.step,
+                "shift {} {} (intensity {})",
+                e.name,
+                e.kind.name(),
+                e.intensity
+            );
+            events_out.publish(e.to_msg());
+        }
+        Ok(())
+    };
+    log_events(&mut core, &mut shifts)?;
 
     // The action log (one byte per step) is what a resumed run replays its first steps from.
     let log_path = spec.run_dir.join(files::ACTIONS);
@@ -175,15 +168,13 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         .map_err(log_io)?;
     let mut action_log = std::io::BufWriter::new(log_file);
 
-    let mut obs = vec![0.0f32; world.env().obs_len()];
-    world.observe(&mut obs);
+    let mut obs = vec![0.0f32; core.world().env().obs_len()];
+    core.observe(&mut obs);
     let (mut reward, mut horizon_end) = (0.0f32, false);
-    let mut window = (0.0f64, 0u64, 0u64);
-    let mut total = 0.0f64;
     for t in 0..spec.total_steps {
         while let Some(msg) = ports.control_in.try_recv()? {
             if let ControlMsg::Inject(command) = msg {
-                let result = world.inject(&command).map_err(|e| e.to_string());
+                let result = core.inject(&command).map_err(|e| e.to_string());
                 ports.control_out.send(&ControlMsg::InjectReply {
                     request_id: command.request_id.clone(),
                     result,
@@ -215,45 +206,22 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
         // Actions are indices below 256 (3 for JellyBean, 2 for CartPole; the world checks).
         std::io::Write::write_all(&mut action_log, &[action.action.min(255) as u8])
             .map_err(log_io)?;
-        let tr = world.step(action.action as usize, &mut obs, &mut events)?;
-        reward = tr.outcome.reward as f32;
-        horizon_end = tr.horizon_end;
-        total += tr.outcome.reward;
-        window.0 += tr.outcome.reward;
-        window.1 += tr.outcome.bananas as u64;
-        window.2 += tr.outcome.onions as u64;
-        if !events.is_empty() {
-            log_events(&mut events, &mut shifts)?;
+        let stepped = core.step(action.action as usize, &mut obs)?;
+        reward = stepped.transition.outcome.reward as f32;
+        horizon_end = stepped.transition.horizon_end;
+        if core.has_events() {
+            log_events(&mut core, &mut shifts)?;
         }
         let done = t + 1;
         ctx.live.step.store(done, Ordering::Relaxed);
         if spec.is_checkpoint_boundary(done) {
             std::io::Write::flush(&mut action_log).map_err(log_io)?;
         }
-        if done % config.metrics_interval == 0 || done == spec.total_steps {
-            let n = (done - 1) % config.metrics_interval + 1;
-            let (sum, b, o) = window;
-            let mean = sum / n as f64;
-            match world.env() {
-                Env::JellyBean(..) => {
-                    metrics.row(&[&done, &sum, &mean, &b, &o, &world.state().reward_weight()])?
-                }
-                Env::CartPole(p, _) => {
-                    let q = p.params();
-                    metrics.row(&[
-                        &done,
-                        &sum,
-                        &mean,
-                        &p.pole_resets(),
-                        &q.cart_mass,
-                        &q.pole_half_length,
-                        &q.force_mag,
-                    ])?
-                }
-            }
+        if let Some(row) = stepped.metrics {
+            row.write(&mut metrics)?;
             ctx.live
                 .reward_milli
-                .store((mean * 1000.0).round() as i64, Ordering::Relaxed);
+                .store((row.reward_mean * 1000.0).round() as i64, Ordering::Relaxed);
             clock_out.publish(msgs::Clock {
                 clock: msgs::Time::from_step(done),
             });
@@ -264,10 +232,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
                 step: done,
                 metrics: vec![msgs::Metric {
                     name: "rollout/reward_mean".into(),
-                    value: mean,
+                    value: row.reward_mean,
                 }],
             });
-            window = (0.0, 0, 0);
         }
     }
     std::io::Write::flush(&mut action_log).map_err(log_io)?;
@@ -284,7 +251,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     shifts.flush()?;
     Ok(EnvReport {
         steps: spec.total_steps,
-        reward_sum: total,
+        reward_sum: core.reward_sum(),
         events: logged,
     })
 }
@@ -304,105 +271,48 @@ pub struct ActorPorts {
     pub rollouts: Box<dyn Sender<RolloutMsg>>,
 }
 
-enum Acting {
-    Replay,
-    Random(RandomPolicy),
-    Net(Box<Policy>),
-}
-
 /// Acts with the learner's current policy, collects rollouts of n_steps and hands them on; in
 /// lock-step it waits for the policy that learned from a rollout before acting again, so it never
-/// acts on a stale version.
+/// acts on a stale version ([`ActorCore`]).
 pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeError> {
     // No topics of its own, but on the ROS graph like the other four (`ros2 node list`) and
     // logging to /rosout.
     let _ros = ctx.ros_node("actor")?;
-    let n_steps = ctx.spec.rollout_steps();
-    let n_actions = ctx.spec.config.world.n_actions();
-    let adopt = |p: PolicyMsg| match p.kind {
-        PolicyKind::Replay => Acting::Replay,
-        PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),
-        PolicyKind::Net {
-            net,
-            selection,
-            params,
-        } => Acting::Net(Box::new(Policy::new(
-            net,
-            &Params {
-                layout: net.layout(),
-                values: params,
-            },
-            selection,
-        ))),
-    };
-    // The actor's own draws (sampling, epsilon coins): a stream per rollout, seeded by the run's
-    // seed and the rollout's first step, so a resumed run draws what the original drew.
-    let rollout_rng = |first_step: u64| {
-        Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(
-            ctx.spec.seed ^ 0xAC7 ^ first_step.rotate_left(24),
-        ))
-    };
-    let mut rng = rollout_rng(0);
     let fit = RunShape::of(&ctx.spec);
-    let policy_fits = |p: PolicyMsg| match fit.policy(&p) {
-        Ok(()) => Ok(p),
-        Err(reason) => Err(NodeError::misfit("policy", "learner", reason)),
+    let next_policy = |ports: &mut ActorPorts| -> Result<PolicyMsg, NodeError> {
+        let p = wait(ports.policy.as_mut(), ctx, "policy")?;
+        fit.policy(&p)
+            .map_err(|reason| NodeError::misfit("policy", "learner", reason))?;
+        Ok(p)
     };
-    let first = policy_fits(wait(ports.policy.as_mut(), ctx, "policy")?)?;
-    let mut version = first.version;
-    let mut policy = adopt(first);
-    let mut rollout: Option<RolloutMsg> = None;
+    let broken = |e: ActorError| -> NodeError {
+        lifelong_bus::link::LinkError::Transport {
+            link: e.link().into(),
+            reason: e.to_string(),
+        }
+        .into()
+    };
+    let mut core = ActorCore::new(
+        next_policy(&mut ports)?,
+        ctx.spec.rollout_steps(),
+        ctx.spec.config.world.n_actions(),
+        ctx.spec.seed,
+    );
     loop {
         let step = wait(ports.steps.as_mut(), ctx, "steps")?;
         fit.step(&step)
             .map_err(|reason| NodeError::misfit("steps", "env", reason))?;
-        let r = rollout.get_or_insert_with(|| RolloutMsg::starting_at(&step, n_steps, version));
-        if step.step > r.first_step {
-            // The observation after the previous transition, and that transition's outcome.
-            r.obs.extend_from_slice(&step.obs);
-            r.rewards.push(step.reward);
-            r.dones.push(step.horizon_end as u8);
-        }
-        if r.len() == n_steps || step.last {
-            let mut full = rollout.take().expect("just filled");
-            full.last = step.last;
-            ports.rollouts.send(&full)?;
-            if step.last {
-                return Ok(step.step);
-            }
-            let next = policy_fits(wait(ports.policy.as_mut(), ctx, "policy")?)?;
-            if next.version != version + 1 {
-                return Err(lifelong_bus::link::LinkError::Transport {
-                    link: "policy".into(),
-                    reason: format!(
-                        "policy version {} arrived after version {version}",
-                        next.version
-                    ),
+        let action = match core.observe(step).map_err(broken)? {
+            Observed::Act(action) => action,
+            Observed::Rollout(rollout) => {
+                ports.rollouts.send(&rollout)?;
+                if rollout.last {
+                    return Ok(rollout.end_step());
                 }
-                .into());
+                core.adopt(next_policy(&mut ports)?).map_err(broken)?
             }
-            version = next.version;
-            policy = adopt(next);
-            rollout = Some(RolloutMsg::starting_at(&step, n_steps, version));
-            rng = rollout_rng(step.step);
-        }
-        let action = match (&mut policy, step.replay_action) {
-            (Acting::Replay, Some(a)) => a,
-            (Acting::Replay, None) => {
-                return Err(lifelong_bus::link::LinkError::Transport {
-                    link: "steps".into(),
-                    reason: format!("step {} has no logged action to replay", step.step),
-                }
-                .into());
-            }
-            (Acting::Random(p), _) => p.act() as u32,
-            (Acting::Net(p), _) => p.act(&step.obs, step.step, &mut rng),
         };
-        rollout.as_mut().expect("open rollout").actions.push(action);
-        ports.actions.send(&ActionMsg {
-            step: step.step,
-            action,
-        })?;
+        ports.actions.send(&action)?;
     }
 }
 
@@ -651,53 +561,45 @@ struct Signals<'a> {
 }
 
 impl Signals<'_> {
-    fn report(
-        &mut self,
-        step: u64,
-        detector: &Detector,
-        component: &str,
-        value: f64,
-        d: Detection,
-    ) -> Result<(), NodeError> {
-        let name = detector.name();
-        self.all.row(&[
-            &step,
-            &name,
-            &component,
-            &value,
-            &d.score,
-            &d.threshold,
-            &(d.detected as u8),
-        ])?;
-        if d.detected {
-            self.detections += 1;
-            self.found
-                .row(&[&step, &name, &component, &value, &d.score, &d.threshold])?;
-            tracing::info!(step, "changepoint in {component} (score {:.2})", d.score);
-            *self.ctx.live.last_changepoint.lock().expect("not poisoned") =
-                Some((step, component.to_string()));
+    fn report(&mut self, signals: &[Signal]) -> Result<(), NodeError> {
+        for s in signals {
+            let (step, name, component, value, d) =
+                (s.step, s.detector, &s.component, s.value, s.detection);
+            self.all.row(&[
+                &step,
+                &name,
+                component,
+                &value,
+                &d.score,
+                &d.threshold,
+                &(d.detected as u8),
+            ])?;
+            if d.detected {
+                self.detections += 1;
+                self.found
+                    .row(&[&step, &name, component, &value, &d.score, &d.threshold])?;
+                tracing::info!(step, "changepoint in {component} (score {:.2})", d.score);
+                *self.ctx.live.last_changepoint.lock().expect("not poisoned") =
+                    Some((step, component.clone()));
+            }
+            self.out.publish(msgs::Changepoint {
+                stamp: msgs::Time::from_step(step),
+                step,
+                detector: name.into(),
+                component: component.clone(),
+                score: d.score,
+                threshold: d.threshold,
+                detected: d.detected,
+            });
         }
-        self.out.publish(msgs::Changepoint {
-            stamp: msgs::Time::from_step(step),
-            step,
-            detector: name.into(),
-            component: component.into(),
-            score: d.score,
-            threshold: d.threshold,
-            detected: d.detected,
-        });
         Ok(())
     }
 }
 
-/// Runs the changepoint detectors, and with Reactive Exploration the curiosity models.
-///
-/// Per rollout, with curiosity: score it with the models as they are, send the intrinsic rewards
-/// to the learner (it waits for them), feed each model's mean prediction error to a rise-only
-/// detector, then train the models on the rollout while the learner updates the policy.
-/// Always: cheap statistics of windows of at least 2048 steps (colour histograms, reward per
-/// item colour, a fixed motion model's error; CartPole's dynamics-model error) feed two-sided
-/// detectors. Writes `detector_signals.csv`, `changepoints.csv` and, with curiosity,
+/// Runs the changepoint detectors, and with Reactive Exploration the curiosity models
+/// ([`CuriosityCore`]): per rollout, with curiosity, the intrinsic rewards go to the learner
+/// (it waits for them) before anything else, and the models train while the learner updates
+/// the policy. Writes `detector_signals.csv`, `changepoints.csv` and, with curiosity,
 /// `curiosity.csv`.
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
     let ros = ctx.ros_node("curiosity")?;
@@ -706,60 +608,13 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     // The curiosity models train with Adam too: without this their updates slow down by a
     // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
     lifelong_learner::adam::flush_subnormals();
-    enum Stats {
-        JellyBean(JellyBeanStats),
-        CartPole(CartPoleStats),
-    }
-    let (stats, components) = match &config.world {
-        WorldConfig::JellyBean(c) => (
-            Stats::JellyBean(JellyBeanStats::new(c.view_side())),
-            JellyBeanStats::components(),
-        ),
-        WorldConfig::CartPole(p) => (
-            Stats::CartPole(CartPoleStats::new(*p)),
-            CartPoleStats::components(),
-        ),
-    };
-    let kind = config.changepoint.detector;
-    let mut detectors: Vec<Detector> = components
-        .iter()
-        .map(|_| Detector::new(kind, false))
-        .collect();
-    // With Reactive Exploration: the models, a rise-only detector per error signal, and
-    // `curiosity.csv`.
-    let mut models = match agents::curiosity(config) {
-        Some((c, p)) => {
-            let reactive = Reactive::new(
-                c.clone(),
-                Input::for_world(&config.world),
-                config.world.n_actions(),
-                c.epochs.unwrap_or(p.n_epochs),
-                p.batch_size as usize,
-                lifelong_env::rng::mix64(ctx.spec.seed ^ 0xC021_0517),
-            );
-            let components = reactive.components();
-            let detectors: Vec<Detector> = components
-                .iter()
-                .map(|_| Detector::new(kind, true))
-                .collect();
-            // What the reward model expects a green and a red item to pay (the paper's
-            // Figure 11), on JellyBean.
-            let mut header = vec!["step", "first_step", "steps"];
-            header.extend(components.iter().map(String::as_str));
-            header.extend([
-                "state_reward_mean",
-                "model_reward_mean",
-                "forward_loss",
-                "inverse_loss",
-                "rnd_loss",
-                "reward_loss",
-            ]);
-            if reactive.reward_model.is_some() && matches!(stats, Stats::JellyBean(_)) {
-                header.extend(["reward_model/predicted_green", "reward_model/predicted_red"]);
-            }
-            let csv = ctx.csv(files::CURIOSITY, &header)?;
-            Some((reactive, detectors, csv))
-        }
+    let mut core = CuriosityCore::new(
+        stats::for_world(&config.world),
+        config.changepoint.detector,
+        agents::reactive(config, ctx.spec.seed),
+    );
+    let mut curiosity_csv = match core.curiosity_header() {
+        Some(header) => Some(ctx.csv(files::CURIOSITY, &header)?),
         None => None,
     };
     let mut signals = Signals {
@@ -769,123 +624,44 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         out: MaybePublisher::<msgs::Changepoint>::new(&ros, topics::CHANGEPOINT, qos::signal())?,
         detections: 0,
     };
-    // Statistics are taken over windows of at least this many steps, whatever the rollout
-    // length (DQN hands over 4 steps at a time).
-    const WINDOW: usize = 2048;
-    let mut window: Option<RolloutMsg> = None;
     loop {
         let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
         fit.rollout(&next)
             .map_err(|reason| NodeError::misfit("rollouts", "actor", reason))?;
-        if let Some((reactive, detectors, csv)) = models.as_mut()
-            && !next.is_empty()
-        {
-            let t = Transitions {
+        let rollout = Rollout {
+            first_step: next.first_step,
+            view: RolloutView {
                 obs: &next.obs,
+                obs_len: next.obs_len,
                 actions: &next.actions,
                 rewards: &next.rewards,
-            };
-            let scores = reactive.score(&t);
-            let (state_mean, reward_mean) = (mean_of(&scores.state), mean_of(&scores.reward));
+            },
+            last: next.last,
+        };
+        if let Some(scored) = core.score(&rollout) {
             // The learner waits for these: sent before anything else.
             if !next.last
                 && let Some(tx) = ports.intrinsic.as_mut()
             {
                 tx.send(&IntrinsicMsg {
                     first_step: next.first_step,
-                    state: scores.state,
-                    reward: scores.reward,
+                    state: scored.scores.state.clone(),
+                    reward: scored.scores.reward.clone(),
                 })?;
             }
-            let step = next.end_step();
-            for ((component, value), detector) in scores.errors.iter().zip(detectors.iter_mut()) {
-                let d = detector.update(*value);
-                signals.report(step, detector, component, *value, d)?;
-            }
-            if !next.last {
-                let started = std::time::Instant::now();
-                let l = reactive.train(&t);
-                tracing::debug!(
-                    step,
-                    "curiosity models trained in {:.3} s",
-                    started.elapsed().as_secs_f64()
-                );
-                let items = match &stats {
-                    // The same condition as the header's, so every row has its columns.
-                    Stats::JellyBean(j) if reactive.reward_model.is_some() => {
-                        let view = RolloutView {
-                            obs: &next.obs,
-                            obs_len: next.obs_len,
-                            actions: &next.actions,
-                            rewards: &next.rewards,
-                        };
-                        let (green, red) = j.mean_by_item_ahead(&view, &scores.predicted);
-                        vec![green, red]
-                    }
-                    _ => Vec::new(),
-                };
-                let len = next.len();
-                let mut row: Vec<&dyn std::fmt::Display> = vec![&step, &next.first_step, &len];
-                row.extend(
-                    scores
-                        .errors
-                        .iter()
-                        .map(|(_, v)| v as &dyn std::fmt::Display),
-                );
-                row.extend([
-                    &state_mean as &dyn std::fmt::Display,
-                    &reward_mean,
-                    &l.forward,
-                    &l.inverse,
-                    &l.rnd,
-                    &l.reward,
-                ]);
-                row.extend(items.iter().map(|v| v as &dyn std::fmt::Display));
-                csv.row(&row)?;
-            }
-        }
-        let r = match window.take() {
-            None => next,
-            Some(mut w) => {
-                // `next` starts from the observation `w` ends with.
-                w.obs
-                    .extend_from_slice(&next.obs[next.obs_len.min(next.obs.len())..]);
-                w.actions.extend_from_slice(&next.actions);
-                w.rewards.extend_from_slice(&next.rewards);
-                w.dones.extend_from_slice(&next.dones);
-                w.last = next.last;
-                w
-            }
-        };
-        if r.len() < WINDOW && !r.last {
-            window = Some(r);
-            continue;
-        }
-        if !r.is_empty() {
-            let view = RolloutView {
-                obs: &r.obs,
-                obs_len: r.obs_len,
-                actions: &r.actions,
-                rewards: &r.rewards,
-            };
-            let values = match &stats {
-                Stats::JellyBean(s) => s.compute(&view),
-                Stats::CartPole(s) => s.compute(&view),
-            };
-            let step = r.end_step();
-            for ((component, detector), value) in components.iter().zip(&mut detectors).zip(values)
+            signals.report(&scored.signals)?;
+            if !next.last
+                && let Some(row) = core.train(&rollout, &scored)
+                && let Some(csv) = curiosity_csv.as_mut()
             {
-                if !value.is_finite() {
-                    continue;
-                }
-                let d = detector.update(value);
-                signals.report(step, detector, component, value, d)?;
+                row.write(csv)?;
             }
         }
-        if r.last {
+        signals.report(&core.watch(&rollout))?;
+        if next.last {
             signals.all.flush()?;
             signals.found.flush()?;
-            if let Some((_, _, csv)) = models.as_mut() {
+            if let Some(csv) = curiosity_csv.as_mut() {
                 csv.flush()?;
             }
             return Ok(signals.detections);
@@ -924,59 +700,32 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         ),
         None => None,
     };
-    let mut plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())
+    let plan = ShiftPlan::new(spec.config.world.kind(), spec.config.shifts.clone())
         .expect("the config checked its shifts");
-    schedule_out.publish(plan.to_msg(&spec.namespace));
+    let mut core = SchedulerCore::new(plan, &spec.namespace);
+    schedule_out.publish(core.schedule());
     let mut log = ctx.tailed_csv(files::COMMANDS, &files::COMMANDS_HEADER)?;
-    // At most IN_FLIGHT commands wait for the environment's answer, fewer than a link holds in
-    // either direction, so neither side ever waits for the other to drain (a burst used to fill
-    // both control links and stop the run). The rest queue here, and past MAX_QUEUED a command
-    // is refused at once with the reason.
-    let mut in_flight: Vec<msgs::ShiftCommand> = Vec::new();
-    let mut queued: std::collections::VecDeque<msgs::ShiftCommand> = Default::default();
-    let mut handled = 0;
-    let mut answer = |command: &msgs::ShiftCommand,
-                      result: Result<u64, String>,
-                      handled: &mut usize|
-     -> Result<(), NodeError> {
-        let (accepted, step, reason) = match result {
-            Ok(step) => (true, step, String::new()),
-            Err(reason) => (false, 0, reason),
-        };
-        if accepted {
-            // The plan as it now stands, injected shift included, for late readers.
-            let at = msgs::ShiftCommand {
-                at_step: step,
-                ..command.clone()
-            };
-            if plan.inject(&at, step).is_ok() {
-                schedule_out.publish(plan.to_msg(&spec.namespace));
-            }
+    let mut answer = |a: Answer| -> Result<(), NodeError> {
+        if let Some(schedule) = &a.schedule {
+            schedule_out.publish(schedule.clone());
+        }
+        if a.result.accepted {
             tracing::info!(
-                "shift command {:?} accepted: takes effect at step {step}",
-                command.request_id
+                "shift command {:?} accepted: takes effect at step {}",
+                a.command.request_id,
+                a.result.effective_step
             );
         } else {
-            tracing::warn!("shift command {:?} rejected: {reason}", command.request_id);
+            tracing::warn!(
+                "shift command {:?} rejected: {}",
+                a.command.request_id,
+                a.result.reason
+            );
         }
         // On disk before the answer goes out: a scheduler killed in between leaves the row, so
         // a resume still sees the accepted command.
-        log.row(&[
-            &command.request_id,
-            &command.shift.kind,
-            &command.at_step,
-            &command.duration_steps,
-            &(accepted as u8),
-            &step,
-            &reason,
-        ])?;
-        results_out.publish(msgs::CommandResult {
-            request_id: command.request_id.clone(),
-            accepted,
-            effective_step: step,
-            reason,
-        });
-        *handled += 1;
+        a.write(&mut log)?;
+        results_out.publish(a.result);
         Ok(())
     };
     loop {
@@ -1001,49 +750,29 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                 command.shift.kind,
                 command.at_step
             );
-            if queued.len() >= MAX_QUEUED {
-                let reason = format!(
-                    "{MAX_QUEUED} shift commands are already waiting for the environment: send \
-                     fewer at a time"
-                );
-                answer(&command, Err(reason), &mut handled)?;
-            } else {
-                queued.push_back(command);
+            if let Some(refused) = core.submit(command) {
+                answer(refused)?;
             }
         }
-        while in_flight.len() < IN_FLIGHT
-            && let Some(command) = queued.pop_front()
-        {
-            ports
-                .control_out
-                .send(&ControlMsg::Inject(command.clone()))?;
-            in_flight.push(command);
+        while let Some(command) = core.next_to_send() {
+            ports.control_out.send(&ControlMsg::Inject(command))?;
         }
         match ports.control_in.recv_timeout(Duration::from_millis(5))? {
             Some(ControlMsg::InjectReply { request_id, result }) => {
-                let Some(k) = in_flight.iter().position(|c| c.request_id == request_id) else {
-                    continue;
-                };
-                let command = in_flight.remove(k);
-                answer(&command, result, &mut handled)?;
+                if let Some(a) = core.reply(&request_id, result) {
+                    answer(a)?;
+                }
             }
             Some(ControlMsg::Finished) => {
-                for command in in_flight.drain(..).chain(queued.drain(..)) {
-                    let reason = "the run ended before the command could take effect";
-                    answer(&command, Err(reason.into()), &mut handled)?;
+                for a in core.finish() {
+                    answer(a)?;
                 }
                 log.flush()?;
                 // Give late readers of the last results a moment before the node goes away.
                 std::thread::sleep(Duration::from_millis(200));
-                return Ok(handled);
+                return Ok(core.answered());
             }
             Some(ControlMsg::Inject(_)) | None => {}
         }
     }
 }
-
-/// Shift commands sent to the environment and not answered yet, at most: fewer than a control
-/// link's buffer (16 samples over shared memory), so a burst cannot fill a link.
-const IN_FLIGHT: usize = 8;
-/// Shift commands waiting in the scheduler, at most; more are refused with the reason.
-const MAX_QUEUED: usize = 4096;

@@ -6,7 +6,7 @@ use lifelong_config::Overrides;
 use lifelong_env::scripted::{GreenSeeker, PoleBalancer, RandomPolicy};
 use lifelong_env::{Env, WorldConfig};
 use lifelong_rundir::{CsvWriter, files};
-use lifelong_shift::{ShiftEvent, ShiftPlan, ShiftedEnv};
+use lifelong_shift::{EnvCore, ShiftEvent, ShiftPlan};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -83,12 +83,18 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         .max(1);
     let plan = ShiftPlan::new(config.world.kind(), config.shifts.clone())?;
     let env = Env::new(&config.world, seed)?;
-    let mut events = Vec::new();
-    let mut world = ShiftedEnv::new(env, plan, &mut events)?.with_soft_horizon(config.soft_horizon);
+    let mut core = EnvCore::new(
+        env,
+        plan,
+        config.soft_horizon,
+        steps,
+        config.metrics_interval,
+    )?;
     let mut policy = match (args.policy, &config.world) {
-        (PolicyChoice::Random, _) => {
-            Policy::Random(RandomPolicy::new(world.env().n_actions(), seed ^ 0x5EED))
-        }
+        (PolicyChoice::Random, _) => Policy::Random(RandomPolicy::new(
+            core.world().env().n_actions(),
+            seed ^ 0x5EED,
+        )),
         (PolicyChoice::Scripted, WorldConfig::JellyBean(c)) => {
             Policy::Seeker(GreenSeeker::new(c.view_side(), seed ^ 0x5EED))
         }
@@ -103,19 +109,13 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         serde_json::to_string_pretty(&resolved)?.as_bytes(),
     )?;
     let jellybean = matches!(config.world, WorldConfig::JellyBean(_));
-    // A walk's metrics add the grid's size (patches) to a run's JellyBean columns.
-    let mut metrics = if jellybean {
-        let mut header = files::METRICS_JELLYBEAN.to_vec();
-        header.push("patches");
-        CsvWriter::create(&dir.join(files::METRICS), &header)?
-    } else {
-        CsvWriter::create(&dir.join(files::METRICS), &files::METRICS_CARTPOLE)?
-    };
+    // The run's metrics.csv, written by the core both share.
+    let mut metrics = CsvWriter::create(&dir.join(files::METRICS), core.metrics_header())?;
     let mut shifts_csv = CsvWriter::create(&dir.join(files::SHIFTS), &files::SHIFTS_HEADER)?;
     let mut views = String::new();
 
-    let mut obs = vec![0.0f32; world.env().obs_len()];
-    world.observe(&mut obs);
+    let mut obs = vec![0.0f32; core.world().env().obs_len()];
+    core.observe(&mut obs);
     let side = match &config.world {
         WorldConfig::JellyBean(c) => c.view_side(),
         WorldConfig::CartPole(_) => 0,
@@ -124,56 +124,32 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
         label: "start".into(),
         ..Default::default()
     }];
-    let mut window = (0.0f64, 0u64, 0u64, 0u64);
-    log_events(&events, &mut shifts_csv, &mut phases, args.quiet)?;
-    events.clear();
+    log_events(
+        &core.take_events(),
+        &mut shifts_csv,
+        &mut phases,
+        args.quiet,
+    )?;
     let started = Instant::now();
     for _ in 0..steps {
         let action = policy.act(&obs);
-        // Keep the view before a step only when that step brings a shift (ShiftedEnv renders the
+        // Keep the view before a step only when that step brings a shift (the world renders the
         // next step's state): copying every view would cost more than the step.
+        let world = core.world();
         let before =
             (jellybean && world.plan().changes_at(world.step_count() + 1)).then(|| obs.clone());
-        let t = world.step(action, &mut obs, &mut events)?;
-        // A state computed for the step after the last one never acts: it is not an event.
-        events.retain(|e| e.step < steps);
+        let stepped = core.step(action, &mut obs)?;
+        let t = stepped.transition;
         let phase = phases.last_mut().expect("one phase at least");
         phase.steps += 1;
         phase.reward += t.outcome.reward;
         phase.bananas += t.outcome.bananas as u64;
         phase.onions += t.outcome.onions as u64;
-        window.0 += t.outcome.reward;
-        window.1 += 1;
-        window.2 += t.outcome.bananas as u64;
-        window.3 += t.outcome.onions as u64;
-        if (t.step + 1) % config.metrics_interval == 0 {
-            let (sum, n, b, o) = window;
-            match world.env() {
-                Env::JellyBean(w, _) => metrics.row(&[
-                    &(t.step + 1),
-                    &sum,
-                    &(sum / n as f64),
-                    &b,
-                    &o,
-                    &world.state().reward_weight(),
-                    &w.patch_count(),
-                ])?,
-                Env::CartPole(p, _) => {
-                    let q = p.params();
-                    metrics.row(&[
-                        &(t.step + 1),
-                        &sum,
-                        &(sum / n as f64),
-                        &p.pole_resets(),
-                        &q.cart_mass,
-                        &q.pole_half_length,
-                        &q.force_mag,
-                    ])?
-                }
-            }
-            window = (0.0, 0, 0, 0);
+        if let Some(row) = stepped.metrics {
+            row.write(&mut metrics)?;
         }
-        if !events.is_empty() {
+        if core.has_events() {
+            let events = core.take_events();
             if let Some(before) = before
                 && events
                     .iter()
@@ -194,7 +170,6 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
             }
             log_events(&events, &mut shifts_csv, &mut phases, args.quiet)?;
             phases.last_mut().expect("pushed").from = t.step + 1;
-            events.clear();
         }
     }
     let elapsed = started.elapsed().as_secs_f64();
@@ -241,7 +216,7 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
             );
         }
     }
-    if let Env::JellyBean(w, _) = world.env() {
+    if let Env::JellyBean(w, _) = core.world().env() {
         println!(
             "  explored {} patches of 32x32 cells, {} KiB of grid ({} bytes per patch)",
             w.patch_count(),

@@ -176,15 +176,14 @@ fn walk_writes_shifts_metrics_and_views() {
             .starts_with("500,gw_swap,gw_swap,1,schedule,")
     );
 
+    // The run's metrics (one writer for both): a row per 1000 steps and one for the last 500.
     let metrics = read(&run, "metrics.csv");
-    assert_eq!(
-        metrics.lines().count(),
-        1 + 2,
-        "header and one row per 1000 steps"
-    );
-    assert!(
-        metrics.starts_with("step,reward_sum,reward_mean,bananas,onions,reward_weight,patches")
-    );
+    let rows: Vec<&str> = metrics
+        .lines()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(rows, ["step", "1000", "2000", "2500"]);
+    assert!(metrics.starts_with("step,reward_sum,reward_mean,bananas,onions,reward_weight\n"));
     assert!(read(&run, "views.txt").contains("gw_swap on, rotation on"));
     let resolved: serde_json::Value =
         serde_json::from_str(&read(&run, "config.resolved.json")).unwrap();

@@ -1,7 +1,10 @@
 //! When shifts happen. A [`Schedule`] gives a shift's intensity as a pure function of the
 //! environment step; a [`ShiftPlan`] composes a run's scheduled shifts in order and takes
 //! injected ones ([`ShiftPlan::inject`], the path ROS `ShiftCommand`s take); a [`ShiftedEnv`]
-//! steps a world under a plan and reports a [`ShiftEvent`] for every shift that takes effect.
+//! steps a world under a plan and reports a [`ShiftEvent`] for every shift that takes effect;
+//! an [`EnvCore`] is the environment node's core (a run's steps, its events and `metrics.csv`
+//! rows), which the node and `lifelong walk` share; a [`SchedulerCore`] is the scheduler node's
+//! (commands queued, forwarded a few at a time, and answered).
 //!
 //! ```
 //! use lifelong_env::{Env, WorldConfig, jellybean::JellyBeanConfig, shift::ShiftKind};
@@ -28,13 +31,17 @@
 #![warn(missing_docs)]
 
 mod driver;
+mod env_core;
 mod plan;
 mod schedule;
+mod scheduler;
 mod spec;
 
 pub use driver::{SOFT_HORIZON, ShiftedEnv, Transition, WorldMismatch};
+pub use env_core::{EnvCore, MetricsRow, Stepped, WorldMetrics};
 pub use plan::{
     InjectError, MAX_INJECTED, PlanError, ScheduledShift, ShiftEvent, ShiftPlan, Source,
 };
 pub use schedule::{Schedule, ScheduleError};
+pub use scheduler::{Answer, IN_FLIGHT, MAX_QUEUED, SchedulerCore};
 pub use spec::{SpecError, kind_from_spec, spec_from_kind};

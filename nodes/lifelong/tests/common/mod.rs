@@ -140,7 +140,9 @@ pub fn start_run_with(
 /// shifts.csv, which reaches the disk row by row; train.csv is flushed only at checkpoints) and
 /// returns its directory and its iceoryx2 prefix.
 pub fn wait_until_under_way(out: &Path) -> (PathBuf, String) {
-    let deadline = Instant::now() + Duration::from_secs(90);
+    // Generous: on a loaded 2-core machine (the other tests, a sweep beside them) the first
+    // 8192 steps once took more than 90 s.
+    let deadline = Instant::now() + Duration::from_secs(240);
     let run = loop {
         assert!(Instant::now() < deadline, "the run did not start");
         std::thread::sleep(Duration::from_millis(200));

@@ -1,0 +1,251 @@
+//! The shift scheduler node's core: ShiftCommands in, forwarded to the environment a few at a
+//! time, and one answer for each, with the plan as it stands after an accepted one. It opens no
+//! link and no topic: the node shell feeds it commands and the environment's replies, and
+//! writes and publishes the answers it returns.
+
+use crate::plan::ShiftPlan;
+use lifelong_msgs as msgs;
+use lifelong_rundir::{CsvWriter, RunDirError};
+use std::collections::VecDeque;
+
+/// Commands sent to the environment and not answered yet, at most: fewer than a control link's
+/// buffer (16 samples over shared memory), so a burst can fill neither control link and neither
+/// side ever waits for the other to drain (a burst used to stop the run).
+pub const IN_FLIGHT: usize = 8;
+/// Commands waiting in the scheduler, at most; more are refused at once with the reason.
+pub const MAX_QUEUED: usize = 4096;
+
+/// The answer to one command: the row of `commands.csv`, the CommandResult to publish, and the
+/// plan to publish again when the command was accepted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Answer {
+    /// The command as it came in.
+    pub command: msgs::ShiftCommand,
+    /// What the sender is told.
+    pub result: msgs::CommandResult,
+    /// The plan, the accepted shift included, for late readers of the schedule topic.
+    pub schedule: Option<msgs::ShiftSchedule>,
+}
+
+impl Answer {
+    /// Writes the `commands.csv` row (`files::COMMANDS_HEADER`).
+    pub fn write(&self, csv: &mut CsvWriter) -> Result<(), RunDirError> {
+        let (c, r) = (&self.command, &self.result);
+        csv.row(&[
+            &c.request_id,
+            &c.shift.kind,
+            &c.at_step,
+            &c.duration_steps,
+            &(r.accepted as u8),
+            &r.effective_step,
+            &r.reason,
+        ])
+    }
+}
+
+/// Commands queued, in flight and answered, and the plan that accepted ones join.
+#[derive(Debug, Clone)]
+pub struct SchedulerCore {
+    plan: ShiftPlan,
+    run: String,
+    in_flight: Vec<msgs::ShiftCommand>,
+    queued: VecDeque<msgs::ShiftCommand>,
+    answered: usize,
+}
+
+impl SchedulerCore {
+    /// The scheduler of run `run` (its namespace) under `plan`.
+    pub fn new(plan: ShiftPlan, run: &str) -> Self {
+        SchedulerCore {
+            plan,
+            run: run.to_string(),
+            in_flight: Vec::new(),
+            queued: VecDeque::new(),
+            answered: 0,
+        }
+    }
+
+    /// The plan as a ShiftSchedule message.
+    pub fn schedule(&self) -> msgs::ShiftSchedule {
+        self.plan.to_msg(&self.run)
+    }
+
+    /// Commands answered so far.
+    pub fn answered(&self) -> usize {
+        self.answered
+    }
+
+    /// Takes a command in. It waits its turn, or is refused at once when [`MAX_QUEUED`] wait.
+    pub fn submit(&mut self, command: msgs::ShiftCommand) -> Option<Answer> {
+        if self.queued.len() >= MAX_QUEUED {
+            let reason = format!(
+                "{MAX_QUEUED} shift commands are already waiting for the environment: send fewer \
+                 at a time"
+            );
+            return Some(self.answer(command, Err(reason)));
+        }
+        self.queued.push_back(command);
+        None
+    }
+
+    /// The next command to send to the environment, while fewer than [`IN_FLIGHT`] wait for
+    /// its reply.
+    pub fn next_to_send(&mut self) -> Option<msgs::ShiftCommand> {
+        if self.in_flight.len() >= IN_FLIGHT {
+            return None;
+        }
+        let command = self.queued.pop_front()?;
+        self.in_flight.push(command.clone());
+        Some(command)
+    }
+
+    /// The environment's reply to a command sent: the step it takes effect at, or why not. A
+    /// reply to no command in flight is no answer.
+    pub fn reply(&mut self, request_id: &str, result: Result<u64, String>) -> Option<Answer> {
+        let k = self
+            .in_flight
+            .iter()
+            .position(|c| c.request_id == request_id)?;
+        let command = self.in_flight.remove(k);
+        Some(self.answer(command, result))
+    }
+
+    /// The run ended: every command not answered yet is refused.
+    pub fn finish(&mut self) -> Vec<Answer> {
+        let open: Vec<_> = self
+            .in_flight
+            .drain(..)
+            .chain(self.queued.drain(..))
+            .collect();
+        open.into_iter()
+            .map(|c| {
+                let reason = "the run ended before the command could take effect";
+                self.answer(c, Err(reason.into()))
+            })
+            .collect()
+    }
+
+    fn answer(&mut self, command: msgs::ShiftCommand, result: Result<u64, String>) -> Answer {
+        self.answered += 1;
+        let (accepted, effective_step, reason) = match result {
+            Ok(step) => (true, step, String::new()),
+            Err(reason) => (false, 0, reason),
+        };
+        // The environment's plan took the shift at `effective_step`; this copy of the plan
+        // follows it so that late readers of the schedule see it.
+        let schedule = accepted
+            .then(|| {
+                let at = msgs::ShiftCommand {
+                    at_step: effective_step,
+                    ..command.clone()
+                };
+                self.plan.inject(&at, effective_step).ok()
+            })
+            .flatten()
+            .map(|_| self.schedule());
+        Answer {
+            result: msgs::CommandResult {
+                request_id: command.request_id.clone(),
+                accepted,
+                effective_step,
+                reason,
+            },
+            command,
+            schedule,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lifelong_env::WorldKind;
+
+    fn rotation(id: &str) -> msgs::ShiftCommand {
+        msgs::ShiftCommand {
+            request_id: id.into(),
+            shift: msgs::ShiftSpec {
+                kind: msgs::ShiftSpec::KIND_ROTATION.into(),
+                rotation_degrees: 90,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    fn core() -> SchedulerCore {
+        SchedulerCore::new(
+            ShiftPlan::new(WorldKind::JellyBean, Vec::new()).unwrap(),
+            "r",
+        )
+    }
+
+    #[test]
+    fn at_most_in_flight_commands_wait_for_the_environment() {
+        let mut s = core();
+        for k in 0..20 {
+            assert_eq!(s.submit(rotation(&format!("c{k}"))), None);
+        }
+        let sent: Vec<_> = std::iter::from_fn(|| s.next_to_send()).collect();
+        assert_eq!(sent.len(), IN_FLIGHT);
+        assert_eq!(sent[0].request_id, "c0", "in the order they came");
+        // One reply frees one place.
+        let a = s.reply("c3", Ok(120)).unwrap();
+        assert!(a.result.accepted);
+        assert_eq!(a.result.effective_step, 120);
+        assert_eq!(
+            s.next_to_send().unwrap().request_id,
+            format!("c{IN_FLIGHT}")
+        );
+        assert_eq!(s.next_to_send(), None);
+    }
+
+    #[test]
+    fn an_accepted_command_joins_the_published_plan_and_a_refused_one_does_not() {
+        let mut s = core();
+        assert!(s.schedule().shifts.is_empty());
+        s.submit(rotation("yes"));
+        s.submit(rotation("no"));
+        s.next_to_send();
+        s.next_to_send();
+        let refused = s.reply("no", Err("not now".into())).unwrap();
+        assert_eq!(
+            (refused.result.accepted, refused.result.reason.as_str()),
+            (false, "not now")
+        );
+        assert_eq!(refused.schedule, None);
+        let accepted = s.reply("yes", Ok(500)).unwrap();
+        let schedule = accepted.schedule.expect("the plan as it now stands");
+        assert_eq!(schedule.shifts.len(), 1);
+        assert_eq!(s.answered(), 2);
+    }
+
+    #[test]
+    fn replies_to_no_command_are_ignored_and_the_end_refuses_the_rest() {
+        let mut s = core();
+        s.submit(rotation("a"));
+        s.submit(rotation("b"));
+        s.next_to_send();
+        assert_eq!(s.reply("stranger", Ok(1)), None);
+        let rest = s.finish();
+        let ids: Vec<_> = rest.iter().map(|a| a.command.request_id.as_str()).collect();
+        assert_eq!(ids, ["a", "b"], "in flight first, then queued");
+        assert!(rest.iter().all(|a| !a.result.accepted));
+        assert_eq!(s.answered(), 2);
+    }
+
+    #[test]
+    fn a_full_queue_refuses_at_once() {
+        let mut s = core();
+        for k in 0..MAX_QUEUED {
+            assert_eq!(s.submit(rotation(&k.to_string())), None);
+        }
+        let a = s.submit(rotation("one too many")).expect("refused at once");
+        assert!(!a.result.accepted);
+        assert!(
+            a.result.reason.contains("send fewer at a time"),
+            "{}",
+            a.result.reason
+        );
+    }
+}
