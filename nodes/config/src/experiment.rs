@@ -75,6 +75,41 @@ impl LinkMedium {
     }
 }
 
+/// A link of a multi-process run as `transport.links` names it; the two control links, between
+/// the shift scheduler and the env, share one setting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkSetting {
+    /// Observations to the actor.
+    Steps,
+    /// Actions back to the env.
+    Actions,
+    /// Rollouts to the learner and the curiosity node.
+    Rollouts,
+    /// Intrinsic rewards to the learner.
+    Intrinsic,
+    /// Policy versions to the actor.
+    Policy,
+    /// Injections and their answers between the shift scheduler and the env.
+    Control,
+}
+
+impl LinkSetting {
+    /// Every setting, in [`LinkMedia::NAMES`] order.
+    pub const ALL: [LinkSetting; 6] = [
+        LinkSetting::Steps,
+        LinkSetting::Actions,
+        LinkSetting::Rollouts,
+        LinkSetting::Intrinsic,
+        LinkSetting::Policy,
+        LinkSetting::Control,
+    ];
+
+    /// Its key under `transport.links`.
+    pub fn name(self) -> &'static str {
+        LinkMedia::NAMES[self as usize]
+    }
+}
+
 /// The medium of each link of a multi-process run (`transport.links`): env and actor on a robot
 /// over shared memory, say, with the learner on another host over DDS.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,6 +140,11 @@ impl LinkMedia {
             TransportMode::Dds => LinkMedia::all(LinkMedium::Dds),
             _ => LinkMedia::all(LinkMedium::Shm),
         }
+    }
+
+    /// The medium of `link`.
+    pub fn medium(&self, link: LinkSetting) -> LinkMedium {
+        self.0[link as usize]
     }
 
     /// The medium of link `name` (one of [`LinkMedia::NAMES`]).

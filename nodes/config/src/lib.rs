@@ -34,7 +34,7 @@ pub mod yaml;
 pub use algorithm::AlgorithmConfig;
 pub use experiment::{
     Algorithm, ChangepointConfig, ConfigError, DetectorKind, ExperimentConfig, LinkMedia,
-    LinkMedium, Overrides, RosConfig, TransportMode, load_file, load_str,
+    LinkMedium, LinkSetting, Overrides, RosConfig, TransportMode, load_file, load_str,
 };
 pub use fidelity::Fidelity;
 pub use yaml::Problem;

@@ -3,6 +3,7 @@
 //! action is ever taken by a stale version. It opens no link: the node shell
 //! ([`crate::nodes::run_actor`]) feeds it steps and policies and sends what it returns.
 
+use crate::links::Link;
 use crate::wire::{ActionMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_env::rng::{Xoshiro256PlusPlus, mix64};
 use lifelong_env::scripted::RandomPolicy;
@@ -32,10 +33,10 @@ pub enum ActorError {
 
 impl ActorError {
     /// The link whose message broke the protocol.
-    pub fn link(&self) -> &'static str {
+    pub fn link(&self) -> Link {
         match self {
-            ActorError::VersionOrder { .. } | ActorError::NoRolloutClosed(_) => "policy",
-            ActorError::NoReplayAction(_) | ActorError::PolicyAwaited(_) => "steps",
+            ActorError::VersionOrder { .. } | ActorError::NoRolloutClosed(_) => Link::Policy,
+            ActorError::NoReplayAction(_) | ActorError::PolicyAwaited(_) => Link::Steps,
         }
     }
 }
@@ -250,7 +251,7 @@ mod tests {
         ));
         let e = core.adopt(random(2)).unwrap_err();
         assert_eq!(e, ActorError::VersionOrder { had: 0, got: 2 });
-        assert_eq!(e.link(), "policy");
+        assert_eq!(e.link(), Link::Policy);
     }
 
     #[test]
@@ -264,7 +265,7 @@ mod tests {
         assert_eq!(act(&mut core, step(1, Some(0))).action, 0);
         let e = core.observe(step(2, None)).unwrap_err();
         assert_eq!(e, ActorError::NoReplayAction(2));
-        assert_eq!(e.link(), "steps");
+        assert_eq!(e.link(), Link::Steps);
     }
 
     #[test]

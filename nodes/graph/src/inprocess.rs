@@ -1,6 +1,7 @@
 //! In-process mode: the five nodes as threads of one process, wired with in-memory links. The
 //! node loops are the same ones the multi-process graph runs.
 
+use crate::links::Link;
 use crate::nodes::*;
 use crate::run::{Live, NodeContext, NodeError, RunSpec};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
@@ -84,14 +85,14 @@ pub fn run_in_process(
     commands: Option<Box<dyn Receiver<ShiftCommand>>>,
 ) -> GraphReport {
     let ctx = NodeContext::in_process(spec, ros, live.clone());
-    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>("steps", 1);
-    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>("actions", 1);
-    let (rollouts_tx, mut rollouts_rx) = mem_link::<RolloutMsg>("rollouts", 2);
-    let (policy_tx, mut policy_rx) = mem_link::<PolicyMsg>("policy", 1);
-    let (to_env_tx, mut to_env_rx) = mem_link::<ControlMsg>("control to env", 1);
-    let (to_sched_tx, mut to_sched_rx) = mem_link::<ControlMsg>("control to scheduler", 1);
+    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>(Link::Steps.name(), 1);
+    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>(Link::Actions.name(), 1);
+    let (rollouts_tx, mut rollouts_rx) = mem_link::<RolloutMsg>(Link::Rollouts.name(), 2);
+    let (policy_tx, mut policy_rx) = mem_link::<PolicyMsg>(Link::Policy.name(), 1);
+    let (to_env_tx, mut to_env_rx) = mem_link::<ControlMsg>(Link::ControlToEnv.name(), 1);
+    let (to_sched_tx, mut to_sched_rx) = mem_link::<ControlMsg>(Link::ControlToScheduler.name(), 1);
     let (intrinsic_tx, intrinsic_rx) = if crate::agents::curiosity(&ctx.spec.config).is_some() {
-        let (tx, mut rx) = mem_link::<IntrinsicMsg>("intrinsic", 1);
+        let (tx, mut rx) = mem_link::<IntrinsicMsg>(Link::Intrinsic.name(), 1);
         (
             Some(Box::new(tx) as Box<dyn lifelong_bus::link::Sender<IntrinsicMsg>>),
             Some(Box::new(rx.remove(0)) as Box<dyn Receiver<IntrinsicMsg>>),

@@ -24,6 +24,7 @@ pub mod checkpoints;
 pub mod detection;
 pub mod fit;
 pub mod inprocess;
+pub mod links;
 pub mod multiprocess;
 pub mod nodes;
 pub mod run;
@@ -31,10 +32,11 @@ pub mod wire;
 
 pub use inprocess::{GraphReport, run_in_process};
 pub use lifelong_bus::link;
+pub use links::Link;
 pub use multiprocess::{
     LinkTransport, NodeName, parse_process, process_name, processes, run_node, run_process,
 };
 pub use run::{
-    Launch, Live, NodeContext, NodeError, RunSpec, SharedRosNode, read_resolved, topics,
+    Launch, Live, NodeContext, NodeError, RunSpec, SharedRosNode, Wiring, read_resolved, topics,
     write_resolved,
 };

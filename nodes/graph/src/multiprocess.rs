@@ -1,6 +1,7 @@
 //! Multi-process mode: each node a process of its own, each link over iceoryx2 shared memory or
 //! DDS (`transport.links`). The loops are the ones in-process mode runs; only the links differ.
 
+use crate::links::Link;
 use crate::nodes::*;
 use crate::run::{NodeContext, NodeError};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
@@ -63,17 +64,6 @@ impl FromStr for NodeName {
     }
 }
 
-/// Link names: one iceoryx2 service each, under the run's prefix.
-mod links {
-    pub const STEPS: &str = "steps";
-    pub const ACTIONS: &str = "actions";
-    pub const ROLLOUTS: &str = "rollouts";
-    pub const INTRINSIC: &str = "intrinsic";
-    pub const POLICY: &str = "policy";
-    pub const TO_ENV: &str = "control_to_env";
-    pub const TO_SCHEDULER: &str = "control_to_scheduler";
-}
-
 impl From<ShmError> for NodeError {
     fn from(e: ShmError) -> Self {
         NodeError::Link(lifelong_bus::link::LinkError::Transport {
@@ -114,7 +104,7 @@ impl Maker {
             // The process's one ROS node, whose spinner runs (ros_node starts it): the link
             // writers learn their readers through it (see DdsSender).
             true => Some(
-                ctx.ros_node(name.as_str())?
+                ctx.ros_node(name)?
                     .ok_or_else(|| transport_error("links over dds need ROS on"))?,
             ),
         };
@@ -125,22 +115,19 @@ impl Maker {
         })
     }
 
-    /// Link `name` travels over its medium; the two control links share one setting.
-    fn medium(&self, name: &str) -> LinkMedium {
-        let setting = match name {
-            links::TO_ENV | links::TO_SCHEDULER => "control",
-            other => other,
-        };
-        self.media.get(setting).expect("every link has a medium")
+    /// The medium `link` travels over.
+    fn medium(&self, link: Link) -> LinkMedium {
+        self.media.medium(link.setting())
     }
 
     fn sender<T: lifelong_bus::wire::Wire + 'static>(
         &mut self,
-        name: &str,
+        link: Link,
         readers: usize,
         p: std::time::Duration,
     ) -> Result<Box<dyn Sender<T>>, NodeError> {
-        Ok(match (self.medium(name), &self.shm, &self.dds) {
+        let name = link.name();
+        Ok(match (self.medium(link), &self.shm, &self.dds) {
             (LinkMedium::Shm, Some(s), _) => Box::new(s.sender::<T>(name, readers, p)?),
             (LinkMedium::Dds, _, Some(n)) => {
                 Box::new(lifelong_bus::dds_link::sender::<T>(n, name, p)?)
@@ -151,10 +138,11 @@ impl Maker {
 
     fn receiver<T: lifelong_bus::wire::Wire + Send + 'static>(
         &mut self,
-        name: &str,
+        link: Link,
         waiting: Waiting,
     ) -> Result<Box<dyn Receiver<T>>, NodeError> {
-        Ok(match (self.medium(name), &self.shm, &self.dds) {
+        let name = link.name();
+        Ok(match (self.medium(link), &self.shm, &self.dds) {
             (LinkMedium::Shm, Some(s), _) => Box::new(s.receiver::<T>(name, waiting)?),
             (LinkMedium::Dds, _, Some(n)) => {
                 Box::new(lifelong_bus::dds_link::receiver::<T>(n, name)?)
@@ -207,9 +195,9 @@ fn env_ports(
 ) -> Result<EnvPorts, NodeError> {
     Ok(EnvPorts {
         actions,
-        control_in: m.receiver::<ControlMsg>(links::TO_ENV, Waiting::Patient)?,
+        control_in: m.receiver::<ControlMsg>(Link::ControlToEnv, Waiting::Patient)?,
         steps,
-        control_out: m.sender::<ControlMsg>(links::TO_SCHEDULER, 1, p)?,
+        control_out: m.sender::<ControlMsg>(Link::ControlToScheduler, 1, p)?,
     })
 }
 
@@ -222,9 +210,9 @@ fn actor_ports(
 ) -> Result<ActorPorts, NodeError> {
     Ok(ActorPorts {
         steps,
-        policy: m.receiver::<PolicyMsg>(links::POLICY, handover(ctx))?,
+        policy: m.receiver::<PolicyMsg>(Link::Policy, handover(ctx))?,
         actions,
-        rollouts: m.sender::<RolloutMsg>(links::ROLLOUTS, 2, ctx.spec.patience)?,
+        rollouts: m.sender::<RolloutMsg>(Link::Rollouts, 2, ctx.spec.patience)?,
     })
 }
 
@@ -294,8 +282,8 @@ fn run_env_with_actor(
 ) -> Result<String, NodeError> {
     use lifelong_bus::link::mem_link;
     let p = env_ctx.spec.patience;
-    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>(links::STEPS, 1);
-    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>(links::ACTIONS, 1);
+    let (steps_tx, mut steps_rx) = mem_link::<StepMsg>(Link::Steps.name(), 1);
+    let (actions_tx, mut actions_rx) = mem_link::<ActionMsg>(Link::Actions.name(), 1);
     let mut env_links = Maker::new(NodeName::Env, &env_ctx, transport)?;
     let mut actor_links = Maker::new(NodeName::Actor, &actor_ctx, transport)?;
     let env_ports = env_ports(
@@ -340,23 +328,23 @@ pub fn run_node(
     let curiosity = crate::agents::curiosity(&ctx.spec.config).is_some();
     match name {
         NodeName::Env => {
-            let actions = m.receiver::<ActionMsg>(links::ACTIONS, Waiting::Eager)?;
-            let steps = m.sender::<StepMsg>(links::STEPS, 1, p)?;
+            let actions = m.receiver::<ActionMsg>(Link::Actions, Waiting::Eager)?;
+            let steps = m.sender::<StepMsg>(Link::Steps, 1, p)?;
             let ports = env_ports(&mut m, actions, steps, p)?;
             Ok(env_summary(&run_env(ctx, ports)?))
         }
         NodeName::Actor => {
-            let steps = m.receiver::<StepMsg>(links::STEPS, Waiting::Eager)?;
-            let actions = m.sender::<ActionMsg>(links::ACTIONS, 1, p)?;
+            let steps = m.receiver::<StepMsg>(Link::Steps, Waiting::Eager)?;
+            let actions = m.sender::<ActionMsg>(Link::Actions, 1, p)?;
             let ports = actor_ports(&mut m, ctx, steps, actions)?;
             Ok(format!("acted until step {}", run_actor(ctx, ports)?))
         }
         NodeName::Learner => {
             let ports = LearnerPorts {
-                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, handover(ctx))?,
-                policy: m.sender::<PolicyMsg>(links::POLICY, 1, p)?,
+                rollouts: m.receiver::<RolloutMsg>(Link::Rollouts, handover(ctx))?,
+                policy: m.sender::<PolicyMsg>(Link::Policy, 1, p)?,
                 intrinsic: match curiosity {
-                    true => Some(m.receiver::<IntrinsicMsg>(links::INTRINSIC, Waiting::Patient)?),
+                    true => Some(m.receiver::<IntrinsicMsg>(Link::Intrinsic, Waiting::Patient)?),
                     false => None,
                 },
             };
@@ -364,9 +352,9 @@ pub fn run_node(
         }
         NodeName::Curiosity => {
             let ports = CuriosityPorts {
-                rollouts: m.receiver::<RolloutMsg>(links::ROLLOUTS, curiosity_rollouts(ctx))?,
+                rollouts: m.receiver::<RolloutMsg>(Link::Rollouts, curiosity_rollouts(ctx))?,
                 intrinsic: match curiosity {
-                    true => Some(m.sender::<IntrinsicMsg>(links::INTRINSIC, 1, p)?),
+                    true => Some(m.sender::<IntrinsicMsg>(Link::Intrinsic, 1, p)?),
                     false => None,
                 },
             };
@@ -374,8 +362,8 @@ pub fn run_node(
         }
         NodeName::ShiftScheduler => {
             let ports = SchedulerPorts {
-                control_in: m.receiver::<ControlMsg>(links::TO_SCHEDULER, Waiting::Patient)?,
-                control_out: m.sender::<ControlMsg>(links::TO_ENV, 1, p)?,
+                control_in: m.receiver::<ControlMsg>(Link::ControlToScheduler, Waiting::Patient)?,
+                control_out: m.sender::<ControlMsg>(Link::ControlToEnv, 1, p)?,
                 local_commands: None,
             };
             Ok(format!("{} commands handled", run_scheduler(ctx, ports)?))

@@ -3,6 +3,8 @@
 
 use crate::actor::{ActorCore, ActorError, Observed};
 use crate::fit::RunShape;
+use crate::links::Link;
+use crate::multiprocess::NodeName;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{
     ActionMsg, ControlMsg, IntrinsicMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg,
@@ -32,7 +34,7 @@ const POLL: Duration = Duration::from_millis(50);
 /// Waits for a message, checking the stop flag, up to the run's patience. Time the process did
 /// not run (suspended with SIGSTOP, a laptop asleep: a poll that came back far later than asked)
 /// does not count, so a graph stopped and continued as a whole goes on where it was.
-fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T, NodeError> {
+fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: Link) -> Result<T, NodeError> {
     let mut deadline = std::time::Instant::now() + ctx.spec.patience;
     loop {
         if ctx.live.stopped() {
@@ -48,7 +50,7 @@ fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: &str) -> Result<T,
         }
         if std::time::Instant::now() > deadline {
             return Err(lifelong_bus::link::LinkError::Timeout {
-                link: link.into(),
+                link: link.name().into(),
                 seconds: ctx.spec.patience.as_secs(),
             }
             .into());
@@ -89,7 +91,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     let spec = &ctx.spec;
     let config = &spec.config;
     let fit = RunShape::of(spec);
-    let ros = ctx.ros_node("env")?;
+    let ros = ctx.ros_node(NodeName::Env)?;
     let events_out =
         MaybePublisher::<msgs::ShiftEvent>::new(&ros, topics::SHIFT_EVENTS, qos::signal())?;
     let progress_out =
@@ -190,12 +192,12 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             last: false,
             replay_action,
         })?;
-        let action = wait(ports.actions.as_mut(), ctx, "actions")?;
+        let action = wait(ports.actions.as_mut(), ctx, Link::Actions)?;
         fit.action_msg(&action)
-            .map_err(|reason| NodeError::misfit("actions", "actor", reason))?;
+            .map_err(|reason| NodeError::misfit(Link::Actions, reason))?;
         if action.step != t || replay_action.is_some_and(|a| a != action.action) {
             return Err(lifelong_bus::link::LinkError::Transport {
-                link: "actions".into(),
+                link: Link::Actions.name().into(),
                 reason: format!(
                     "action {} for step {} arrived at step {t} (replaying {replay_action:?})",
                     action.action, action.step
@@ -277,17 +279,17 @@ pub struct ActorPorts {
 pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeError> {
     // No topics of its own, but on the ROS graph like the other four (`ros2 node list`) and
     // logging to /rosout.
-    let _ros = ctx.ros_node("actor")?;
+    let _ros = ctx.ros_node(NodeName::Actor)?;
     let fit = RunShape::of(&ctx.spec);
     let next_policy = |ports: &mut ActorPorts| -> Result<PolicyMsg, NodeError> {
-        let p = wait(ports.policy.as_mut(), ctx, "policy")?;
+        let p = wait(ports.policy.as_mut(), ctx, Link::Policy)?;
         fit.policy(&p)
-            .map_err(|reason| NodeError::misfit("policy", "learner", reason))?;
+            .map_err(|reason| NodeError::misfit(Link::Policy, reason))?;
         Ok(p)
     };
     let broken = |e: ActorError| -> NodeError {
         lifelong_bus::link::LinkError::Transport {
-            link: e.link().into(),
+            link: e.link().name().into(),
             reason: e.to_string(),
         }
         .into()
@@ -299,9 +301,9 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
         ctx.spec.seed,
     );
     loop {
-        let step = wait(ports.steps.as_mut(), ctx, "steps")?;
+        let step = wait(ports.steps.as_mut(), ctx, Link::Steps)?;
         fit.step(&step)
-            .map_err(|reason| NodeError::misfit("steps", "env", reason))?;
+            .map_err(|reason| NodeError::misfit(Link::Steps, reason))?;
         let action = match core.observe(step).map_err(broken)? {
             Observed::Act(action) => action,
             Observed::Rollout(rollout) => {
@@ -335,7 +337,7 @@ pub struct LearnerPorts {
 /// ([`lifelong_learner::learning`]). Writes `train.csv`. What is not built yet (LSTM) is
 /// refused by name, never silently replaced.
 pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
-    let ros = ctx.ros_node("learner")?;
+    let ros = ctx.ros_node(NodeName::Learner)?;
     let progress = MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
     if let Some(reason) = agents::unsupported(&ctx.spec.config) {
         return Err(NodeError::Unsupported(reason));
@@ -404,14 +406,13 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
 
     /// The next rollout, checked against the run before any of it is used.
     fn next_rollout(&mut self, version: u64) -> Result<RolloutMsg, NodeError> {
-        let r = wait(self.ports.rollouts.as_mut(), self.ctx, "rollouts")?;
+        let r = wait(self.ports.rollouts.as_mut(), self.ctx, Link::Rollouts)?;
         self.fit
             .rollout(&r)
-            .map_err(|reason| NodeError::misfit("rollouts", "actor", reason))?;
+            .map_err(|reason| NodeError::misfit(Link::Rollouts, reason))?;
         if r.policy_version != version {
             return Err(NodeError::misfit(
-                "rollouts",
-                "actor",
+                Link::Rollouts,
                 format!(
                     "rollout acted by policy version {} while the current one is {version}",
                     r.policy_version
@@ -427,14 +428,13 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
                 "the learner of a run with curiosity has no intrinsic-reward link".into(),
             ));
         };
-        let i = wait(rx.as_mut(), self.ctx, "intrinsic")?;
+        let i = wait(rx.as_mut(), self.ctx, Link::Intrinsic)?;
         let fits = i.first_step == r.first_step
             && i.state.len() == r.len()
             && (i.reward.is_empty() || i.reward.len() == r.len());
         if !fits {
             return Err(NodeError::misfit(
-                "intrinsic",
-                "curiosity",
+                Link::Intrinsic,
                 format!(
                     "intrinsic rewards for {} transitions ({} of the reward model) from step {} while the rollout has {} from step {}",
                     i.state.len(),
@@ -602,7 +602,7 @@ impl Signals<'_> {
 /// the policy. Writes `detector_signals.csv`, `changepoints.csv` and, with curiosity,
 /// `curiosity.csv`.
 pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usize, NodeError> {
-    let ros = ctx.ros_node("curiosity")?;
+    let ros = ctx.ros_node(NodeName::Curiosity)?;
     let config = &ctx.spec.config;
     let fit = RunShape::of(&ctx.spec);
     // The curiosity models train with Adam too: without this their updates slow down by a
@@ -625,9 +625,9 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         detections: 0,
     };
     loop {
-        let next = wait(ports.rollouts.as_mut(), ctx, "rollouts")?;
+        let next = wait(ports.rollouts.as_mut(), ctx, Link::Rollouts)?;
         fit.rollout(&next)
-            .map_err(|reason| NodeError::misfit("rollouts", "actor", reason))?;
+            .map_err(|reason| NodeError::misfit(Link::Rollouts, reason))?;
         let rollout = Rollout {
             first_step: next.first_step,
             view: RolloutView {
@@ -687,7 +687,7 @@ pub struct SchedulerPorts {
 /// writes `commands.csv`.
 pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usize, NodeError> {
     let spec = &ctx.spec;
-    let ros = ctx.ros_node("shift_scheduler")?;
+    let ros = ctx.ros_node(NodeName::ShiftScheduler)?;
     let schedule_out =
         MaybePublisher::<msgs::ShiftSchedule>::new(&ros, topics::SHIFT_SCHEDULE, qos::state())?;
     let results_out =

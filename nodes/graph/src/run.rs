@@ -1,6 +1,8 @@
 //! What every node of a run shares: the resolved run, its directory, its ROS context, and the
 //! live counters the launcher shows.
 
+use crate::links::Link;
+use crate::multiprocess::{LinkTransport, NodeName};
 use lifelong_bus::link::LinkError;
 use lifelong_bus::{BusError, QosProfile, RosContext, RosNode, RosPublisher};
 use lifelong_config::{ExperimentConfig, LinkMedia};
@@ -131,11 +133,11 @@ pub enum NodeError {
 }
 
 impl NodeError {
-    /// A misfit on `link` from `peer`.
-    pub fn misfit(link: &str, peer: &str, reason: impl Into<String>) -> Self {
+    /// A misfit on `link`, blamed on the node that writes it.
+    pub fn misfit(link: Link, reason: impl Into<String>) -> Self {
         NodeError::Misfit {
-            link: link.into(),
-            peer: peer.into(),
+            link: link.name().into(),
+            peer: link.writer().as_str().into(),
             reason: reason.into(),
         }
     }
@@ -203,12 +205,12 @@ impl NodeContext {
 
     /// This node's ROS node, if ROS is on, with its spinner running (the process's one node in
     /// multi-process mode). The calling thread's log lines go to its `/rosout` from now on.
-    pub fn ros_node(&self, name: &str) -> Result<Option<SharedRosNode>, NodeError> {
+    pub fn ros_node(&self, name: NodeName) -> Result<Option<SharedRosNode>, NodeError> {
         let Some(ros) = &self.ros else {
             return Ok(None);
         };
         let make = || -> Result<SharedRosNode, NodeError> {
-            let mut node = ros.node(&self.spec.namespace, name)?;
+            let mut node = ros.node(&self.spec.namespace, name.as_str())?;
             // The spinner publishes the node on the ROS graph (ros_discovery_info), so
             // `ros2 node list` and rclpy's graph queries see it.
             node.spin_in_background()?;
@@ -279,35 +281,43 @@ impl<M: RosMessage> MaybePublisher<M> {
 /// A CSV file of the run directory (see [`lifelong_rundir::CsvWriter`]).
 pub type Csv = CsvWriter;
 
-/// How a run was launched, beside its config in `config.resolved.json`; a node process started on
-/// its own (`lifelong node NAME --run-dir DIR`) reads both from there.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Launch {
-    /// `in_process` or `multi_process`.
-    pub mode: String,
-    /// The ROS domain, or `None` when ROS is off.
-    pub ros_domain_id: Option<u16>,
-    /// The iceoryx2 prefix of the run's shared memory (multi-process mode over shm).
-    pub shm_prefix: Option<String>,
-    /// How the links travel: `memory` (threads), or [`LinkMedia::describe`]'s form (`shm`,
-    /// `dds`, `steps=shm,actions=shm,...`).
-    pub links: String,
+/// How a run's nodes are wired: threads of one process with in-memory links, or processes of
+/// their own whose links travel as the run's transport says.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Wiring {
+    /// The five nodes as threads, every link in memory.
+    InProcess,
+    /// Each node (or the composed env and actor) a process of its own.
+    MultiProcess(LinkTransport),
 }
 
-impl Launch {
-    /// Each link's medium; `None` for an in-process run (every link in memory). An error names
-    /// the field and what was expected (the file may come from elsewhere).
-    pub fn media(&self) -> Result<Option<LinkMedia>, String> {
-        if self.links == "memory" {
-            return Ok(None);
+impl Wiring {
+    /// `in_process` or `multi_process`, as `config.resolved.json` and `run.json` say.
+    pub fn mode(&self) -> &'static str {
+        match self {
+            Wiring::InProcess => "in_process",
+            Wiring::MultiProcess(_) => "multi_process",
         }
-        LinkMedia::parse(&self.links).map(Some).ok_or_else(|| {
-            format!(
-                "run.links is {:?}; expected memory, shm, dds or steps=shm,actions=shm,... naming every link",
-                self.links
-            )
-        })
     }
+
+    /// How the links travel, as `config.resolved.json` says: `memory`, or
+    /// [`LinkMedia::describe`]'s form (`shm`, `dds`, `steps=shm,actions=shm,...`).
+    pub fn links(&self) -> String {
+        match self {
+            Wiring::InProcess => "memory".into(),
+            Wiring::MultiProcess(t) => t.media.describe(),
+        }
+    }
+}
+
+/// How a run was launched, beside its config in `config.resolved.json`; a node process started on
+/// its own (`lifelong node NAME --run-dir DIR`) reads both from there, checked once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Launch {
+    /// How the nodes are wired.
+    pub wiring: Wiring,
+    /// The ROS domain, or `None` when ROS is off.
+    pub ros_domain_id: Option<u16>,
 }
 
 /// Writes `config.resolved.json`: the resolved config plus a `run` section.
@@ -318,10 +328,13 @@ pub fn write_resolved(spec: &RunSpec, launch: &Launch) -> Result<(), NodeError> 
         "total_steps": spec.total_steps,
         "namespace": spec.namespace,
         "patience_s": spec.patience.as_secs(),
-        "mode": launch.mode,
+        "mode": launch.wiring.mode(),
         "ros_domain_id": launch.ros_domain_id,
-        "shm_prefix": launch.shm_prefix,
-        "links": launch.links,
+        "shm_prefix": match &launch.wiring {
+            Wiring::MultiProcess(t) => t.shm_prefix.clone(),
+            Wiring::InProcess => None,
+        },
+        "links": launch.wiring.links(),
         "resume_step": spec.resume_step,
     });
     let path = spec.run_dir.join(files::CONFIG_RESOLVED);
@@ -370,8 +383,33 @@ pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
         run_dir: run_dir.to_path_buf(),
         config,
     };
+    let text_field = |key: &str| {
+        field(key)?
+            .as_str()
+            .ok_or_else(|| format!("{file}: run.{key} is not a string"))
+    };
+    let wiring = match text_field("mode")? {
+        "in_process" => Wiring::InProcess,
+        "multi_process" => {
+            let links = text_field("links")?;
+            let media = LinkMedia::parse(links).ok_or_else(|| {
+                format!(
+                    "{file}: run.links is {links:?}; expected shm, dds or steps=shm,actions=shm,... naming every link"
+                )
+            })?;
+            Wiring::MultiProcess(LinkTransport {
+                shm_prefix: field("shm_prefix")?.as_str().map(String::from),
+                media,
+            })
+        }
+        other => {
+            return Err(format!(
+                "{file}: run.mode is {other:?}; expected in_process or multi_process"
+            ));
+        }
+    };
     let launch = Launch {
-        mode: field("mode")?.as_str().unwrap_or_default().to_string(),
+        wiring,
         ros_domain_id: match field("ros_domain_id")? {
             serde_json::Value::Null => None,
             v => Some(
@@ -380,8 +418,6 @@ pub fn read_resolved(run_dir: &Path) -> Result<(RunSpec, Launch), String> {
                     .ok_or_else(|| format!("{file}: run.ros_domain_id is not a domain id"))?,
             ),
         },
-        shm_prefix: field("shm_prefix")?.as_str().map(String::from),
-        links: field("links")?.as_str().unwrap_or_default().to_string(),
     };
     Ok((spec, launch))
 }

@@ -380,19 +380,11 @@ fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
     let name = lifelong_graph::process_name(&nodes);
     use std::sync::Arc;
     let (spec, launch) = lifelong_graph::read_resolved(run_dir).map_err(anyhow::Error::msg)?;
-    let resolved = run_dir.join("config.resolved.json");
-    let Some(media) = launch
-        .media()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", resolved.display()))?
-    else {
+    let lifelong_graph::Wiring::MultiProcess(transport) = launch.wiring else {
         bail!(
             "{} is an in-process run: its nodes are not separate processes",
             run_dir.display()
         );
-    };
-    let transport = lifelong_graph::LinkTransport {
-        shm_prefix: launch.shm_prefix,
-        media,
     };
 
     let ros = match launch.ros_domain_id {

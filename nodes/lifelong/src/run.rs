@@ -5,7 +5,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use lifelong_bus::RosContext;
 use lifelong_config::Overrides;
 use lifelong_config::{LinkMedia, LinkMedium, TransportMode};
-use lifelong_graph::{Launch, Live, RunSpec, run_in_process, write_resolved};
+use lifelong_graph::{
+    Launch, LinkTransport, Live, RunSpec, Wiring, run_in_process, write_resolved,
+};
 use lifelong_rundir::{CsvTable, RunLock, files};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -266,11 +268,10 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     }
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
-    let in_process = args.in_process || launch.mode == "in_process";
-    let media = launch
-        .media()
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("config.resolved.json").display()))?;
-    let links = if in_process { None } else { media };
+    let links = match launch.wiring {
+        Wiring::MultiProcess(t) if !args.in_process => Some(t.media),
+        _ => None,
+    };
     let domain = if args.no_ros {
         if links.is_some_and(|l| l.uses(LinkMedium::Dds)) {
             bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
@@ -317,18 +318,14 @@ fn execute(
         lifelong_bus::shm::run_prefix(pid, lifelong_env::rng::mix64(nanos ^ pid as u64) as u32)
     });
     let launch = Launch {
-        mode: if in_process {
-            "in_process"
-        } else {
-            "multi_process"
-        }
-        .into(),
-        ros_domain_id: domain,
-        shm_prefix: shm_prefix.clone(),
-        links: match links {
-            None => "memory".into(),
-            Some(l) => l.describe(),
+        wiring: match links {
+            None => Wiring::InProcess,
+            Some(media) => Wiring::MultiProcess(LinkTransport {
+                shm_prefix: shm_prefix.clone(),
+                media,
+            }),
         },
+        ros_domain_id: domain,
     };
     write_resolved(&spec, &launch)?;
     if shm_prefix.is_some() {
@@ -348,8 +345,8 @@ fn execute(
         Some(r) => println!(
             "run {} (seed {seed}, {total_steps} steps, {} over {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
             config.name,
-            launch.mode,
-            launch.links,
+            launch.wiring.mode(),
+            launch.wiring.links(),
             r.domain_id(),
             config
                 .ros
@@ -361,7 +358,8 @@ fn execute(
         ),
         None => println!(
             "run {} (seed {seed}, {total_steps} steps, {}), ROS off",
-            config.name, launch.mode
+            config.name,
+            launch.wiring.mode()
         ),
     }
 
@@ -424,7 +422,7 @@ fn execute(
     };
     let run_json = serde_json::json!({
         "status": status,
-        "mode": launch.mode,
+        "mode": launch.wiring.mode(),
         "seconds": elapsed,
         "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
     });

@@ -1,0 +1,105 @@
+//! The graph's links, one name each: the iceoryx2 service under the run's prefix, the DDS topic
+//! `<ns>/link/<name>`, the in-memory channel of in-process mode, and the name every error gives.
+
+use crate::multiprocess::NodeName;
+use lifelong_config::LinkSetting;
+use std::fmt;
+
+/// A link between two nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Link {
+    /// Observations, env to actor, one per step.
+    Steps,
+    /// Actions, actor to env, one per step.
+    Actions,
+    /// Rollouts, actor to learner and curiosity.
+    Rollouts,
+    /// Intrinsic rewards, curiosity to learner (Reactive Exploration only).
+    Intrinsic,
+    /// Policy versions, learner to actor.
+    Policy,
+    /// Injections, shift scheduler to env.
+    ControlToEnv,
+    /// Answers to injections and the end of the run, env to shift scheduler.
+    ControlToScheduler,
+}
+
+impl Link {
+    /// Every link.
+    pub const ALL: [Link; 7] = [
+        Link::Steps,
+        Link::Actions,
+        Link::Rollouts,
+        Link::Intrinsic,
+        Link::Policy,
+        Link::ControlToEnv,
+        Link::ControlToScheduler,
+    ];
+
+    /// Its one name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Link::Steps => "steps",
+            Link::Actions => "actions",
+            Link::Rollouts => "rollouts",
+            Link::Intrinsic => "intrinsic",
+            Link::Policy => "policy",
+            Link::ControlToEnv => "control_to_env",
+            Link::ControlToScheduler => "control_to_scheduler",
+        }
+    }
+
+    /// The `transport.links` setting it travels by.
+    pub fn setting(self) -> LinkSetting {
+        match self {
+            Link::Steps => LinkSetting::Steps,
+            Link::Actions => LinkSetting::Actions,
+            Link::Rollouts => LinkSetting::Rollouts,
+            Link::Intrinsic => LinkSetting::Intrinsic,
+            Link::Policy => LinkSetting::Policy,
+            Link::ControlToEnv | Link::ControlToScheduler => LinkSetting::Control,
+        }
+    }
+
+    /// The node that writes it: the peer a reader blames for a bad message.
+    pub fn writer(self) -> NodeName {
+        match self {
+            Link::Steps | Link::ControlToScheduler => NodeName::Env,
+            Link::Actions | Link::Rollouts => NodeName::Actor,
+            Link::Intrinsic => NodeName::Curiosity,
+            Link::Policy => NodeName::Learner,
+            Link::ControlToEnv => NodeName::ShiftScheduler,
+        }
+    }
+}
+
+impl fmt::Display for Link {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_setting_is_some_link_s_and_names_are_unique() {
+        for setting in LinkSetting::ALL {
+            assert!(
+                Link::ALL.iter().any(|l| l.setting() == setting),
+                "{setting:?}"
+            );
+        }
+        let mut names: Vec<_> = Link::ALL.iter().map(|l| l.name()).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), Link::ALL.len());
+        // Where a setting and a link share a name, they are the same link.
+        for link in Link::ALL {
+            if LinkSetting::ALL.iter().any(|s| s.name() == link.name()) {
+                assert_eq!(link.setting().name(), link.name());
+            }
+        }
+    }
+}
