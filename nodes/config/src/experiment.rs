@@ -310,6 +310,38 @@ pub struct ExperimentConfig {
     pub fidelity: Fidelity,
 }
 
+/// The one home of the defaults of every optional field: JellyBean-Base, stationary, PPO with
+/// Stable-Baselines3's defaults, seed 1, the paper's 2e6 steps and 10,000-step soft horizon,
+/// metrics every 1000 steps, a checkpoint every 100,000, `runs/`, shared-memory links, ROS on
+/// loopback, Page-Hinkley, the corrected fidelity. A config file must still name its world and
+/// its algorithm: a run of the wrong world by default would be worse than an error.
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        ExperimentConfig {
+            name: "experiment".into(),
+            description: String::new(),
+            world: WorldConfig::JellyBean(JellyBeanConfig::default()),
+            shifts: Vec::new(),
+            algorithm: Algorithm {
+                label: "ppo".into(),
+                config: AlgorithmConfig::Ppo(PpoConfig::default()),
+            },
+            seeds: vec![1],
+            total_steps: 2_000_000,
+            soft_horizon: lifelong_shift::SOFT_HORIZON,
+            metrics_interval: 1000,
+            checkpoint_interval: 100_000,
+            output_dir: "runs".into(),
+            transport: TransportMode::Shm,
+            links: LinkMedia::for_mode(TransportMode::Shm),
+            compose_env_actor: false,
+            ros: RosConfig::default(),
+            changepoint: ChangepointConfig::default(),
+            fidelity: Fidelity::default(),
+        }
+    }
+}
+
 impl ExperimentConfig {
     /// About how many bytes one run of this config holds at its peak, for the sizes that grow
     /// with the config: PPO's rollout in four places at once (the actor's, the message, the
@@ -623,27 +655,28 @@ fn read_experiment(
         }
     };
 
-    let mut seeds = vec![1];
+    let defaults = ExperimentConfig::default();
+    let mut seeds = defaults.seeds;
     if let Some(n) = m.take("seeds") {
         seeds = read_seeds(&n, ctx).unwrap_or(seeds);
     }
-    let mut total_steps = 2_000_000;
+    let mut total_steps = defaults.total_steps;
     m.u64_into(ctx, "total_steps", &mut total_steps, 1);
-    let mut soft_horizon = lifelong_shift::SOFT_HORIZON;
+    let mut soft_horizon = defaults.soft_horizon;
     m.u64_into(ctx, "soft_horizon", &mut soft_horizon, 1);
-    let mut metrics_interval = 1000;
+    let mut metrics_interval = defaults.metrics_interval;
     m.u64_into(ctx, "metrics_interval", &mut metrics_interval, 1);
-    let mut checkpoint_interval = 100_000;
+    let mut checkpoint_interval = defaults.checkpoint_interval;
     m.u64_into(ctx, "checkpoint_interval", &mut checkpoint_interval, 1);
     let output_dir = m
         .take("output_dir")
         .and_then(|n| n.str(ctx))
-        .unwrap_or_else(|| "runs".into())
-        .into();
+        .map(PathBuf::from)
+        .unwrap_or(defaults.output_dir);
 
-    let mut transport = TransportMode::Shm;
+    let mut transport = defaults.transport;
     let mut links = None;
-    let mut compose_env_actor = false;
+    let mut compose_env_actor = defaults.compose_env_actor;
     if let Some(n) = m.take("transport")
         && let Some(mut t) = n.map(ctx)
     {
@@ -659,8 +692,11 @@ fn read_experiment(
     let links = links
         .flatten()
         .unwrap_or_else(|| LinkMedia::for_mode(transport));
-    let ros = m.take("ros").map(|n| read_ros(&n, ctx)).unwrap_or_default();
-    let mut changepoint = ChangepointConfig::default();
+    let ros = m
+        .take("ros")
+        .map(|n| read_ros(&n, ctx))
+        .unwrap_or(defaults.ros);
+    let mut changepoint = defaults.changepoint;
     if let Some(n) = m.take("changepoint")
         && let Some(mut c) = n.map(ctx)
     {
@@ -677,7 +713,7 @@ fn read_experiment(
     let fidelity = match (overrides.fidelity, &fidelity_node) {
         (Some(f), _) => Some(f),
         (None, Some(n)) => fidelity::read(n, ctx),
-        (None, None) => Some(Fidelity::default()),
+        (None, None) => Some(defaults.fidelity),
     };
     // A label the config spells out is kept (config.resolved.json spells out the suffixed one).
     let label_given = overrides.algorithm_preset.is_none()

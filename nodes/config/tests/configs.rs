@@ -691,3 +691,21 @@ fn sizes_and_rates_that_cannot_run_are_refused_or_measured() {
     // DQN's buffer: a byte per JellyBean value and 24 bytes per transition.
     assert_eq!(load("dqn"), base + 1_000_000 * (363 + 24));
 }
+
+#[test]
+fn what_a_config_leaves_out_is_the_default() {
+    // The two required fields given as the defaults are: everything else comes from Default.
+    let c = load_str(
+        "world: {kind: jellybean}\nalgorithm: ppo\n",
+        "t.yaml",
+        "minimal",
+        &Overrides::default(),
+    )
+    .unwrap();
+    let want = lifelong_config::ExperimentConfig {
+        name: "minimal".into(),
+        ..Default::default()
+    };
+    assert_eq!(c, want);
+    assert_eq!((c.total_steps, c.soft_horizon), (2_000_000, 10_000));
+}

@@ -9,7 +9,7 @@ use lifelong_graph::{
     Launch, LinkTransport, Live, RunSpec, Wiring, run_in_process, write_resolved,
 };
 use lifelong_rundir::{CsvTable, RunLock, files};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -84,12 +84,12 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .config
         .as_deref()
         .expect("clap requires CONFIG without --resume");
-    let mut config = crate::load_experiment(name, &overrides)?;
-    crate::compress_experiment(&mut config, args.compress)?;
+    let mut config = crate::experiments::load_experiment(name, &overrides)?;
+    crate::experiments::compress_experiment(&mut config, args.compress)?;
     if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
         bail!("{reason}");
     }
-    crate::check_memory(&config)?;
+    crate::experiments::check_memory(&config)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let total_steps = args.steps.unwrap_or(config.total_steps);
     let namespace = match &args.ns {
@@ -304,31 +304,20 @@ fn execute(
     domain: Option<u16>,
     _lock: RunLock,
 ) -> Result<PathBuf> {
-    let in_process = links.is_none();
     let config = spec.config.clone();
-    let (seed, total_steps) = (spec.seed, spec.total_steps);
-    let namespace = spec.namespace.clone();
-    let run_dir = spec.run_dir.clone();
-    let shm_prefix = links.is_some_and(|l| l.uses(LinkMedium::Shm)).then(|| {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        let pid = std::process::id();
-        lifelong_bus::shm::run_prefix(pid, lifelong_env::rng::mix64(nanos ^ pid as u64) as u32)
-    });
+    let (total_steps, run_dir) = (spec.total_steps, spec.run_dir.clone());
     let launch = Launch {
         wiring: match links {
             None => Wiring::InProcess,
             Some(media) => Wiring::MultiProcess(LinkTransport {
-                shm_prefix: shm_prefix.clone(),
+                shm_prefix: media.uses(LinkMedium::Shm).then(fresh_shm_prefix),
                 media,
             }),
         },
         ros_domain_id: domain,
     };
     write_resolved(&spec, &launch)?;
-    if shm_prefix.is_some() {
+    if matches!(&launch.wiring, Wiring::MultiProcess(t) if t.shm_prefix.is_some()) {
         remove_abandoned_shared_memory();
     }
     let live = Arc::new(Live::default());
@@ -341,27 +330,7 @@ fn execute(
         Some(d) => Some(RosContext::new(d, &config.ros.networks)?),
         None => None,
     };
-    match &ros {
-        Some(r) => println!(
-            "run {} (seed {seed}, {total_steps} steps, {} over {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
-            config.name,
-            launch.wiring.mode(),
-            launch.wiring.links(),
-            r.domain_id(),
-            config
-                .ros
-                .networks
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        None => println!(
-            "run {} (seed {seed}, {total_steps} steps, {}), ROS off",
-            config.name,
-            launch.wiring.mode()
-        ),
-    }
+    announce(&spec, &launch, ros.as_ref());
 
     let started = Instant::now();
     let bar = ProgressBar::new(total_steps);
@@ -370,89 +339,21 @@ fn execute(
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let outcome = if in_process {
-        let graph = {
-            let live = live.clone();
-            std::thread::spawn(move || run_in_process(spec, ros, live, None))
-        };
-        while !graph.is_finished() {
-            show(&bar, &live);
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        let report = graph
-            .join()
-            .map_err(|_| anyhow::anyhow!("the node graph panicked"))?;
-        let summary = report.env.as_ref().ok().map(|env| {
-            format!(
-                "{} steps, mean reward {:.4}, {} shift event(s), {} changepoint(s)",
-                env.steps,
-                env.reward_sum / env.steps.max(1) as f64,
-                env.events,
-                report.curiosity.as_ref().copied().unwrap_or(0)
-            )
-        });
-        Outcome {
-            failures: report
-                .failures()
-                .into_iter()
-                .map(|(n, e)| (n.to_string(), e))
-                .collect(),
-            summary,
-        }
-    } else {
-        crate::supervise::run_processes(
+    let outcome = match &launch.wiring {
+        Wiring::InProcess => run_threads(spec, ros, &live, &bar)?,
+        Wiring::MultiProcess(t) => crate::supervise::run_processes(
             &run_dir,
             &config,
-            shm_prefix.as_deref(),
+            t.shm_prefix.as_deref(),
             ros.as_ref(),
-            &namespace,
+            &spec.namespace,
             &live,
             &bar,
-        )?
+        )?,
     };
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    let failures = &outcome.failures;
-    let status = if failures.is_empty() {
-        "finished"
-    } else if live.stopped() && failures.iter().all(|(_, e)| e == "stopped") {
-        "interrupted"
-    } else {
-        "failed"
-    };
-    let run_json = serde_json::json!({
-        "status": status,
-        "mode": launch.wiring.mode(),
-        "seconds": elapsed,
-        "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
-    });
-    lifelong_rundir::write_atomic(
-        &run_dir.join(files::RUN_JSON),
-        serde_json::to_string_pretty(&run_json)?.as_bytes(),
-    )
-    .with_context(|| {
-        let first = failures
-            .first()
-            .map(|(n, e)| format!(" (node {n}: {})", plain_text(e)))
-            .unwrap_or_default();
-        format!(
-            "the run {status}{first}, and its status could not be saved; `lifelong run --resume {}` continues it once there is room",
-            run_dir.display()
-        )
-    })?;
-    if status == "interrupted" {
-        return Err(Interrupted {
-            run_dir,
-            step: live.step.load(Ordering::Relaxed),
-        }
-        .into());
-    }
-    if status != "finished" {
-        for (node, error) in failures {
-            eprintln!("node {node}: {error}");
-        }
-        bail!("run {status}; its files are in {}", run_dir.display());
-    }
+    record_outcome(&run_dir, &launch, &outcome, &live, elapsed)?;
     let detection =
         lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)
             .map_err(|e| anyhow::anyhow!("detection.csv: {e}"))?;
@@ -486,6 +387,133 @@ fn execute(
     }
     println!("results: {}", run_dir.display());
     Ok(run_dir)
+}
+
+/// An iceoryx2 prefix no other run of this host uses: the launcher's pid and a mix of the time.
+fn fresh_shm_prefix() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    let pid = std::process::id();
+    lifelong_bus::shm::run_prefix(pid, lifelong_env::rng::mix64(nanos ^ pid as u64) as u32)
+}
+
+/// The run's first line: what runs, how, and where on ROS.
+fn announce(spec: &RunSpec, launch: &Launch, ros: Option<&RosContext>) {
+    let config = &spec.config;
+    let (seed, total_steps, namespace) = (spec.seed, spec.total_steps, &spec.namespace);
+    match ros {
+        Some(r) => println!(
+            "run {} (seed {seed}, {total_steps} steps, {} over {}) as ROS 2 nodes in {namespace} on domain {} (interfaces {})",
+            config.name,
+            launch.wiring.mode(),
+            launch.wiring.links(),
+            r.domain_id(),
+            config
+                .ros
+                .networks
+                .iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        None => println!(
+            "run {} (seed {seed}, {total_steps} steps, {}), ROS off",
+            config.name,
+            launch.wiring.mode()
+        ),
+    }
+}
+
+/// The five nodes as threads of this process, to the end.
+fn run_threads(
+    spec: RunSpec,
+    ros: Option<RosContext>,
+    live: &Arc<Live>,
+    bar: &ProgressBar,
+) -> Result<Outcome> {
+    let graph = {
+        let live = live.clone();
+        std::thread::spawn(move || run_in_process(spec, ros, live, None))
+    };
+    while !graph.is_finished() {
+        show(bar, live);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let report = graph
+        .join()
+        .map_err(|_| anyhow::anyhow!("the node graph panicked"))?;
+    let summary = report.env.as_ref().ok().map(|env| {
+        format!(
+            "{} steps, mean reward {:.4}, {} shift event(s), {} changepoint(s)",
+            env.steps,
+            env.reward_sum / env.steps.max(1) as f64,
+            env.events,
+            report.curiosity.as_ref().copied().unwrap_or(0)
+        )
+    });
+    Ok(Outcome {
+        failures: report
+            .failures()
+            .into_iter()
+            .map(|(n, e)| (n.to_string(), e))
+            .collect(),
+        summary,
+    })
+}
+
+/// Writes `run.json` (finished, interrupted or failed, and each failure), and turns an ending
+/// other than finished into the command's error.
+fn record_outcome(
+    run_dir: &Path,
+    launch: &Launch,
+    outcome: &Outcome,
+    live: &Live,
+    elapsed: f64,
+) -> Result<()> {
+    let failures = &outcome.failures;
+    let status = if failures.is_empty() {
+        "finished"
+    } else if live.stopped() && failures.iter().all(|(_, e)| e == "stopped") {
+        "interrupted"
+    } else {
+        "failed"
+    };
+    let run_json = serde_json::json!({
+        "status": status,
+        "mode": launch.wiring.mode(),
+        "seconds": elapsed,
+        "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
+    });
+    lifelong_rundir::write_atomic(
+        &run_dir.join(files::RUN_JSON),
+        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+    )
+    .with_context(|| {
+        let first = failures
+            .first()
+            .map(|(n, e)| format!(" (node {n}: {})", plain_text(e)))
+            .unwrap_or_default();
+        format!(
+            "the run {status}{first}, and its status could not be saved; `lifelong run --resume {}` continues it once there is room",
+            run_dir.display()
+        )
+    })?;
+    if status == "interrupted" {
+        return Err(Interrupted {
+            run_dir: run_dir.to_path_buf(),
+            step: live.step.load(Ordering::Relaxed),
+        }
+        .into());
+    }
+    if status != "finished" {
+        for (node, error) in failures {
+            eprintln!("node {node}: {error}");
+        }
+        bail!("run {status}; its files are in {}", run_dir.display());
+    }
+    Ok(())
 }
 
 /// How the nodes of a run ended.

@@ -148,7 +148,7 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
     let mut out_dir = args.out.clone();
     for experiment in &experiments {
         for algo in &algos {
-            let mut config = crate::load_experiment(
+            let mut config = crate::experiments::load_experiment(
                 experiment,
                 &Overrides {
                     algorithm_preset: Some(algo.clone()),
@@ -156,11 +156,11 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
                 },
             )
             .with_context(|| format!("{experiment} with --algos {algo}"))?;
-            crate::compress_experiment(&mut config, factor)?;
+            crate::experiments::compress_experiment(&mut config, factor)?;
             if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
                 bail!("{experiment} with --algos {algo}: {reason}");
             }
-            crate::check_memory(&config)?;
+            crate::experiments::check_memory(&config)?;
             let out = out_dir.get_or_insert_with(|| match &figure {
                 Some(f) if factor > 1 => config.output_dir.join(format!("{}_x{factor}", f.name)),
                 Some(f) => config.output_dir.join(&f.name),

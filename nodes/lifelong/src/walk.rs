@@ -74,8 +74,8 @@ struct Phase {
 
 /// Walks and returns the run directory.
 pub fn run(args: &WalkArgs) -> Result<PathBuf> {
-    let mut config = crate::load_experiment(&args.config, &Overrides::default())?;
-    crate::compress_shifts(&mut config, args.compress)?;
+    let mut config = crate::experiments::load_experiment(&args.config, &Overrides::default())?;
+    crate::experiments::compress_shifts(&mut config, args.compress)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let steps = args
         .steps
