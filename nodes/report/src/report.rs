@@ -32,6 +32,9 @@ pub struct Comparison {
     pub groups: Vec<Group>,
     /// (a, b, test of a against b) for every pair.
     pub tests: Vec<(String, String, RankSum)>,
+    /// Whether any run of the experiment has a shift: without one, the means and the tests
+    /// are over whole runs.
+    pub shifted: bool,
 }
 
 /// Groups finished runs by experiment and algorithm and tests every pair.
@@ -46,6 +49,7 @@ pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
     }
     by.into_iter()
         .map(|(experiment, labels)| {
+            let shifted = labels.values().flatten().any(|r| !r.shifts.is_empty());
             let groups: Vec<Group> = labels
                 .into_iter()
                 .map(|(label, mut rs)| {
@@ -73,6 +77,7 @@ pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
                 experiment,
                 groups,
                 tests,
+                shifted,
             }
         })
         .collect()
@@ -243,9 +248,15 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             image_name(&c.experiment, "svg"),
             crate::plots::EMA_ALPHA
         );
+        // A stationary experiment has no first shift: its numbers are of whole runs.
+        let over = if c.shifted {
+            "after the first shift"
+        } else {
+            "over the whole run (the experiment has no shifts)"
+        };
         let _ = writeln!(
             out,
-            "Mean reward per step after the first shift, across seeds: median [interquartile range].\n"
+            "Mean reward per step {over}, across seeds: median [interquartile range].\n"
         );
         let _ = writeln!(out, "| algorithm | seeds | median | IQR | samples |");
         let _ = writeln!(out, "|---|---|---|---|---|");
@@ -264,7 +275,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         if !c.tests.is_empty() {
             let _ = writeln!(
                 out,
-                "\nWilcoxon rank-sum tests (two-sided) on every {SUBSAMPLE}th per-row reward after the first shift, seeds pooled:\n"
+                "\nWilcoxon rank-sum tests (two-sided) on every {SUBSAMPLE}th per-row reward {over}, seeds pooled:\n"
             );
             let _ = writeln!(out, "| a | b | z | p | at level 0.05 |");
             let _ = writeln!(out, "|---|---|---|---|---|");
@@ -405,6 +416,25 @@ mod tests {
 
     fn run(label: &str, seed: u64, rewards: &[f64]) -> RunData {
         RunData::for_test(label, seed, rewards, &[2000])
+    }
+
+    #[test]
+    fn a_stationary_experiment_is_summed_up_over_whole_runs() {
+        let a: Vec<f64> = (0..25).map(|i| i as f64).collect();
+        let runs = vec![
+            RunData::for_test("a", 1, &a, &[]),
+            RunData::for_test("b", 1, &a, &[]),
+        ];
+        let c = &compare(&runs)[0];
+        assert!(!c.shifted);
+        assert_eq!(c.groups[0].means, vec![12.0], "the mean of 0..=24");
+        let md = markdown(&runs);
+        assert!(
+            md.contains("Mean reward per step over the whole run (the experiment has no shifts)"),
+            "{md}"
+        );
+        assert!(!md.contains("after the first shift"), "{md}");
+        assert!(compare(&[run("a", 1, &a)])[0].shifted);
     }
 
     #[test]
