@@ -6,9 +6,11 @@
 
 Publishes lifelong_msgs/ShiftCommand on <ns>/shift/inject and waits for the CommandResult with
 the same request_id on <ns>/shift/result. Exit status: 0 accepted, 2 rejected, 1 no answer.
-Both topics are reliable + transient-local (keep-last 1024), so a command sent before discovery
-completes still arrives. The reader keeps as many: while other clients' answers stream in (a
-burst of 1,000), a shallower one can drop this command's answer before it is taken.
+The scheduler reads commands reliable + volatile, so any reliable publisher matches it, ROS's
+default profile included (`--volatile` publishes with it); like `ros2 topic pub`, this script
+waits for the scheduler's subscription before it publishes. Results are reliable +
+transient-local (keep-last 1024), and so is this script's reader of them: while other clients'
+answers stream in (a burst of 1,000), a shallower one can drop this command's answer.
 """
 import argparse
 import math
@@ -43,6 +45,8 @@ def main():
     parser.add_argument("--world", default="", help="the world the run must have (empty: any)")
     parser.add_argument("--id", default=f"rclpy-{os.getpid()}-{time.time_ns() % 10**9}")
     parser.add_argument("--timeout", type=float, default=20.0)
+    parser.add_argument("--volatile", action="store_true",
+                        help="publish with ROS's default profile (reliable, volatile, depth 10)")
     args = parser.parse_args()
 
     rclpy.init()
@@ -54,7 +58,7 @@ def main():
             answer.append(msg)
 
     node.create_subscription(CommandResult, "shift/result", on_result, CONTROL_QOS)
-    publisher = node.create_publisher(ShiftCommand, "shift/inject", CONTROL_QOS)
+    publisher = node.create_publisher(ShiftCommand, "shift/inject", 10 if args.volatile else CONTROL_QOS)
     command = ShiftCommand(
         request_id=args.id,
         world=args.world,
@@ -68,9 +72,11 @@ def main():
         at_step=args.at,
         duration_steps=args.duration,
     )
+    deadline = time.monotonic() + args.timeout
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
     publisher.publish(command)
     print(f"sent {args.id} to {args.ns}/shift/inject", file=sys.stderr, flush=True)
-    deadline = time.monotonic() + args.timeout
     try:
         while not answer and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)

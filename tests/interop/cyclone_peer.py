@@ -197,12 +197,15 @@ def main():
                         qos=flood_qos if args.mode == "flood" else CONTROL)
     spec = ShiftSpec(kind=args.kind, rotation_degrees=args.degrees, cart_mass=math.nan,
                      pole_half_length=math.nan, force_mag=math.nan)
+    # The scheduler's reader is volatile: write once the writer has matched it.
+    deadline = time.monotonic() + args.timeout
+    while writer.get_publication_matched_status().current_count == 0 and time.monotonic() < deadline:
+        time.sleep(0.02)
     if args.mode == "flood":
         return flood(results, writer, spec, args)
     writer.write(ShiftCommand(request_id=args.id, world="", shift=spec, at_step=args.at,
                               duration_steps=args.duration))
     print(f"cyclone: sent {args.id}", file=sys.stderr, flush=True)
-    deadline = time.monotonic() + args.timeout
     while time.monotonic() < deadline:
         for r in valid(results.take(N=64)):
             if r.request_id == args.id:

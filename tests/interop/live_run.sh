@@ -56,6 +56,9 @@ expect() { # expect CODE NAME COMMAND...
   else fail "$name: exit $got, expected $want"; cat "$work/$name.log"; fi
 }
 expect 0 rclpy_inject "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 180 --duration 20000 --id rclpy-rot --timeout 60
+# ROS's default publisher profile (reliable, volatile), as `ros2 topic pub` and a plain rclpy
+# create_publisher(..., 10) use: the scheduler's volatile reader matches it too.
+expect 0 rclpy_inject_volatile "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns reward_inversion --duration 1000 --id rclpy-volatile --volatile --timeout 60
 expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns $ns rotation --degrees 45 --id rclpy-bad --timeout 60
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
 # An id used before: the old answer in the results' history is not taken for the new command's.
@@ -78,7 +81,7 @@ if [ "$run_exit" = 130 ] && grep -q 'run interrupted at step' "$work/run.log"; t
 else fail "run: exit $run_exit, expected 130 after SIGTERM"; cat "$work/run.log"; fi
 
 dir=$(ls -d "$work"/runs/*)
-for id in rclpy-rot cyclone-gw; do
+for id in rclpy-rot rclpy-volatile cyclone-gw; do
   if grep -q ",injected,$id\$" "$dir/shifts.csv"; then ok "$id applied: $(grep ",injected,$id\$" "$dir/shifts.csv" | head -n 1)"
   else fail "$id is not in shifts.csv"; cat "$dir/shifts.csv"; fi
 done

@@ -39,6 +39,17 @@ pub fn control() -> QosProfile {
     reliable(Durability::TransientLocal, CONTROL_DEPTH, WAIT)
 }
 
+/// The scheduler's reader of ShiftCommands: reliable, **volatile**, keep-last [`CONTROL_DEPTH`].
+/// A writer matches a reader when it offers at least the durability the reader asks for, so a
+/// volatile reader takes commands from ROS's default publishers (`ros2 topic pub`, an rclpy
+/// publisher with the default profile: volatile) as well as from transient-local ones; a
+/// transient-local reader would never match the former (`ros2 topic pub` waited forever for a
+/// subscription). The price: a command written before the writer has matched the reader is not
+/// kept for it, so every injector here waits for the match first, as `ros2 topic pub` does.
+pub fn inject() -> QosProfile {
+    reliable(Durability::Volatile, CONTROL_DEPTH, WAIT)
+}
+
 /// Signals (changepoints, shift events, progress, clock): reliable, volatile, keep-last 10, as
 /// rclpy's default profile, which `ros2 topic echo` requests.
 pub fn signal() -> QosProfile {

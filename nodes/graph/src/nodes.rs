@@ -696,7 +696,7 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         Some(n) => Some(
             n.lock()
                 .unwrap_or_else(|e| e.into_inner())
-                .subscription::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?,
+                .subscription::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::inject())?,
         ),
         None => None,
     };

@@ -300,14 +300,27 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
     )?;
     let results = node.subscription::<msgs::CommandResult>(topics::SHIFT_RESULT, qos::control())?;
     let commands = node.publisher::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?;
-    // Transient-local: the command waits in the writer until the scheduler is discovered.
+    // The scheduler's reader is volatile (it matches ROS's default publishers too): a command
+    // written before the writer has matched it would not be kept for it, so wait for the match.
+    node.spin_in_background()?;
+    let deadline = Instant::now() + Duration::from_secs(args.timeout);
+    while commands.subscription_count(&node) == 0 {
+        if Instant::now() >= deadline {
+            bail!(
+                "no shift scheduler subscribes to {} within {} s: is a run with namespace {} up?",
+                commands.topic(),
+                args.timeout,
+                args.target.ns
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let sent_at = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as i64)
         .unwrap_or(0);
     commands.publish(command)?;
     eprintln!("sent {request_id} to {}", commands.topic());
-    let deadline = Instant::now() + Duration::from_secs(args.timeout);
     // The results topic keeps its last answers for late readers: an answer written before this
     // command was sent belongs to an earlier command with the same id (the run refuses the
     // reuse, and that refusal is this command's answer). Should no newer answer come (a writer
