@@ -116,6 +116,9 @@ pub fn run_processes(
     let mut watch = match ros {
         Some(r) => {
             let mut node = r.node(namespace, "launcher")?;
+            // Spun like the five, so it answers `ros2 param list` (use_sim_time) instead of
+            // keeping the command waiting 5 s for services it does not have.
+            node.spin_in_background()?;
             let progress = node.subscription::<msgs::Progress>(topics::PROGRESS, qos::signal())?;
             let changepoints =
                 node.subscription::<msgs::Changepoint>(topics::CHANGEPOINT, qos::signal())?;
