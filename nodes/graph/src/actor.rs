@@ -4,10 +4,10 @@
 //! ([`crate::nodes::run_actor`]) feeds it steps and policies and sends what it returns.
 
 use crate::links::Link;
-use crate::wire::{ActionMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
+use crate::wire::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_env::rng::{Xoshiro256PlusPlus, mix64};
 use lifelong_env::scripted::RandomPolicy;
-use lifelong_learner::{Params, Policy};
+use lifelong_learner::{AgentPolicy, Params, Policy};
 
 /// A step or a policy that breaks the actor's protocol with the environment or the learner.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -58,15 +58,17 @@ enum Acting {
 }
 
 impl Acting {
-    fn new(kind: PolicyKind, n_actions: usize) -> Self {
-        match kind {
-            PolicyKind::Replay => Acting::Replay,
-            PolicyKind::Random { seed } => Acting::Random(RandomPolicy::new(n_actions, seed)),
-            PolicyKind::Net {
+    fn new(policy: Option<AgentPolicy>, n_actions: usize) -> Self {
+        match policy {
+            None => Acting::Replay,
+            Some(AgentPolicy::Random { seed }) => {
+                Acting::Random(RandomPolicy::new(n_actions, seed))
+            }
+            Some(AgentPolicy::Net {
                 net,
                 selection,
                 params,
-            } => Acting::Net(Box::new(Policy::new(
+            }) => Acting::Net(Box::new(Policy::new(
                 net,
                 &Params {
                     layout: net.layout(),
@@ -105,7 +107,7 @@ impl ActorCore {
             n_actions,
             seed,
             version: first.version,
-            acting: Acting::new(first.kind, n_actions),
+            acting: Acting::new(first.policy, n_actions),
             rng: rollout_rng(seed, 0),
             rollout: None,
             waiting: None,
@@ -157,7 +159,7 @@ impl ActorCore {
             });
         }
         self.version = policy.version;
-        self.acting = Acting::new(policy.kind, self.n_actions);
+        self.acting = Acting::new(policy.policy, self.n_actions);
         self.rollout = Some(RolloutMsg::starting_at(&step, self.n_steps, self.version));
         self.rng = rollout_rng(self.seed, step.step);
         self.act(&step)
@@ -200,7 +202,7 @@ mod tests {
     fn random(version: u64) -> PolicyMsg {
         PolicyMsg {
             version,
-            kind: PolicyKind::Random { seed: 7 },
+            policy: Some(AgentPolicy::Random { seed: 7 }),
         }
     }
 
@@ -258,7 +260,7 @@ mod tests {
     fn a_replaying_policy_answers_with_the_logged_action() {
         let replay = PolicyMsg {
             version: 0,
-            kind: PolicyKind::Replay,
+            policy: None,
         };
         let mut core = ActorCore::new(replay, 8, 3, 1);
         assert_eq!(act(&mut core, step(0, Some(2))).action, 2);

@@ -5,7 +5,8 @@
 //! is a [`crate::NodeError::Misfit`] naming the link, the peer and what did not fit.
 
 use crate::run::RunSpec;
-use crate::wire::{ActionMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg};
+use crate::wire::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
+use lifelong_learner::AgentPolicy;
 use lifelong_learner::NetSpec;
 
 /// The sizes every message of a run must have.
@@ -101,12 +102,12 @@ impl RunShape {
 
     /// A policy for the actor: a network, if any, of the run's shape.
     pub fn policy(&self, p: &PolicyMsg) -> Result<(), String> {
-        match &p.kind {
-            PolicyKind::Net { net, .. } if *net != self.net => Err(format!(
+        match &p.policy {
+            Some(AgentPolicy::Net { net, .. }) if *net != self.net => Err(format!(
                 "policy version {} for a network {net:?}: expected {:?}",
                 p.version, self.net
             )),
-            PolicyKind::Net { params, .. } => {
+            Some(AgentPolicy::Net { params, .. }) => {
                 let want: usize = self.net.layout().iter().map(|l| l.len()).sum();
                 if params.len() == want {
                     Ok(())
@@ -224,11 +225,11 @@ mod tests {
         let want: usize = shape.net.layout().iter().map(|l| l.len()).sum();
         let policy = |net: NetSpec, n: usize| PolicyMsg {
             version: 1,
-            kind: PolicyKind::Net {
+            policy: Some(AgentPolicy::Net {
                 net,
                 selection: Selection::Sample,
                 params: vec![0.0; n],
-            },
+            }),
         };
         assert_eq!(shape.policy(&policy(shape.net, want)), Ok(()));
         let e = shape.policy(&policy(shape.net, want - 1)).unwrap_err();
@@ -245,7 +246,7 @@ mod tests {
         );
         let random = PolicyMsg {
             version: 1,
-            kind: PolicyKind::Random { seed: 1 },
+            policy: Some(AgentPolicy::Random { seed: 1 }),
         };
         assert_eq!(shape.policy(&random), Ok(()));
     }

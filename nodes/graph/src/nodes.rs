@@ -6,9 +6,7 @@ use crate::fit::RunShape;
 use crate::links::Link;
 use crate::multiprocess::NodeName;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
-use crate::wire::{
-    ActionMsg, ControlMsg, IntrinsicMsg, PolicyKind, PolicyMsg, RolloutMsg, StepMsg,
-};
+use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use crate::{agents, checkpoints};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
@@ -452,20 +450,7 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
     }
 
     fn send_policy(&mut self, version: u64, policy: Option<AgentPolicy>) -> Result<(), NodeError> {
-        let kind = match policy {
-            None => PolicyKind::Replay,
-            Some(AgentPolicy::Random { seed }) => PolicyKind::Random { seed },
-            Some(AgentPolicy::Net {
-                net,
-                selection,
-                params,
-            }) => PolicyKind::Net {
-                net,
-                selection,
-                params,
-            },
-        };
-        Ok(self.ports.policy.send(&PolicyMsg { version, kind })?)
+        Ok(self.ports.policy.send(&PolicyMsg { version, policy })?)
     }
 
     fn train_row(&mut self, row: &[&dyn std::fmt::Display]) -> Result<(), NodeError> {

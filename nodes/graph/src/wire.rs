@@ -1,7 +1,7 @@
 //! The messages that travel between the nodes of a run (not ROS topics: these are the per-step
 //! and per-rollout data that go over shared memory or in-memory channels).
 
-use lifelong_learner::learning::{AsRollout, RolloutRef};
+use lifelong_learner::learning::{AgentPolicy, AsRollout, RolloutRef};
 use lifelong_learner::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
 use lifelong_msgs::ShiftCommand;
 
@@ -110,35 +110,14 @@ impl AsRollout for RolloutMsg {
     }
 }
 
-/// What the actor should act with.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PolicyKind {
-    /// Uniformly random actions from this seed (the paper's floor, labelled `random`).
-    Random {
-        /// Seed of the actor's sampling.
-        seed: u64,
-    },
-    /// Replay of a resumed run's first steps: act as the action log says (until the learner
-    /// sends the checkpoint's network).
-    Replay,
-    /// A network, its parameters and the rule that turns its outputs into actions (PPO, DQN).
-    Net {
-        /// The network (the parameter layout follows from it).
-        net: NetSpec,
-        /// How actions are chosen.
-        selection: Selection,
-        /// The parameters, flat, in the network's layout.
-        params: Vec<f32>,
-    },
-}
-
 /// Learner to actor: a new policy version.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicyMsg {
     /// Increases by one per update.
     pub version: u64,
-    /// The policy.
-    pub kind: PolicyKind,
+    /// What the actor acts with, as the learner's agent gives it; `None` while a resumed run
+    /// replays its first steps (act as the action log says, until the checkpoint's policy comes).
+    pub policy: Option<AgentPolicy>,
 }
 
 /// Between the shift scheduler and the environment.
@@ -277,27 +256,27 @@ impl Wire for IntrinsicMsg {
 impl Wire for PolicyMsg {
     fn encoded_len(&self) -> usize {
         8 + 4
-            + match &self.kind {
-                PolicyKind::Random { .. } => 8,
-                PolicyKind::Replay => 0,
-                PolicyKind::Net {
+            + match &self.policy {
+                Some(AgentPolicy::Random { .. }) => 8,
+                None => 0,
+                Some(AgentPolicy::Net {
                     selection, params, ..
-                } => NET_LEN + selection_len(selection) + seq_len(params.len(), 4),
+                }) => NET_LEN + selection_len(selection) + seq_len(params.len(), 4),
             }
     }
     fn encode(&self, out: &mut Encoder<'_>) {
         out.u64(self.version);
-        match &self.kind {
-            PolicyKind::Random { seed } => {
+        match &self.policy {
+            Some(AgentPolicy::Random { seed }) => {
                 out.u32(0);
                 out.u64(*seed);
             }
-            PolicyKind::Replay => out.u32(2),
-            PolicyKind::Net {
+            None => out.u32(2),
+            Some(AgentPolicy::Net {
                 net,
                 selection,
                 params,
-            } => {
+            }) => {
                 out.u32(1);
                 encode_net(net, out);
                 encode_selection(selection, out);
@@ -307,8 +286,8 @@ impl Wire for PolicyMsg {
     }
     fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
         let version = d.u64()?;
-        let kind = match d.u32()? {
-            0 => PolicyKind::Random { seed: d.u64()? },
+        let policy = match d.u32()? {
+            0 => Some(AgentPolicy::Random { seed: d.u64()? }),
             1 => {
                 let net = decode_net(d)?;
                 let selection = decode_selection(d)?;
@@ -320,16 +299,16 @@ impl Wire for PolicyMsg {
                         params.len()
                     )));
                 }
-                PolicyKind::Net {
+                Some(AgentPolicy::Net {
                     net,
                     selection,
                     params,
-                }
+                })
             }
-            2 => PolicyKind::Replay,
+            2 => None,
             k => return Err(WireError(format!("policy kind {k}"))),
         };
-        Ok(PolicyMsg { version, kind })
+        Ok(PolicyMsg { version, policy })
     }
 }
 
@@ -634,7 +613,7 @@ mod tests {
         });
         round_trip(PolicyMsg {
             version: 3,
-            kind: PolicyKind::Replay,
+            policy: None,
         });
         round_trip(ActionMsg { step: 9, action: 2 });
         round_trip(IntrinsicMsg {
@@ -670,7 +649,7 @@ mod tests {
         });
         round_trip(PolicyMsg {
             version: 4,
-            kind: PolicyKind::Random { seed: 99 },
+            policy: Some(AgentPolicy::Random { seed: 99 }),
         });
         let net = NetSpec {
             body: Body::Mlp { obs_len: 4 },
@@ -704,11 +683,11 @@ mod tests {
         ] {
             round_trip(PolicyMsg {
                 version: 5,
-                kind: PolicyKind::Net {
+                policy: Some(AgentPolicy::Net {
                     net,
                     selection,
                     params: (0..n).map(|i| i as f32).collect(),
-                },
+                }),
             });
         }
         round_trip(ControlMsg::Inject(ShiftCommand {
@@ -737,11 +716,11 @@ mod tests {
         };
         let m = PolicyMsg {
             version: 1,
-            kind: PolicyKind::Net {
+            policy: Some(AgentPolicy::Net {
                 net,
                 selection: Selection::Sample,
                 params: vec![0.0; 10],
-            },
+            }),
         };
         let e = PolicyMsg::from_bytes(&m.to_bytes())
             .unwrap_err()
