@@ -153,7 +153,12 @@ where
                 col.stroke_width(2),
             ))
             .map_err(err)?
-            .label(format!("{} ({} seeds)", c.label, c.seeds))
+            .label(format!(
+                "{} ({} seed{})",
+                c.label,
+                c.seeds,
+                if c.seeds == 1 { "" } else { "s" }
+            ))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(3)));
     }
     chart
