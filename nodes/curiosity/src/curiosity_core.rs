@@ -69,8 +69,13 @@ pub struct Signal {
 /// What the models make of a rollout before they learn from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scored {
-    /// Per-transition rewards and errors.
+    /// Per-transition rewards and errors; the node may move the rewards out (to the learner)
+    /// before [`CuriosityCore::train`], which reads only the means below and the predictions.
     pub scores: Scores,
+    /// Mean state-model reward `r_s` of the rollout.
+    pub state_reward_mean: f64,
+    /// Mean reward-model reward `r_r` of the rollout.
+    pub model_reward_mean: f64,
     /// The models' error signals, detected.
     pub signals: Vec<Signal>,
 }
@@ -264,7 +269,12 @@ impl CuriosityCore {
                 detection: detector.update(*value),
             })
             .collect();
-        Some(Scored { scores, signals })
+        Some(Scored {
+            state_reward_mean: mean_of(&scores.state),
+            model_reward_mean: mean_of(&scores.reward),
+            scores,
+            signals,
+        })
     }
 
     /// Trains the models on the rollout that [`CuriosityCore::score`] scored.
@@ -288,8 +298,8 @@ impl CuriosityCore {
             first_step: r.first_step,
             steps: r.len(),
             errors: s.errors.iter().map(|(_, v)| *v).collect(),
-            state_reward_mean: mean_of(&s.state),
-            model_reward_mean: mean_of(&s.reward),
+            state_reward_mean: scored.state_reward_mean,
+            model_reward_mean: scored.model_reward_mean,
             losses,
             items,
         })

@@ -41,6 +41,16 @@ impl ActorError {
     }
 }
 
+impl From<ActorError> for crate::run::NodeError {
+    fn from(e: ActorError) -> Self {
+        lifelong_bus::link::LinkError::Transport {
+            link: e.link().name().into(),
+            reason: e.to_string(),
+        }
+        .into()
+    }
+}
+
 /// What the actor does with a step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Observed {

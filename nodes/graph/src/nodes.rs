@@ -1,7 +1,7 @@
 //! The five node loops. Each takes its links as traits and its ROS node from the context, so the
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
-use crate::actor::{ActorCore, ActorError, Observed};
+use crate::actor::{ActorCore, Observed};
 use crate::fit::RunShape;
 use crate::links::Link;
 use crate::multiprocess::NodeName;
@@ -285,13 +285,6 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
             .map_err(|reason| NodeError::misfit(Link::Policy, reason))?;
         Ok(p)
     };
-    let broken = |e: ActorError| -> NodeError {
-        lifelong_bus::link::LinkError::Transport {
-            link: e.link().name().into(),
-            reason: e.to_string(),
-        }
-        .into()
-    };
     let mut core = ActorCore::new(
         next_policy(&mut ports)?,
         ctx.spec.rollout_steps(),
@@ -302,14 +295,14 @@ pub fn run_actor(ctx: &NodeContext, mut ports: ActorPorts) -> Result<u64, NodeEr
         let step = wait(ports.steps.as_mut(), ctx, Link::Steps)?;
         fit.step(&step)
             .map_err(|reason| NodeError::misfit(Link::Steps, reason))?;
-        let action = match core.observe(step).map_err(broken)? {
+        let action = match core.observe(step)? {
             Observed::Act(action) => action,
             Observed::Rollout(rollout) => {
                 ports.rollouts.send(&rollout)?;
                 if rollout.last {
                     return Ok(rollout.end_step());
                 }
-                core.adopt(next_policy(&mut ports)?).map_err(broken)?
+                core.adopt(next_policy(&mut ports)?)?
             }
         };
         ports.actions.send(&action)?;
@@ -623,15 +616,16 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             },
             last: next.last,
         };
-        if let Some(scored) = core.score(&rollout) {
-            // The learner waits for these: sent before anything else.
+        if let Some(mut scored) = core.score(&rollout) {
+            // The learner waits for these: sent before anything else. Training needs only their
+            // means, which the core took when it scored, so the rewards move into the message.
             if !next.last
                 && let Some(tx) = ports.intrinsic.as_mut()
             {
                 tx.send(&IntrinsicMsg {
                     first_step: next.first_step,
-                    state: scored.scores.state.clone(),
-                    reward: scored.scores.reward.clone(),
+                    state: std::mem::take(&mut scored.scores.state),
+                    reward: std::mem::take(&mut scored.scores.reward),
                 })?;
             }
             signals.report(&scored.signals)?;

@@ -152,11 +152,6 @@ impl EnvCore {
         &self.world
     }
 
-    /// The run's length in steps.
-    pub fn total_steps(&self) -> u64 {
-        self.total_steps
-    }
-
     /// Sum of every reward so far.
     pub fn reward_sum(&self) -> f64 {
         self.reward_sum

@@ -133,16 +133,12 @@ impl SchedulerCore {
         };
         // The environment's plan took the shift at `effective_step`; this copy of the plan
         // follows it so that late readers of the schedule see it.
-        let schedule = accepted
-            .then(|| {
-                let at = msgs::ShiftCommand {
-                    at_step: effective_step,
-                    ..command.clone()
-                };
-                self.plan.inject(&at, effective_step).ok()
-            })
-            .flatten()
-            .map(|_| self.schedule());
+        let at = msgs::ShiftCommand {
+            at_step: effective_step,
+            ..command.clone()
+        };
+        let schedule =
+            (accepted && self.plan.inject(&at, effective_step).is_ok()).then(|| self.schedule());
         Answer {
             result: msgs::CommandResult {
                 request_id: command.request_id.clone(),
