@@ -27,6 +27,11 @@ pub trait RosType {
     /// The type as a `.msg` file names it from inside package `from_package`: a message of the
     /// same package is named without its package, as rosidl allows.
     fn ros_type(from_package: &str) -> String;
+    /// Adds the `.msg` definition of each message type this type is made of, itself first, as
+    /// (`package/Name`, definition), each once: what an MCAP `ros2msg` schema holds.
+    fn definitions(out: &mut Vec<(String, String)>) {
+        let _ = out;
+    }
 }
 
 macro_rules! primitive_ros_type {
@@ -45,6 +50,9 @@ primitive_ros_type!(
 impl<T: RosType> RosType for Vec<T> {
     fn ros_type(from_package: &str) -> String {
         format!("{}[]", T::ros_type(from_package))
+    }
+    fn definitions(out: &mut Vec<(String, String)>) {
+        T::definitions(out);
     }
 }
 
@@ -175,6 +183,14 @@ macro_rules! ros_message {
                 } else {
                     format!("{}/{}", $package, stringify!($name))
                 }
+            }
+            fn definitions(out: &mut Vec<(String, String)>) {
+                let name = concat!($package, "/", stringify!($name));
+                if out.iter().any(|(n, _)| n == name) {
+                    return;
+                }
+                out.push((name.to_string(), msg_definition::<$name>()));
+                $( <$fty as RosType>::definitions(out); )*
             }
         }
     };
@@ -433,6 +449,82 @@ ros_message! {
         /// The link message's encoding.
         pub data: Vec<u8>,
     }
+}
+
+ros_message! {
+    /// `rcl_interfaces/msg/Log`: a line on `/rosout`, as the recorder reads it.
+    pub struct Log in "rcl_interfaces" {
+        constants {
+            /// Debug level.
+            DEBUG: u8 = 10;
+            /// Info level.
+            INFO: u8 = 20;
+            /// Warning level.
+            WARN: u8 = 30;
+            /// Error level.
+            ERROR: u8 = 40;
+            /// Fatal level.
+            FATAL: u8 = 50;
+        }
+        /// When the line was logged.
+        pub stamp: Time,
+        /// Its level.
+        pub level: u8,
+        /// The logger's name (`exp.seed1.env`).
+        pub name: String,
+        /// The line.
+        pub msg: String,
+        /// Source file.
+        pub file: String,
+        /// Function.
+        pub function: String,
+        /// Source line.
+        pub line: u32,
+    }
+}
+
+/// The `.msg` definition of `M` as a `.msg` file would hold it, without comments: constants,
+/// then fields, one a line.
+pub fn msg_definition<M: RosMessage>() -> String {
+    let mut text = String::new();
+    for c in M::constants() {
+        let value = if c.ros_type == "string" {
+            format!("\"{}\"", c.value)
+        } else {
+            c.value
+        };
+        text.push_str(&format!("{} {}={value}\n", c.ros_type, c.name));
+    }
+    for f in M::fields() {
+        text.push_str(&format!("{} {}\n", f.ros_type, f.name));
+    }
+    text
+}
+
+/// The `ros2msg` schema of `M` (MCAP's ROS 2 profile, as `ros2 bag record` writes it): its own
+/// definition, then each message type it uses after a line of 80 `=` and `MSG: package/Name`.
+///
+/// ```
+/// use lifelong_msgs::{Clock, ros2msg_schema};
+///
+/// let line = "=".repeat(80);
+/// assert_eq!(
+///     ros2msg_schema::<Clock>(),
+///     format!("builtin_interfaces/Time clock\n{line}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
+/// );
+/// ```
+pub fn ros2msg_schema<M: RosMessage + RosType>() -> String {
+    let mut defs = Vec::new();
+    M::definitions(&mut defs);
+    let mut text = String::new();
+    for (i, (name, def)) in defs.iter().enumerate() {
+        if i > 0 {
+            text.push_str(&"=".repeat(80));
+            text.push_str(&format!("\nMSG: {name}\n"));
+        }
+        text.push_str(def);
+    }
+    text
 }
 
 /// Calls `$visit!(Type)` for every message of `lifelong_msgs`, so tests and tools that must cover

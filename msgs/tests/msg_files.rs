@@ -179,3 +179,43 @@ fn builtin_time_matches_ros() {
         "builtin_interfaces/Time"
     );
 }
+
+/// An MCAP `ros2msg` schema is the type's definition and, once each, every type it uses; each
+/// part parses as the `.msg` file of its type does.
+#[test]
+fn a_schema_holds_every_type_a_message_uses_once() {
+    let schema = ros2msg_schema::<ShiftSchedule>();
+    let line = "=".repeat(80);
+    let parts: Vec<&str> = schema.split(&format!("{line}\n")).collect();
+    let names: Vec<&str> = parts[1..]
+        .iter()
+        .map(|p| p.lines().next().unwrap().trim_start_matches("MSG: "))
+        .collect();
+    assert_eq!(
+        names,
+        ["lifelong_msgs/ScheduledShift", "lifelong_msgs/ShiftSpec"]
+    );
+    // Types nested twice (Progress: Metric, and Time at the top) appear once each.
+    let progress = ros2msg_schema::<Progress>();
+    assert_eq!(
+        progress.matches("MSG: builtin_interfaces/Time\n").count(),
+        1
+    );
+    assert_eq!(progress.matches("MSG: lifelong_msgs/Metric\n").count(), 1);
+    assert_eq!(
+        parse_msg(parts[0]),
+        parse_msg(&msg_definition::<ShiftSchedule>())
+    );
+    let spec_part = parts[2].split_once('\n').unwrap().1;
+    let text = std::fs::read_to_string(manifest_dir().join("msg/ShiftSpec.msg")).unwrap();
+    let mut from_file = parse_msg(&text);
+    let mut from_schema = parse_msg(spec_part);
+    // Constants come first in a schema, where the file puts them beside their fields.
+    let key = |l: &Line| match l {
+        Line::Constant { name, .. } => (0, name.clone()),
+        Line::Field { .. } => (1, String::new()),
+    };
+    from_file.sort_by_key(key);
+    from_schema.sort_by_key(key);
+    assert_eq!(from_schema, from_file);
+}

@@ -4,6 +4,8 @@
 # topic and must receive a detection of the ICM's forward-model error within three rollouts
 # (6144 steps) after the swap. The ICM trains 2 passes per rollout here (the paper's 10 cost
 # 3x the wall time; what is tested is the signal and its path, not the paper's schedule).
+# rclpy turns the learner's entropy coefficient as `ros2 param set` would, and the run's MCAP
+# recording is read back by Foxglove's own Python readers.
 # Run inside a private network namespace with the ROS venv (scripts/test.sh does both).
 #   usage: icm_run.sh LIFELONG_BINARY
 set -euo pipefail
@@ -29,7 +31,14 @@ YAML
 python3 -u "$here/tests/interop/cyclone_peer.py" echo-changepoints --ns $ns --detected-only \
   --component icm/forward_error --count 1 --timeout 240 > "$work/cyclone.log" 2> "$work/cyclone.err" &
 echo_pid=$!
-if ! "$bin" run "$work/icm.yaml" --out "$work/runs" > "$work/run.log" 2>&1; then
+"$bin" run "$work/icm.yaml" --out "$work/runs" > "$work/run.log" 2>&1 &
+run_pid=$!
+if python3 -u "$here/tests/interop/rclpy_params.py" $ns learner algorithm.ent_coef 0.001 -1 > "$work/params.log" 2>&1; then
+  echo "$(cat "$work/params.log")"
+else
+  echo "FAIL rclpy_params"; cat "$work/params.log"; exit 1
+fi
+if ! wait $run_pid; then
   echo "FAIL run"; cat "$work/run.log"; exit 1
 fi
 echo "ok   run: $(grep -E '^[0-9]+ steps' "$work/run.log")"
@@ -49,3 +58,9 @@ for f in curiosity.csv detection.csv train.csv; do
   [ -s "$dir/$f" ] || { echo "FAIL $f missing"; exit 1; }
 done
 echo "ok   detection.csv: $(grep 'icm/forward_error' "$dir/detection.csv")"
+if grep -qE '^[0-9]+,learner,algorithm.ent_coef,0,0.001$' "$dir/params.csv"; then
+  echo "ok   params.csv: $(tail -n 1 "$dir/params.csv")"
+else
+  echo "FAIL params.csv has no algorithm.ent_coef row"; cat "$dir/params.csv" 2>&1; exit 1
+fi
+python3 -u "$here/tests/interop/read_mcap.py" "$dir"

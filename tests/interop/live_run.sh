@@ -66,6 +66,8 @@ expect 2 rust_inject_reused_id "$bin" inject gw_swap --ns $ns --duration 100 --i
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.seed1.env "shift reward_inversion"
+# A live setting turned as `ros2 param set` turns it: refused out of range, taken in range.
+expect 0 rclpy_params "${py[@]}" "$here/tests/interop/rclpy_params.py" $ns curiosity changepoint.threshold 10.5 -1
 # A second run on the same namespace and domain is refused from the ROS graph, and leaves nothing.
 expect 1 second_run_same_ns "$bin" run "$work/interop.yaml" --out "$work/second" --steps 1000
 if grep -q "another run is live in namespace $ns on ROS domain 37" "$work/second_run_same_ns.log" && [ ! -e "$work/second" ]; then
@@ -87,6 +89,9 @@ for id in rclpy-rot rclpy-volatile cyclone-gw; do
 done
 if grep -q '^rclpy-bad,rotation,0,0,0,0,.*rotation of 45 degrees' "$dir/commands.csv"; then ok "rclpy-bad refused and logged"
 else fail "rclpy-bad"; cat "$dir/commands.csv"; fi
+# The change applies at the curiosity node's next rollout, logged with that step.
+if grep -qE '^[0-9]+,curiosity,changepoint.threshold,10,10.5$' "$dir/params.csv"; then ok "params.csv: $(tail -n 1 "$dir/params.csv")"
+else fail "params.csv has no changepoint.threshold row"; cat "$dir/params.csv" 2>&1; fi
 flooded=$(grep -c '^flood-' "$dir/commands.csv" || true)
 if [ "$flooded" = 1000 ]; then ok "flood: 1000 commands in commands.csv, $(grep -c '^flood-[0-9]*,rotation,0,0,0,0,' "$dir/commands.csv" || true) refused, as they should be"
 else fail "flood: $flooded of 1000 commands in commands.csv"; fi

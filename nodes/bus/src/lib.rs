@@ -28,6 +28,8 @@ pub mod rosout;
 pub mod shm;
 pub mod wire;
 
-pub use ros::{BusError, RosContext, RosNode, RosPublisher, RosSubscription, domain_id};
+pub use ros::{
+    BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, domain_id,
+};
 /// A ROS 2 QoS profile (ros2-client's).
 pub use ros2_client::QosProfile;

@@ -55,3 +55,27 @@ pub fn inject() -> QosProfile {
 pub fn signal() -> QosProfile {
     reliable(Durability::Volatile, 10, WAIT)
 }
+
+/// How many signals a writer keeps for readers that join late.
+pub const SIGNAL_HISTORY: usize = 64;
+
+/// The writers of signals (changepoints, shift events, progress): reliable, **transient-local**,
+/// keep-last [`SIGNAL_HISTORY`]. Volatile readers (`ros2 topic echo`, rclpy's default) match
+/// them as they match [`signal`]; a transient-local reader (the run's recorder, `ros2 topic echo
+/// --qos-durability transient_local`) also gets the last [`SIGNAL_HISTORY`] signals written
+/// before it matched, so a recording misses none of the first ones.
+pub fn signal_writer() -> QosProfile {
+    reliable(Durability::TransientLocal, SIGNAL_HISTORY, WAIT)
+}
+
+/// The recorder's readers: reliable and deep; transient-local where the writers keep a history
+/// for late readers (signals, schedule, results), volatile where they may not (`/clock`,
+/// `/rosout`, users' commands, which a transient-local reader would never match).
+pub fn record(transient: bool) -> QosProfile {
+    let durability = if transient {
+        Durability::TransientLocal
+    } else {
+        Durability::Volatile
+    };
+    reliable(durability, CONTROL_DEPTH, WAIT)
+}

@@ -2,8 +2,12 @@
 
 use lifelong_msgs::RosMessage;
 use ros2_client::dds::rustdds::DomainParticipantBuilder;
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, QosProfile,
+};
+use std::cell::Cell;
 use std::net::Ipv4Addr;
+use std::sync::mpsc;
 
 /// Why a ROS entity could not be made or used.
 #[derive(Debug, thiserror::Error)]
@@ -105,6 +109,18 @@ impl RosContext {
     /// A ROS 2 node `name` in `namespace` (absolute, e.g. `/demo/seed1`). It publishes
     /// `ros_discovery_info`, so ROS tools list it, and logs to `/rosout`.
     pub fn node(&self, namespace: &str, name: &str) -> Result<RosNode, BusError> {
+        self.node_with_parameters(namespace, name, None)
+    }
+
+    /// [`node`](Self::node), serving `parameters` as ROS 2 parameters (`ros2 param list`, `get`,
+    /// `set`): a set request that [`LiveParameters::check`] allows is kept for
+    /// [`RosNode::take_parameter_requests`]; one it refuses is answered with its reason.
+    pub fn node_with_parameters(
+        &self,
+        namespace: &str,
+        name: &str,
+        parameters: Option<LiveParameters>,
+    ) -> Result<RosNode, BusError> {
         let what = || format!("node {namespace}/{name}");
         lifelong_msgs::check_namespace(namespace).map_err(|reason| BusError::Create {
             what: what(),
@@ -114,20 +130,63 @@ impl RosContext {
             what: what(),
             reason: format!("{e:?}"),
         })?;
+        let mut options = NodeOptions::new().enable_rosout(true);
+        let mut requests = None;
+        if let Some(LiveParameters { declared, check }) = parameters {
+            let names: Vec<String> = declared.iter().map(|(n, _)| n.clone()).collect();
+            for (name, value) in &declared {
+                options = options.declare_parameter(name, ParameterValue::Double(*value));
+            }
+            // The store has already refused a change of type (`ros2 param set` reads `1` as an
+            // integer: a double is written `1.0`); `use_sim_time` is the store's own.
+            options = options.parameter_validator(Box::new(move |name, value| match value {
+                ParameterValue::Double(v) if names.iter().any(|n| n == name) => check(name, *v),
+                _ => Ok(()),
+            }));
+            let (tx, rx) = mpsc::channel();
+            options = options.parameter_set_action(Box::new(move |name, value| {
+                if let ParameterValue::Double(v) = value
+                    && !SHOWING.get()
+                {
+                    // The node may be gone at the end of a run: nothing left to change then.
+                    let _ = tx.send((name.to_string(), *v));
+                }
+                Ok(())
+            }));
+            requests = Some(rx);
+        }
         let node = self
             .context
-            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+            .new_node(node_name, options)
             .map_err(|e| BusError::Create {
                 what: what(),
                 reason: format!("{e:?}"),
             })?;
-        Ok(RosNode { node })
+        Ok(RosNode { node, requests })
     }
+}
+
+/// A node's live parameters: doubles named by their config paths.
+pub struct LiveParameters {
+    /// Each parameter's name and starting value.
+    pub declared: Vec<(String, f64)>,
+    /// Why a value cannot be set, if it cannot. Runs on the ROS spinner's thread for each
+    /// request, and for each [`RosNode::show_parameter`].
+    pub check: Box<ParameterCheck>,
+}
+
+/// Says why a value cannot be given to a parameter, if it cannot.
+pub type ParameterCheck = dyn Fn(&str, f64) -> Result<(), String> + Send + Sync;
+
+thread_local! {
+    /// Set while a node shows a value it applied itself, which is no request.
+    static SHOWING: Cell<bool> = const { Cell::new(false) };
 }
 
 /// A ROS 2 node of this process.
 pub struct RosNode {
     node: Node,
+    requests: Option<mpsc::Receiver<(String, f64)>>,
 }
 
 /// A typed ROS 2 publisher.
@@ -219,6 +278,36 @@ impl RosNode {
         Ok(())
     }
 
+    /// The parameter changes asked for since the last call (name, value), in the order they
+    /// came; each was checked when it came.
+    pub fn take_parameter_requests(&self) -> Vec<(String, f64)> {
+        match &self.requests {
+            Some(rx) => rx.try_iter().collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// Shows `value` as parameter `name` (`ros2 param get`, `/parameter_events`) without
+    /// counting it as a request: for a value the node applied itself, such as a logged change
+    /// that a resumed run replays.
+    pub fn show_parameter(&self, name: &str, value: f64) -> Result<(), BusError> {
+        SHOWING.set(true);
+        let shown = self.node.set_parameter(name, ParameterValue::Double(value));
+        SHOWING.set(false);
+        shown.map_err(|reason| BusError::Publish {
+            topic: format!("parameter {name} of {}", self.node.fully_qualified_name()),
+            reason,
+        })
+    }
+
+    /// The value of parameter `name` as the node serves it, if it is a double.
+    pub fn parameter(&self, name: &str) -> Option<f64> {
+        match self.node.get_parameter(name) {
+            Some(ParameterValue::Double(v)) => Some(v),
+            _ => None,
+        }
+    }
+
     /// The node's fully qualified name, e.g. `/demo/seed1/env`.
     pub fn name(&self) -> String {
         self.node.fully_qualified_name()
@@ -255,6 +344,15 @@ impl<M: RosMessage> RosPublisher<M> {
     /// The resolved topic name.
     pub fn topic(&self) -> &str {
         &self.topic
+    }
+
+    /// Waits until every matched reliable reader has acknowledged what was published, at most
+    /// `max_wait`; whether all did. A node that ends calls it so the run's recorder and live
+    /// echoes get its last messages before its participant goes away.
+    pub fn wait_for_acknowledgments(&self, max_wait: std::time::Duration) -> bool {
+        self.inner
+            .wait_for_acknowledgments(max_wait)
+            .unwrap_or(false)
     }
 
     /// How many subscriptions are matched (needs the node's spinner for remote ones).

@@ -234,6 +234,15 @@ pub struct ChangepointConfig {
     /// A detection within this many steps after a true shift counts as finding it
     /// (`detection.csv`). Default: 100,000.
     pub max_delay: u64,
+    /// The score at which a change is declared; `None` takes the detector's default
+    /// ([`ChangepointConfig::threshold`]). Live: ROS parameter `changepoint.threshold`.
+    pub threshold: Option<f64>,
+    /// Page-Hinkley's drift allowed per sample before it counts as change, in standard
+    /// deviations. Default 0.5. Live: `changepoint.drift`.
+    pub drift: f64,
+    /// BOCPD's prior probability of a change at each sample. Default 1/250. Live:
+    /// `changepoint.hazard`.
+    pub hazard: f64,
 }
 
 impl Default for ChangepointConfig {
@@ -241,6 +250,28 @@ impl Default for ChangepointConfig {
         ChangepointConfig {
             detector: DetectorKind::PageHinkley,
             max_delay: 100_000,
+            threshold: None,
+            drift: 0.5,
+            hazard: 1.0 / 250.0,
+        }
+    }
+}
+
+impl ChangepointConfig {
+    /// The threshold in force: the configured one, else the detector's default (Page-Hinkley
+    /// 10 standard deviations of cumulative drift, BOCPD 0.8 of posterior mass on short runs).
+    pub fn threshold(&self) -> f64 {
+        self.threshold.unwrap_or(match self.detector {
+            DetectorKind::PageHinkley => 10.0,
+            DetectorKind::Bocpd => 0.8,
+        })
+    }
+
+    /// The range the threshold must lie in: a score for Page-Hinkley, a probability for BOCPD.
+    pub fn threshold_range(&self) -> Range {
+        match self.detector {
+            DetectorKind::PageHinkley => Range::Positive,
+            DetectorKind::Bocpd => Range::UnitOpen,
         }
     }
 }
@@ -254,6 +285,9 @@ pub struct RosConfig {
     pub namespace: Option<String>,
     /// Interfaces DDS may use. Default: loopback only, so nothing leaves the machine.
     pub networks: Vec<Ipv4Addr>,
+    /// Record the run's ROS traffic (changepoints, shift events and commands, progress,
+    /// `/clock`, `/rosout`) to an MCAP file in the run directory. Default: true.
+    pub record: bool,
 }
 
 impl Default for RosConfig {
@@ -262,6 +296,7 @@ impl Default for RosConfig {
             domain_id: None,
             namespace: None,
             networks: vec![Ipv4Addr::LOCALHOST],
+            record: true,
         }
     }
 }
@@ -393,12 +428,24 @@ impl ExperimentConfig {
         let mut algorithm =
             serde_json::to_value(&self.algorithm.config).expect("configs serialise");
         algorithm["label"] = json!(self.algorithm.label);
-        let mut ros = json!({ "networks": self.ros.networks.iter().map(|n| n.to_string()).collect::<Vec<_>>() });
+        let mut ros = json!({
+            "networks": self.ros.networks.iter().map(|n| n.to_string()).collect::<Vec<_>>(),
+            "record": self.ros.record,
+        });
         if let Some(d) = self.ros.domain_id {
             ros["domain_id"] = json!(d);
         }
         if let Some(ns) = &self.ros.namespace {
             ros["namespace"] = json!(ns);
+        }
+        let mut changepoint = json!({
+            "detector": self.changepoint.detector.name(),
+            "max_delay": self.changepoint.max_delay,
+            "drift": self.changepoint.drift,
+            "hazard": self.changepoint.hazard,
+        });
+        if let Some(t) = self.changepoint.threshold {
+            changepoint["threshold"] = json!(t);
         }
         json!({
             "name": self.name,
@@ -414,10 +461,7 @@ impl ExperimentConfig {
             "output_dir": self.output_dir.display().to_string(),
             "transport": transport_to_json(self.transport, &self.links, self.compose_env_actor),
             "ros": ros,
-            "changepoint": {
-                "detector": self.changepoint.detector.name(),
-                "max_delay": self.changepoint.max_delay,
-            },
+            "changepoint": changepoint,
             "fidelity": self.fidelity.to_json(),
         })
     }
@@ -707,6 +751,14 @@ fn read_experiment(
             &DetectorKind::TABLE,
         );
         c.u64_into(ctx, "max_delay", &mut changepoint.max_delay, 1);
+        let mut threshold = changepoint.threshold();
+        let range = changepoint.threshold_range();
+        if c.has("threshold") {
+            c.f64_into(ctx, "threshold", &mut threshold, range);
+            changepoint.threshold = Some(threshold);
+        }
+        c.f64_into(ctx, "drift", &mut changepoint.drift, Range::NonNegative);
+        c.f64_into(ctx, "hazard", &mut changepoint.hazard, Range::UnitOpen);
         c.finish(ctx);
     }
     let fidelity_node = m.take("fidelity");
@@ -1071,6 +1123,7 @@ fn read_ros(node: &Node<'_>, ctx: &mut Ctx) -> RosConfig {
             Err(reason) => ctx.problem(&n, reason),
         }
     }
+    m.bool_into(ctx, "record", &mut ros.record);
     if let Some(n) = m.take("networks")
         && let Some(items) = n.seq(ctx)
     {

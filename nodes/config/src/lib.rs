@@ -28,6 +28,7 @@ pub mod algorithm;
 mod experiment;
 pub mod fidelity;
 pub mod figure;
+pub mod live;
 pub mod presets;
 pub mod yaml;
 

@@ -407,26 +407,35 @@ pub enum Range {
     Probability,
     /// In (0, 1].
     UnitOpenClosed,
+    /// In (0, 1).
+    UnitOpen,
 }
 
 impl Range {
-    fn contains(self, v: f64) -> bool {
+    /// Whether `v` lies in the range (never for a non-finite `v`).
+    pub fn contains(self, v: f64) -> bool {
+        if !v.is_finite() {
+            return false;
+        }
         match self {
             Range::Any => true,
             Range::Positive => v > 0.0,
             Range::NonNegative => v >= 0.0,
             Range::Probability => (0.0..=1.0).contains(&v),
             Range::UnitOpenClosed => v > 0.0 && v <= 1.0,
+            Range::UnitOpen => v > 0.0 && v < 1.0,
         }
     }
 
-    fn expected(self) -> &'static str {
+    /// What the range expects, for an error message.
+    pub fn expected(self) -> &'static str {
         match self {
             Range::Any => "a finite number",
             Range::Positive => "a number > 0",
             Range::NonNegative => "a number >= 0",
             Range::Probability => "a number in [0, 1]",
             Range::UnitOpenClosed => "a number in (0, 1]",
+            Range::UnitOpen => "a number in (0, 1)",
         }
     }
 }

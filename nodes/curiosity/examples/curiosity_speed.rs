@@ -14,8 +14,8 @@ use std::time::Instant;
 
 fn main() {
     // As in the curiosity node: one thread (a pool of two made the ICM 1.7x slower here).
-    lifelong_learner::nets::one_thread_per_node();
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::one_thread_per_node();
+    lifelong_nn::cpu::flush_subnormals();
     let world = WorldConfig::JellyBean(JellyBeanConfig::default());
     let mut env = Env::new(&world, 1).unwrap();
     let mut policy = RandomPolicy::new(3, 2);

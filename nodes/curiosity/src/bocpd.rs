@@ -147,6 +147,11 @@ impl Bocpd {
         *self = Bocpd::new(self.config);
     }
 
+    /// Its settings, to change from the next sample on (the live ROS parameters).
+    pub fn config_mut(&mut self) -> &mut BocpdConfig {
+        &mut self.config
+    }
+
     /// The posterior mass on runs of at most `short_run` samples that began after the (re)start
     /// (the run that began with it, `seen` samples long, is no change).
     fn short_mass(&self) -> f64 {

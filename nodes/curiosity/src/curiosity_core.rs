@@ -13,8 +13,8 @@
 use crate::detector::{Detection, Detector};
 use crate::reactive::{Losses, Reactive, Scores, Transitions};
 use crate::stats::{RolloutView, WorldStats};
-use lifelong_config::DetectorKind;
-use lifelong_learner::learning::mean_of;
+use lifelong_config::ChangepointConfig;
+use lifelong_nn::math::mean_of;
 use lifelong_rundir::{CsvWriter, RunDirError};
 
 /// Statistics are taken over windows of at least this many steps, whatever the rollout length
@@ -184,19 +184,24 @@ pub struct CuriosityCore {
 }
 
 impl CuriosityCore {
-    /// Detectors of `kind` on `stats`, and on the error signals of `reactive` when given.
-    pub fn new(stats: Box<dyn WorldStats>, kind: DetectorKind, reactive: Option<Reactive>) -> Self {
+    /// Detectors as `changepoint` configures them on `stats`, and on the error signals of
+    /// `reactive` when given.
+    pub fn new(
+        stats: Box<dyn WorldStats>,
+        changepoint: &ChangepointConfig,
+        reactive: Option<Reactive>,
+    ) -> Self {
         let components = stats.components();
         let detectors = components
             .iter()
-            .map(|_| Detector::new(kind, false))
+            .map(|_| Detector::new(changepoint, false))
             .collect();
         let models = reactive.map(|reactive| {
             let components = reactive.components();
             Models {
                 detectors: components
                     .iter()
-                    .map(|_| Detector::new(kind, true))
+                    .map(|_| Detector::new(changepoint, true))
                     .collect(),
                 components,
                 reactive,
@@ -209,6 +214,16 @@ impl CuriosityCore {
             models,
             window: None,
         }
+    }
+
+    /// Changes a live setting of every detector (`lifelong_config::live`: the changepoint
+    /// threshold, drift or hazard) from the next sample on.
+    pub fn retune(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let models = self.models.iter_mut().flat_map(|m| m.detectors.iter_mut());
+        for d in self.detectors.iter_mut().chain(models) {
+            d.retune(name, value)?;
+        }
+        Ok(())
     }
 
     /// Whether the run has curiosity models.
@@ -386,7 +401,7 @@ mod tests {
     fn cartpole() -> CuriosityCore {
         CuriosityCore::new(
             Box::new(CartPoleStats::new(CartPoleParams::default())),
-            DetectorKind::PageHinkley,
+            &ChangepointConfig::default(),
             None,
         )
     }

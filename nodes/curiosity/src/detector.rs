@@ -154,23 +154,49 @@ pub enum Detector {
 }
 
 impl Detector {
-    /// A detector of `kind` with its defaults; `rises_only` for prediction-error streams.
-    pub fn new(kind: lifelong_config::DetectorKind, rises_only: bool) -> Self {
+    /// The configured detector, at the config's threshold and drift or hazard (the rest at the
+    /// detector's defaults); `rises_only` for prediction-error streams.
+    pub fn new(config: &lifelong_config::ChangepointConfig, rises_only: bool) -> Self {
         use lifelong_config::DetectorKind;
-        match kind {
+        let threshold = config.threshold();
+        match config.detector {
             DetectorKind::PageHinkley => {
                 Detector::PageHinkley(PageHinkley::new(PageHinkleyConfig {
+                    threshold,
+                    delta: config.drift,
                     rises_only,
                     ..PageHinkleyConfig::default()
                 }))
             }
             DetectorKind::Bocpd => {
                 Detector::Bocpd(crate::bocpd::Bocpd::new(crate::bocpd::BocpdConfig {
+                    threshold,
+                    hazard: config.hazard,
                     rises_only,
                     ..crate::bocpd::BocpdConfig::default()
                 }))
             }
         }
+    }
+
+    /// Changes a live setting (`changepoint.threshold`, `.drift` or `.hazard`, see
+    /// `lifelong_config::live`) from the next sample on; what the detector has learned of the
+    /// stream stays. Says why not for a setting this detector does not have.
+    pub fn retune(&mut self, name: &str, value: f64) -> Result<(), String> {
+        use lifelong_config::live::{DRIFT, HAZARD, THRESHOLD};
+        match (self, name) {
+            (Detector::PageHinkley(d), THRESHOLD) => d.config.threshold = value,
+            (Detector::PageHinkley(d), DRIFT) => d.config.delta = value,
+            (Detector::Bocpd(d), THRESHOLD) => d.config_mut().threshold = value,
+            (Detector::Bocpd(d), HAZARD) => d.config_mut().hazard = value,
+            (d, _) => {
+                return Err(format!(
+                    "{name}: not a setting of the {} detector",
+                    d.name()
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Its name in `changepoints.csv` and on the Changepoint topic.
@@ -263,6 +289,39 @@ mod tests {
             assert!(!ph.update(0.3).detected);
         }
         assert!(ph.update(0.0).detected, "and the way back is a change too");
+    }
+
+    #[test]
+    fn a_retuned_threshold_holds_from_the_next_sample() {
+        use lifelong_config::{ChangepointConfig, DetectorKind, live};
+        // A jump of 0.3 on a constant stream scores far above 100 standard deviations (the
+        // deviation is floored at 1e-3): at threshold 10 it is a change, at 1e9 it is not.
+        let feed = |d: &mut Detector| {
+            (0..50).for_each(|_| assert!(!d.update(0.0).detected));
+            d.update(0.3)
+        };
+        let config = ChangepointConfig::default();
+        let mut d = Detector::new(&config, false);
+        assert!(feed(&mut d).detected);
+        let mut d = Detector::new(&config, false);
+        d.retune(live::THRESHOLD, 1e9).unwrap();
+        let quiet = feed(&mut d);
+        assert!(!quiet.detected && quiet.threshold == 1e9, "{quiet:?}");
+        assert!(
+            d.retune(live::HAZARD, 0.1).is_err(),
+            "Page-Hinkley has no hazard"
+        );
+
+        let bocpd = ChangepointConfig {
+            detector: DetectorKind::Bocpd,
+            threshold: Some(0.5),
+            ..config
+        };
+        let mut d = Detector::new(&bocpd, false);
+        assert_eq!(d.update(1.0).threshold, 0.5);
+        d.retune(live::THRESHOLD, 0.9).unwrap();
+        assert_eq!(d.update(1.0).threshold, 0.9);
+        assert!(d.retune(live::DRIFT, 0.1).is_err(), "BOCPD has no drift");
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //! Intrinsic Curiosity Module, the reward model and Random Network Distillation.
 //!
 //! Like the policy networks of `lifelong_learner`, each model is a function of one flat
-//! parameter list ([`Params`]) trained by its own [`Adam`]. The paper uses one Adam over policy
+//! parameter list ([`Params`]) trained by its own [`Adam`], both from the shared numerics of
+//! [`lifelong_nn`], with the learner's layers. The paper uses one Adam over policy
 //! and curiosity models with the gradient clip on the policy only; Adam works per parameter, so
 //! one Adam per model takes exactly the same steps.
 //!
@@ -20,10 +21,10 @@ use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor, TensorData};
 use lifelong_env::WorldConfig;
 use lifelong_env::rng::Xoshiro256PlusPlus;
-use lifelong_learner::adam::Adam;
-use lifelong_learner::init::fan_in_uniform;
-use lifelong_learner::nets::{conv_layout, conv_stack, dense, linear};
-use lifelong_learner::params::{ParamSpec, Params, flat_grads, to_vec};
+use lifelong_nn::adam::Adam;
+use lifelong_nn::init::fan_in_uniform;
+use lifelong_nn::layers::{conv_layout, conv_stack, dense, linear};
+use lifelong_nn::params::{ParamSpec, Params, flat_grads, to_vec};
 
 /// Width of the encoder's output and of every hidden layer.
 pub const WIDTH: usize = 128;

@@ -24,8 +24,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use lifelong_config::algorithm::Minibatches;
 use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
 use lifelong_env::rng::Xoshiro256PlusPlus;
-use lifelong_learner::math::shuffle;
-use lifelong_learner::params::to_vec;
+use lifelong_nn::math::shuffle;
+use lifelong_nn::params::to_vec;
 use std::borrow::Cow;
 use std::collections::HashMap;
 
@@ -182,7 +182,7 @@ impl Reactive {
             let inverse: Vec<f32> = (0..n)
                 .map(|i| {
                     let l = &logits[i * a..(i + 1) * a];
-                    -lifelong_learner::math::log_softmax_at(l, t.actions[i] as usize)
+                    -lifelong_nn::math::log_softmax_at(l, t.actions[i] as usize)
                 })
                 .collect();
             s.errors.push(("icm/forward_error".into(), mean(&forward)));

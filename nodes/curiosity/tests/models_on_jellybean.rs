@@ -95,7 +95,7 @@ fn icm_trained_on_consecutive_runs_sees_the_colour_swap_as_well() {
 }
 
 fn forward_error_jumps(minibatches: Minibatches) {
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::flush_subnormals();
     let config = CuriosityConfig {
         method: CuriosityMethod::Icm,
         minibatches,
@@ -142,7 +142,7 @@ fn sign_agreement(r: &Reactive, b: &Batch) -> (f64, usize) {
 
 #[test]
 fn reward_model_learns_item_rewards_and_flips_after_an_inversion() {
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::flush_subnormals();
     let config = CuriosityConfig {
         method: CuriosityMethod::Icm,
         alpha: 0.15,

@@ -25,8 +25,10 @@ pub mod detection;
 pub mod fit;
 pub mod inprocess;
 pub mod links;
+pub mod live;
 pub mod multiprocess;
 pub mod nodes;
+pub mod record;
 pub mod run;
 pub mod wire;
 

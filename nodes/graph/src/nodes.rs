@@ -4,6 +4,7 @@
 use crate::actor::{ActorCore, Observed};
 use crate::fit::RunShape;
 use crate::links::Link;
+use crate::live::LiveKnobs;
 use crate::multiprocess::NodeName;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
@@ -91,9 +92,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     let fit = RunShape::of(spec);
     let ros = ctx.ros_node(NodeName::Env)?;
     let events_out =
-        MaybePublisher::<msgs::ShiftEvent>::new(&ros, topics::SHIFT_EVENTS, qos::signal())?;
+        MaybePublisher::<msgs::ShiftEvent>::new(&ros, topics::SHIFT_EVENTS, qos::signal_writer())?;
     let progress_out =
-        MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
+        MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal_writer())?;
     // Should `/clock` exist in this participant with another type (a user's node beside ours),
     // there is no sim time rather than a failed run.
     let clock_out = MaybePublisher::<msgs::Clock>::new(&ros, topics::CLOCK, qos::signal())
@@ -249,6 +250,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     ports.control_out.send(&ControlMsg::Finished)?;
     metrics.flush()?;
     shifts.flush()?;
+    events_out.let_readers_catch_up();
+    progress_out.let_readers_catch_up();
+    clock_out.let_readers_catch_up();
     Ok(EnvReport {
         steps: spec.total_steps,
         reward_sum: core.reward_sum(),
@@ -329,12 +333,14 @@ pub struct LearnerPorts {
 /// refused by name, never silently replaced.
 pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
     let ros = ctx.ros_node(NodeName::Learner)?;
-    let progress = MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal())?;
+    let progress =
+        MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal_writer())?;
     if let Some(reason) = agents::unsupported(&ctx.spec.config) {
         return Err(NodeError::Unsupported(reason));
     }
+    let knobs = LiveKnobs::new(ctx, NodeName::Learner, ros.clone())?;
     // Adam's moments decay into subnormal floats, which x86 computes many times slower.
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::flush_subnormals();
     let spec = &ctx.spec;
     let net = agents::net_for(&spec.config);
     let seed = learner_seed(ctx);
@@ -344,12 +350,20 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
         resume: resume_checkpoint(ctx)?,
     };
     match &spec.config.algorithm.config {
-        AlgorithmConfig::Random => serve(ctx, ports, progress, RandomAgent::new(seed), &plan),
+        AlgorithmConfig::Random => {
+            serve(ctx, ports, (progress, knobs), RandomAgent::new(seed), &plan)
+        }
         AlgorithmConfig::Ppo(p) => {
             let mixer = agents::curiosity(&spec.config)
                 .map(|(c, _)| Mixer::new(c.alpha, c.beta, c.auto_balance));
             let ppo = Ppo::new(p.clone(), net, seed);
-            serve(ctx, ports, progress, PpoAgent::new(ppo, mixer), &plan)
+            serve(
+                ctx,
+                ports,
+                (progress, knobs),
+                PpoAgent::new(ppo, mixer),
+                &plan,
+            )
         }
         AlgorithmConfig::Dqn(d) => {
             let selection = agents::dqn_selection(d, &spec.config, spec.total_steps);
@@ -359,7 +373,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
             };
             let dqn = Dqn::new(d.clone(), net, storage, seed);
             let agent = DqnAgent::new(dqn, selection, spec.config.metrics_interval);
-            serve(ctx, ports, progress, agent, &plan)
+            serve(ctx, ports, (progress, knobs), agent, &plan)
         }
     }
 }
@@ -368,7 +382,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
 fn serve<A: Agent>(
     ctx: &NodeContext,
     ports: LearnerPorts,
-    progress: MaybePublisher<msgs::Progress>,
+    (progress, knobs): (MaybePublisher<msgs::Progress>, LiveKnobs),
     mut agent: A,
     plan: &Plan,
 ) -> Result<u64, NodeError> {
@@ -378,8 +392,11 @@ fn serve<A: Agent>(
         train: train_csv(ctx, &agent.train_columns())?,
         ports,
         progress,
+        knobs,
     };
-    lifelong_learner::learning::run(&mut agent, &mut node, plan)
+    let last = lifelong_learner::learning::run(&mut agent, &mut node, plan)?;
+    node.progress.let_readers_catch_up();
+    Ok(last)
 }
 
 /// The learner's links and files behind the learner loop's ports.
@@ -389,6 +406,7 @@ struct LearnerNode<'a> {
     ports: LearnerPorts,
     progress: MaybePublisher<msgs::Progress>,
     train: Csv,
+    knobs: LiveKnobs,
 }
 
 impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
@@ -464,6 +482,10 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
             "{}: {e}",
             checkpoints::checkpoint_path(&self.ctx.spec.run_dir, step).display()
         ))
+    }
+
+    fn live_changes(&mut self, step: u64) -> Result<Vec<(String, f64)>, NodeError> {
+        self.knobs.at(step)
     }
 }
 
@@ -585,10 +607,10 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     let fit = RunShape::of(&ctx.spec);
     // The curiosity models train with Adam too: without this their updates slow down by a
     // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::flush_subnormals();
     let mut core = CuriosityCore::new(
         stats::for_world(&config.world),
-        config.changepoint.detector,
+        &config.changepoint,
         agents::reactive(config, ctx.spec.seed),
     );
     let mut curiosity_csv = match core.curiosity_header() {
@@ -599,13 +621,23 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
         ctx,
         all: ctx.csv(files::DETECTOR_SIGNALS, &files::DETECTOR_SIGNALS_HEADER)?,
         found: ctx.tailed_csv(files::CHANGEPOINTS, &files::CHANGEPOINTS_HEADER)?,
-        out: MaybePublisher::<msgs::Changepoint>::new(&ros, topics::CHANGEPOINT, qos::signal())?,
+        out: MaybePublisher::<msgs::Changepoint>::new(
+            &ros,
+            topics::CHANGEPOINT,
+            qos::signal_writer(),
+        )?,
         detections: 0,
     };
+    let mut knobs = LiveKnobs::new(ctx, NodeName::Curiosity, ros.clone())?;
     loop {
         let next = wait(ports.rollouts.as_mut(), ctx, Link::Rollouts)?;
         fit.rollout(&next)
             .map_err(|reason| NodeError::misfit(Link::Rollouts, reason))?;
+        for (name, value) in knobs.at(next.first_step)? {
+            if let Err(reason) = core.retune(&name, value) {
+                tracing::warn!("live setting not changed: {reason}");
+            }
+        }
         let rollout = Rollout {
             first_step: next.first_step,
             view: RolloutView {
@@ -643,6 +675,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             if let Some(csv) = curiosity_csv.as_mut() {
                 csv.flush()?;
             }
+            signals.out.let_readers_catch_up();
             return Ok(signals.detections);
         }
     }
@@ -747,8 +780,8 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                     answer(a)?;
                 }
                 log.flush()?;
-                // Give late readers of the last results a moment before the node goes away.
-                std::thread::sleep(Duration::from_millis(200));
+                schedule_out.let_readers_catch_up();
+                results_out.let_readers_catch_up();
                 return Ok(core.answered());
             }
             Some(ControlMsg::Inject(_)) | None => {}

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 fn main() {
     // As in the nodes: one thread, the machine's other cores belong to the other nodes.
-    lifelong_learner::nets::one_thread_per_node();
+    lifelong_nn::cpu::one_thread_per_node();
     if std::env::var("PARTS").is_ok() {
         return parts();
     }
@@ -18,7 +18,7 @@ fn main() {
 }
 
 fn run() {
-    lifelong_learner::adam::flush_subnormals();
+    lifelong_nn::cpu::flush_subnormals();
     for (name, body, n_actions) in [
         ("cnn", Body::Cnn { side: 11 }, 3),
         ("mlp", Body::Mlp { obs_len: 4 }, 2),
@@ -87,7 +87,7 @@ fn run() {
 pub fn parts() {
     use burn::tensor::Device;
     use lifelong_learner::burn;
-    use lifelong_learner::params::flat_grads;
+    use lifelong_nn::params::flat_grads;
     let net = NetSpec {
         body: Body::Cnn { side: 11 },
         head: Head::ActorCritic,
@@ -98,7 +98,7 @@ pub fn parts() {
     let mut params = net.init(&mut rng);
     let d = Device::flex().autodiff();
     let x: Vec<f32> = (0..64 * 363).map(|_| rng.below(2) as f32).collect();
-    let mut adam = lifelong_learner::adam::Adam::new(params.len(), 3e-4, 1e-5);
+    let mut adam = lifelong_nn::adam::Adam::new(params.len(), 3e-4, 1e-5);
     let mut t = [0.0f64; 5];
     for _ in 0..200 {
         let s = Instant::now();

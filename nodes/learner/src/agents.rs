@@ -4,14 +4,13 @@
 
 use crate::checkpoint::{self, CheckpointError};
 use crate::dqn::Dqn;
-use crate::learning::{
-    Agent, AgentPolicy, LearnerPorts, RolloutRef, TrainColumns, Update, mean_of,
-};
+use crate::learning::{Agent, AgentPolicy, LearnerPorts, RolloutRef, TrainColumns, Update};
 use crate::mix::Mixer;
 use crate::nets::NetSpec;
 use crate::policy::Selection;
 use crate::ppo::{Ppo, Rollout};
 use lifelong_env::rng::mix64;
+use lifelong_nn::math::mean_of;
 
 /// Uniformly random actions, a fresh seed per version: the paper's floor. It learns nothing; its
 /// train.csv row is the rollout's reward and horizon ends.
@@ -216,6 +215,17 @@ impl Agent for PpoAgent {
     fn restore(&mut self, checkpoint: &[u8]) -> Result<String, CheckpointError> {
         checkpoint::load_ppo(&mut self.ppo, checkpoint)?;
         Ok(format!("PPO after {} updates", self.ppo.updates))
+    }
+
+    fn retune(&mut self, name: &str, value: f64) -> Result<(), String> {
+        use lifelong_config::live::{ALPHA, BETA, ENT_COEF};
+        match (name, self.mixer.as_mut()) {
+            (ENT_COEF, _) => self.ppo.config.ent_coef = value,
+            (ALPHA, Some(m)) => m.alpha = value,
+            (BETA, Some(m)) => m.beta = value,
+            _ => return Err(format!("{name}: not a live setting of this PPO learner")),
+        }
+        Ok(())
     }
 }
 

@@ -5,12 +5,12 @@
 //! checksum of everything before it, so a truncated or damaged file is an error that says so,
 //! never a learner that silently starts from garbage. The replay buffer is not part of it.
 
-use crate::adam::Adam;
 use crate::dqn::Dqn;
 use crate::nets::NetSpec;
-use crate::params::Params;
 use crate::ppo::Ppo;
 use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_nn::adam::Adam;
+use lifelong_nn::params::Params;
 
 const MAGIC: &[u8; 8] = b"LLCKPT01";
 

@@ -1,13 +1,13 @@
 //! DQN as Stable-Baselines3 0.10 runs it (SPEC section 3), with the paper's ablations that
 //! change the learner: soft Q-learning targets. (Action selection lives in `policy`.)
 
-use crate::adam::{Adam, clip_global_norm};
 use crate::nets::NetSpec;
-use crate::params::{Params, flat_grads, to_vec};
 use crate::replay::{ObsStorage, Prioritized, Replay};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::DqnConfig;
 use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_nn::adam::{Adam, clip_global_norm};
+use lifelong_nn::params::{Params, flat_grads, to_vec};
 
 /// How epsilon evolves with the environment step.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -117,6 +117,13 @@ pub trait LearnerPorts {
     fn save_checkpoint(&mut self, checkpoint: &[u8], step: u64) -> Result<(), Self::Error>;
     /// The error for a checkpoint of `step` that the agent cannot load.
     fn unloadable_checkpoint(&self, step: u64, error: CheckpointError) -> Self::Error;
+    /// The live settings (`lifelong_config::live`) to change before the rollout that starts at
+    /// `step` is learned: what was asked for since the last rollout, and on resume what the
+    /// logged run changed at this step. The port logs them; none by default.
+    fn live_changes(&mut self, step: u64) -> Result<Vec<(String, f64)>, Self::Error> {
+        let _ = step;
+        Ok(Vec::new())
+    }
 }
 
 /// Where in the learner's loop a rollout is.
@@ -152,6 +159,12 @@ pub trait Agent {
     /// The step a checkpoint taken after `rollout` is filed under.
     fn checkpoint_step(&self, rollout: &RolloutRef<'_>) -> u64 {
         rollout.end_step()
+    }
+    /// Changes a live setting (`lifelong_config::live`) from the next update on; says why not
+    /// for one this agent does not have.
+    fn retune(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let _ = value;
+        Err(format!("{name}: not a live setting of this learner"))
     }
 }
 
@@ -209,6 +222,13 @@ pub fn run<A: Agent, P: LearnerPorts>(
         let received = ports.next_rollout(version)?;
         let rollout = received.rollout();
         let replay = plan.replays(rollout.end_step());
+        for (name, value) in ports.live_changes(rollout.first_step)? {
+            // The port checked the value against the run's settings; an agent that still has
+            // no such setting changes nothing, and says so.
+            if let Err(reason) = agent.retune(&name, value) {
+                tracing::warn!("live setting not changed: {reason}");
+            }
+        }
         agent.learn(&rollout, Update { version, replay }, ports)?;
         if rollout.last {
             ports.save_checkpoint(&agent.checkpoint(), agent.checkpoint_step(&rollout))?;
@@ -220,11 +240,6 @@ pub fn run<A: Agent, P: LearnerPorts>(
         version += 1;
         ports.send_policy(version, policy(agent, version, rollout.end_step()))?;
     }
-}
-
-/// Mean of `v` (0 when empty; `+ 0.0` because an empty sum of floats is -0).
-pub fn mean_of(v: &[f32]) -> f64 {
-    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0
 }
 
 #[cfg(test)]
@@ -268,6 +283,8 @@ mod tests {
         policies: Vec<(u64, bool)>,
         rows: Vec<Vec<String>>,
         checkpoints: Vec<u64>,
+        /// Live changes to hand out: (step, name, value).
+        changes: Vec<(u64, String, f64)>,
     }
 
     impl LearnerPorts for Recorder {
@@ -305,6 +322,53 @@ mod tests {
         }
         fn unloadable_checkpoint(&self, step: u64, e: CheckpointError) -> String {
             format!("{step}: {e}")
+        }
+        fn live_changes(&mut self, step: u64) -> Result<Vec<(String, f64)>, String> {
+            Ok(self
+                .changes
+                .iter()
+                .filter(|c| c.0 == step)
+                .map(|c| (c.1.clone(), c.2))
+                .collect())
+        }
+    }
+
+    /// The random agent, with a log of the live changes it took and of how many it had taken
+    /// when it learned each rollout.
+    struct Tuned {
+        inner: RandomAgent,
+        retunes: Vec<(String, f64)>,
+        learned: Vec<(u64, usize)>,
+    }
+
+    impl Agent for Tuned {
+        fn train_columns(&self) -> TrainColumns {
+            self.inner.train_columns()
+        }
+        fn policy(&self, version: u64) -> AgentPolicy {
+            self.inner.policy(version)
+        }
+        fn learn<P: LearnerPorts>(
+            &mut self,
+            rollout: &RolloutRef<'_>,
+            update: Update,
+            ports: &mut P,
+        ) -> Result<(), P::Error> {
+            self.learned.push((rollout.first_step, self.retunes.len()));
+            self.inner.learn(rollout, update, ports)
+        }
+        fn checkpoint(&self) -> Vec<u8> {
+            self.inner.checkpoint()
+        }
+        fn restore(&mut self, checkpoint: &[u8]) -> Result<String, CheckpointError> {
+            self.inner.restore(checkpoint)
+        }
+        fn retune(&mut self, name: &str, value: f64) -> Result<(), String> {
+            if name == "refused" {
+                return self.inner.retune(name, value);
+            }
+            self.retunes.push((name.to_string(), value));
+            Ok(())
         }
     }
 
@@ -381,5 +445,30 @@ mod tests {
             ports.policies.is_empty(),
             "nothing sent before the checkpoint loads"
         );
+    }
+
+    #[test]
+    fn a_live_change_reaches_the_agent_before_the_rollout_of_its_step() {
+        let mut ports = recorder(4, 12);
+        ports.changes = vec![
+            (4, "algorithm.ent_coef".into(), 0.01),
+            (4, "refused".into(), 1.0),
+            (8, "algorithm.ent_coef".into(), 0.0),
+        ];
+        let plan = Plan {
+            rollout_steps: 4,
+            checkpoint_interval: 8,
+            resume: None,
+        };
+        let mut agent = Tuned {
+            inner: RandomAgent::new(7),
+            retunes: Vec::new(),
+            learned: Vec::new(),
+        };
+        run(&mut agent, &mut ports, &plan).unwrap();
+        // The random agent has no live settings: its refusal changes nothing and stops nothing.
+        assert!(RandomAgent::new(7).retune("refused", 1.0).is_err());
+        assert_eq!(agent.learned, [(0, 0), (4, 1), (8, 2)]);
+        assert_eq!(agent.retunes[1], ("algorithm.ent_coef".to_string(), 0.0));
     }
 }

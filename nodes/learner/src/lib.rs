@@ -8,24 +8,19 @@
 //! - [`learning`]: the one learner loop (versions, replay on resume, checkpoint cadence) and the
 //!   [`learning::Agent`] trait; [`agents`]: random, PPO (optionally on mixed rewards), DQN.
 //! - [`mix`]: the reward PPO learns from under Reactive Exploration, optionally auto-balanced.
-//! - [`math`]: the log-softmax, shuffle and explained variance the learner and curiosity share.
-//! - [`nets`]: the JellyBean CNN (im2col), SB3's MlpPolicy, the Q-nets, SB3's initialisation.
+//! - [`nets`]: the JellyBean CNN, SB3's MlpPolicy, the Q-nets, with SB3's initialisation, on the
+//!   shared layers, parameters, Adam and initialisation of [`lifelong_nn`].
 //! - [`ppo`]: GAE with the soft horizon, the clipped loss, the update loop.
 //! - [`dqn`] and [`replay`]: the replay ring (each observation stored once), epsilon schedules,
 //!   Huber loss, target network.
-//! - [`adam`]: PyTorch's Adam and the global gradient-norm clip SB3 uses (burn's clips per tensor).
 //! - [`checkpoint`]: learner state to bytes and back.
 
-pub mod adam;
 pub mod agents;
 pub mod checkpoint;
 pub mod dqn;
-pub mod init;
 pub mod learning;
-pub mod math;
 pub mod mix;
 pub mod nets;
-pub mod params;
 pub mod policy;
 pub mod ppo;
 pub mod replay;
@@ -34,8 +29,8 @@ pub use agents::{DqnAgent, PpoAgent, RandomAgent};
 pub use burn;
 pub use dqn::{Dqn, Epsilon};
 pub use learning::{Agent, AgentPolicy, LearnerPorts, Plan, RolloutRef};
+pub use lifelong_nn::Params;
 pub use mix::Mixer;
 pub use nets::{Body, Head, InputScaling, NetSpec};
-pub use params::Params;
 pub use policy::{Policy, Selection};
 pub use ppo::{Ppo, Rollout};

@@ -1,13 +1,8 @@
-//! The paper's networks as functions of a flat parameter list (see `params`).
+//! The paper's policy, value and Q networks as functions of a flat parameter list
+//! ([`lifelong_nn::params`]), built from the shared layers of [`lifelong_nn::layers`].
 //!
 //! - JellyBean CNN: Conv(3->32, k3, s2) ReLU, Conv(32->64, k3, s2) ReLU, flatten (256),
-//!   Linear(256->128) ReLU. The convolutions run as im2col, one matmul per layer (DEPENDENCIES.md:
-//!   about 3x faster than burn's `Conv2d` at these sizes, and it never enters rayon). Layer 1's
-//!   patches are gathered in plain Rust, since the observation needs no gradient, already in the
-//!   order layer 2 reads them (see [`conv_stack`]). Kernels are ordered (kh, kw, channel)
-//!   and the flatten (position, channel), where PyTorch uses (channel, kh, kw) and (channel,
-//!   position): fixed permutations of the weights' rows, so the function class and the initial
-//!   distribution are PyTorch's.
+//!   Linear(256->128) ReLU; the convolutions are [`lifelong_nn::layers::conv_stack`] (im2col).
 //! - CartPole: SB3's MlpPolicy, separate 64-64 tanh bodies for policy and value.
 //! - DQN: the same bodies (ReLU MLP 64-64 for vectors) and a linear Q head.
 //!
@@ -15,11 +10,12 @@
 //! PyTorch's `[out, in]` order and is transposed, so a PyTorch seed-for-seed comparison is only a
 //! transpose away.
 
-use crate::init::{fan_in_uniform, orthogonal};
-use crate::params::{ParamSpec, Params};
 use burn::tensor::activation::{relu, tanh};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_nn::init::{fan_in_uniform, orthogonal};
+use lifelong_nn::layers::{batch, conv_layout, conv_stack, dense, linear};
+use lifelong_nn::params::{ParamSpec, Params};
 
 /// What the network reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,27 +67,8 @@ pub struct NetSpec {
     pub input_scaling: InputScaling,
 }
 
-const CONV1: usize = 32;
-const CONV2: usize = 64;
 const FEATURES: usize = 128;
 const HIDDEN: usize = 64;
-
-fn conv_out(side: usize) -> usize {
-    (side - 3) / 2 + 1
-}
-
-fn spec(name: &str, rows: usize, cols: usize) -> ParamSpec {
-    ParamSpec {
-        name: name.to_string(),
-        shape: [rows, cols],
-    }
-}
-
-/// A linear layer `name` of `inputs -> outputs`: weight `[in, out]` and bias `[1, out]`.
-pub fn linear(out: &mut Vec<ParamSpec>, name: &str, inputs: usize, outputs: usize) {
-    out.push(spec(&format!("{name}.weight"), inputs, outputs));
-    out.push(spec(&format!("{name}.bias"), 1, outputs));
-}
 
 impl NetSpec {
     /// Floats per observation.
@@ -170,81 +147,6 @@ impl NetSpec {
     }
 }
 
-/// The two convolutions of the JellyBean CNN (`conv1`, `conv2`, four tensors) for `side x side x
-/// 3` images. Returns the length of their flattened output (256 for side 11).
-pub fn conv_layout(out: &mut Vec<ParamSpec>, side: usize) -> usize {
-    let s2 = conv_out(conv_out(side));
-    linear(out, "conv1", 3 * 9, CONV1);
-    linear(out, "conv2", CONV1 * 9, CONV2);
-    CONV2 * s2 * s2
-}
-
-/// The two convolutions (parameters `p[0..4]`, as [`conv_layout`] lays them out) with ReLU on a
-/// batch of images, flattened: `[batch, 256]` for side 11.
-///
-/// Layer 1 runs on the patches of [`window_patches`]: for each of layer 2's windows, the nine
-/// layer-1 positions it reads, in its (kh, kw) order. Layer 1's output is then layer 2's im2col
-/// as it stands, a reshape away, with no slices or concatenation in the autodiff graph (whose
-/// backward passes would allocate, zero and add a full-size gradient per window). Positions
-/// shared by two windows are computed twice: 36 rows per image where 25 are distinct for side
-/// 11, cheaper than the copies they replace.
-pub fn conv_stack(p: &[Tensor<2>], obs: &[f32], side: usize, device: &Device) -> Tensor<2> {
-    let b = obs.len() / (side * side * 3);
-    let s2 = conv_out(conv_out(side));
-    let x: Tensor<2> = Tensor::from_data(
-        TensorData::new(window_patches(obs, side), [b * s2 * s2 * 9, 27]),
-        device,
-    );
-    let h = relu(dense(x, p, 0)).reshape([b * s2 * s2, 9 * CONV1]);
-    relu(dense(h, p, 2)).reshape([b, s2 * s2 * CONV2])
-}
-
-/// Layer 1's im2col for [`conv_stack`], from the observations themselves (which need no
-/// gradient): for each image, each of layer 2's output positions (oh, ow) on its `s2 x s2` grid,
-/// each (kh, kw) of its 3x3 window, the 3x3x3 image patch under layer-1 position
-/// (2 oh + kh, 2 ow + kw), in (kh', kw', channel) order. Returns `[batch * s2 * s2 * 9, 27]`
-/// values, row-major.
-pub fn window_patches(obs: &[f32], side: usize) -> Vec<f32> {
-    let s2 = conv_out(conv_out(side));
-    let len = side * side * 3;
-    let batch = obs.len() / len;
-    let mut out = Vec::with_capacity(batch * s2 * s2 * 9 * 27);
-    for image in obs.chunks_exact(len) {
-        for oh in 0..s2 {
-            for ow in 0..s2 {
-                for kh in 0..3 {
-                    for kw in 0..3 {
-                        // Layer-1 position (h1, w1) reads image rows 2 h1 .. 2 h1 + 3.
-                        let (h1, w1) = (2 * oh + kh, 2 * ow + kw);
-                        for r in 0..3 {
-                            // (kw', channel) is contiguous in a channel-last image row.
-                            let at = ((2 * h1 + r) * side + 2 * w1) * 3;
-                            out.extend_from_slice(&image[at..at + 9]);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    out
-}
-
-/// Keeps burn's matrix products on the calling thread, unless `RAYON_NUM_THREADS` says
-/// otherwise. Each node is one thread of a graph that fills the machine's cores (a process of its
-/// own, or a thread of an in-process run), so a product split across a rayon pool only contends
-/// with the other nodes: burn sends products of 7M multiply-adds and more to the pool (the
-/// ICM's second convolution on 128 images), and on 2 cores in-process PPO+ICM ran at 1,343
-/// steps/s with the default pool against 2,139 with one thread; PPO JellyBean in the
-/// multi-process graph 3,123 -> 3,567. Call before any product; a second call changes nothing.
-pub fn one_thread_per_node() {
-    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        // Fails only when the global pool already exists, which then stays as it is.
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build_global();
-    }
-}
-
 /// What a forward pass gives.
 #[derive(Debug, Clone)]
 pub struct Output {
@@ -252,11 +154,6 @@ pub struct Output {
     pub actions: Tensor<2>,
     /// State values `[batch, 1]` (`ActorCritic` only).
     pub value: Option<Tensor<2>>,
-}
-
-/// Linear layer `i` of a parameter list: `x p[i] + p[i + 1]`.
-pub fn dense(x: Tensor<2>, p: &[Tensor<2>], i: usize) -> Tensor<2> {
-    x.matmul(p[i].clone()) + p[i + 1].clone()
 }
 
 impl NetSpec {
@@ -312,16 +209,10 @@ impl NetSpec {
     }
 }
 
-/// A batch of observations as a tensor.
-pub fn batch(obs: Vec<f32>, obs_len: usize, device: &Device) -> Tensor<2> {
-    let n = obs.len() / obs_len;
-    Tensor::from_data(TensorData::new(obs, [n, obs_len]), device)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::to_vec;
+    use lifelong_nn::params::to_vec;
 
     fn cnn() -> NetSpec {
         NetSpec {
@@ -355,41 +246,17 @@ mod tests {
         assert_eq!(l.iter().map(ParamSpec::len).sum::<usize>(), 52_804);
     }
 
-    /// A direct convolution, written out, to check the im2col path against.
-    fn conv_direct(
-        x: &[f32],
-        side: usize,
-        cin: usize,
-        w: &[f32],
-        b: &[f32],
-        cout: usize,
-    ) -> Vec<f32> {
-        let s = conv_out(side);
-        let mut y = vec![0.0f32; s * s * cout];
-        for oh in 0..s {
-            for ow in 0..s {
-                for o in 0..cout {
-                    let mut acc = b[o];
-                    for c in 0..cin {
-                        for kh in 0..3 {
-                            for kw in 0..3 {
-                                let xi = ((2 * oh + kh) * side + 2 * ow + kw) * cin + c;
-                                let wi = ((kh * 3 + kw) * cin + c) * cout + o;
-                                acc += x[xi] * w[wi];
-                            }
-                        }
-                    }
-                    y[(oh * s + ow) * cout + o] = acc.max(0.0);
-                }
-            }
-        }
-        y
-    }
-
-    /// The CNN actor-critic's state value of one 11x11x3 image, written out.
+    /// The CNN actor-critic's state value of one 11x11x3 image: the convolutions from
+    /// `lifelong_nn` (checked there against direct ones), the fully connected layer and the value
+    /// head written out.
     fn value_by_hand(params: &Params, x: &[f32]) -> f32 {
-        let h1 = conv_direct(x, 11, 3, params.slice(0), params.slice(1), 32);
-        let h2 = conv_direct(&h1, 5, 32, params.slice(2), params.slice(3), 64);
+        let device = Device::flex();
+        let h2 = to_vec(conv_stack(
+            &params.to_tensors(&device, false),
+            x,
+            11,
+            &device,
+        ));
         let (fw, fb) = (params.slice(4), params.slice(5));
         let features: Vec<f32> = (0..128)
             .map(|o| (fb[o] + (0..256).map(|k| h2[k] * fw[k * 128 + o]).sum::<f32>()).max(0.0))
@@ -399,7 +266,7 @@ mod tests {
     }
 
     #[test]
-    fn im2col_cnn_equals_a_direct_convolution() {
+    fn the_actor_critic_head_reads_the_convolutions_features() {
         let net = cnn();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let mut params = net.init(&mut rng);

@@ -3,9 +3,9 @@
 
 use crate::dqn::Epsilon;
 use crate::nets::NetSpec;
-use crate::params::{Params, to_vec};
 use burn::tensor::{Device, Tensor};
 use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_nn::params::{Params, to_vec};
 
 /// How an action is chosen from the network's outputs.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,14 +2,14 @@
 //! bootstrapping, shuffled minibatches, per-minibatch advantage normalisation, the clipped
 //! surrogate, an unclipped MSE value loss, the entropy bonus, and Adam after a global-norm clip.
 
-use crate::adam::{Adam, clip_global_norm};
-use crate::math::{explained_variance, log_softmax_at, shuffle};
 use crate::nets::NetSpec;
-use crate::params::{Params, flat_grads, to_vec};
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::PpoConfig;
 use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_nn::adam::{Adam, clip_global_norm};
+use lifelong_nn::math::{explained_variance, log_softmax_at, shuffle};
+use lifelong_nn::params::{Params, flat_grads, to_vec};
 
 /// Generalised advantage estimation. `values` has one more entry than `rewards` (the value of
 /// the observation after the last step); `dones[t] = 1` when step `t` ended a soft horizon, which

@@ -145,7 +145,7 @@ fn main() -> ExitCode {
         unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     }
     // Every command runs nodes (as processes or as threads) or benchmarks them.
-    lifelong_learner::nets::one_thread_per_node();
+    lifelong_nn::cpu::one_thread_per_node();
     match run(cli) {
         Ok(code) => code,
         Err(e) if e.downcast_ref::<run::Interrupted>().is_some() => {

@@ -331,6 +331,22 @@ fn execute(
         None => None,
     };
     announce(&spec, &launch, ros.as_ref());
+    // Before the nodes start, so it hears their first messages (the signal writers also keep
+    // their last ones for a reader that matches late).
+    let recorder = match domain {
+        Some(d) if config.ros.record => {
+            let path = run_dir.join(lifelong_graph::record::file_name(spec.resume_step));
+            let networks = &config.ros.networks;
+            match lifelong_graph::record::Recorder::start(&path, &spec.namespace, d, networks) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    eprintln!("warning: {e}; the run goes on unrecorded");
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
 
     let started = Instant::now();
     let bar = ProgressBar::new(total_steps);
@@ -353,6 +369,8 @@ fn execute(
     };
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
+    // A recording that fails loses the recording, never the run.
+    let recorded = recorder.map(|r| r.finish());
     record_outcome(&run_dir, &launch, &outcome, &live, elapsed)?;
     let detection =
         lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)
@@ -384,6 +402,15 @@ fn execute(
             best.score.median_delay(),
             best.score.false_alarms
         );
+    }
+    match recorded {
+        Some(Ok(r)) => println!(
+            "recording: {} ({} messages; ros2 bag info, Foxglove, or the mcap Python package read it)",
+            r.path.display(),
+            r.total()
+        ),
+        Some(Err(e)) => eprintln!("warning: {e}"),
+        None => {}
     }
     println!("results: {}", run_dir.display());
     Ok(run_dir)

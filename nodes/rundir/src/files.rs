@@ -14,6 +14,8 @@
 //! | `curiosity.csv` | curiosity | the intrinsic signals per rollout |
 //! | `detector_signals.csv` | curiosity | every detector evaluation |
 //! | `changepoints.csv` | curiosity | the detections, tailed |
+//! | `params.csv` | learner, curiosity | every live parameter change with its step, tailed |
+//! | `ros.mcap` | launcher | the run's ROS traffic, as `ros2 bag record -s mcap` writes it |
 //! | `detection.csv` | launcher | each detector against the true shifts |
 //! | `resources.csv` | node processes | peak memory and CPU time per node |
 //! | `sweep.csv`, `sweep.json` | `lifelong sweep` | in a sweep's folder, one row per run |
@@ -42,6 +44,10 @@ pub const CURIOSITY: &str = "curiosity.csv";
 pub const DETECTOR_SIGNALS: &str = "detector_signals.csv";
 /// Detections.
 pub const CHANGEPOINTS: &str = "changepoints.csv";
+/// The run's ROS traffic (a resumed run's: `ros-resumed-at-<step>.mcap`).
+pub const RECORDING: &str = "ros.mcap";
+/// Live parameter changes.
+pub const PARAMS: &str = "params.csv";
 /// Detectors against the true shifts.
 pub const DETECTION: &str = "detection.csv";
 /// Memory and CPU per node process.
@@ -101,5 +107,8 @@ pub const CHANGEPOINTS_HEADER: [&str; 6] = [
     "score",
     "threshold",
 ];
+/// `params.csv`: from the rollout that starts at `step`, `node` uses `new_value` for
+/// `parameter` instead of `old_value`.
+pub const PARAMS_HEADER: [&str; 5] = ["step", "node", "parameter", "old_value", "new_value"];
 /// `resources.csv`.
 pub const RESOURCES_HEADER: [&str; 3] = ["node", "peak_rss_mib", "cpu_seconds"];

@@ -141,6 +141,75 @@ impl CsvWriter {
         Ok(csv)
     }
 
+    /// A file that more than one process adds rows to (`params.csv`: the learner and the
+    /// curiosity node): opened for appending, so each row, written whole as it comes, lands
+    /// after every row before it. A missing or empty file gets `header` first, atomically (a
+    /// file of the header alone is linked into place, so two processes cannot both write it);
+    /// one with other columns is refused before anything is written.
+    pub fn appended<S: AsRef<str>>(path: &Path, header: &[S]) -> Result<Self, RunDirError> {
+        let wanted: Vec<&str> = header.iter().map(|h| h.as_ref()).collect();
+        let empty = std::fs::metadata(path)
+            .map(|m| m.len() == 0)
+            .unwrap_or(true);
+        if empty {
+            let fresh = path.with_extension(format!("header-{}", std::process::id()));
+            let mut line = csv::WriterBuilder::new().from_writer(Vec::new());
+            line.write_record(&wanted)
+                .map_err(|e| RunDirError::Format {
+                    path: path.to_path_buf(),
+                    reason: e.to_string(),
+                })?;
+            let bytes = line.into_inner().map_err(|e| RunDirError::Format {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+            std::fs::write(&fresh, bytes).map_err(io(&fresh))?;
+            // An empty file left by a killed launcher is replaced; a file another process has
+            // just created is kept.
+            let placed = match std::fs::hard_link(&fresh, path) {
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::AlreadyExists
+                        && std::fs::metadata(path)
+                            .map(|m| m.len() == 0)
+                            .unwrap_or(false) =>
+                {
+                    std::fs::rename(&fresh, path)
+                }
+                other => other,
+            };
+            let _ = std::fs::remove_file(&fresh);
+            match placed {
+                Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+                    return Err(RunDirError::Io {
+                        path: path.to_path_buf(),
+                        reason: e,
+                    });
+                }
+                _ => {}
+            }
+        }
+        let old = CsvTable::read(path)?;
+        if old.header() != wanted.as_slice() {
+            return Err(RunDirError::Format {
+                path: path.to_path_buf(),
+                reason: format!("columns {:?}, but this run writes {wanted:?}", old.header()),
+            });
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io(path))?;
+        Ok(CsvWriter {
+            path: path.to_path_buf(),
+            out: csv::WriterBuilder::new()
+                .flexible(false)
+                .has_headers(false)
+                .from_writer(file),
+            columns: header.len(),
+            per_row: true,
+        })
+    }
+
     /// Writes one row, one field per column of the header (a field is quoted when it must be).
     pub fn row(&mut self, fields: &[&dyn Display]) -> Result<(), RunDirError> {
         self.check_width(fields.len())?;
@@ -475,6 +544,31 @@ mod tests {
             std::fs::read_to_string(&path).unwrap(),
             "step,name\n5,swap\n6,\"a, b\"\n"
         );
+    }
+
+    #[test]
+    fn two_writers_append_to_one_file_with_one_header() {
+        let dir = scratch("appended");
+        let path = dir.join("params.csv");
+        // An empty file (a launcher killed before its header) is taken like a missing one.
+        std::fs::write(&path, "").unwrap();
+        let mut learner = CsvWriter::appended(&path, &["step", "node"]).unwrap();
+        let mut curiosity = CsvWriter::appended(&path, &["step", "node"]).unwrap();
+        learner.row(&[&0, &"learner"]).unwrap();
+        curiosity.row(&[&0, &"curiosity"]).unwrap();
+        learner.row(&[&2048, &"learner"]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "step,node\n0,learner\n0,curiosity\n2048,learner\n"
+        );
+        drop((learner, curiosity));
+        // A resumed run adds to what is there.
+        let mut again = CsvWriter::appended(&path, &["step", "node"]).unwrap();
+        again.row(&[&4096, &"learner"]).unwrap();
+        assert_eq!(CsvTable::read(&path).unwrap().len(), 4);
+        assert!(CsvWriter::appended(&path, &["step", "other"]).is_err());
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(left.len(), 1, "no header file left behind: {left:?}");
     }
 
     #[test]

@@ -41,6 +41,12 @@ impl<M: Serialize> Publisher<M> {
     self.datawriter.assert_liveliness().map_err(Into::into)
   }
 
+  // lifelong patch: waits until every matched reliable reader has acknowledged what was
+  // published, at most `max_wait`; true when all have (PATCH.md).
+  pub fn wait_for_acknowledgments(&self, max_wait: std::time::Duration) -> WriteResult<bool, ()> {
+    self.datawriter.wait_for_acknowledgments(max_wait).map_err(Into::into)
+  }
+
   pub fn guid(&self) -> rustdds::GUID {
     self.datawriter.guid()
   }

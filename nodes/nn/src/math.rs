@@ -1,5 +1,5 @@
 //! Small pieces the learner's algorithms and the curiosity models share: a stable
-//! log-softmax, the shuffle of minibatch indices, SB3's explained variance.
+//! log-softmax, the shuffle of minibatch indices, SB3's explained variance, a mean.
 
 use lifelong_env::rng::Xoshiro256PlusPlus;
 
@@ -31,6 +31,11 @@ pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
     }
     let vd = var(&mut returns.iter().zip(values).map(|(&r, &v)| (r - v) as f64));
     1.0 - vd / vr
+}
+
+/// Mean of `v` (0 when empty; `+ 0.0` because an empty sum of floats is -0).
+pub fn mean_of(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64 + 0.0
 }
 
 #[cfg(test)]

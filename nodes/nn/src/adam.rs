@@ -73,24 +73,6 @@ impl Adam {
     }
 }
 
-/// Sets the CPU's flush-to-zero and denormals-are-zero flags for the calling thread.
-///
-/// Adam's second moments decay towards subnormal floats after about a thousand updates, and
-/// subnormal arithmetic is many times slower on x86 (measured: Adam 0.17 -> 0.68 ms per step,
-/// DEPENDENCIES.md). Values that small change nothing a float32 network computes.
-pub fn flush_subnormals() {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: reading and writing MXCSR only changes how this thread rounds tiny floats.
-    unsafe {
-        #[allow(deprecated)]
-        use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
-        const FTZ: u32 = 1 << 15;
-        const DAZ: u32 = 1 << 6;
-        #[allow(deprecated)]
-        _mm_setcsr(_mm_getcsr() | FTZ | DAZ);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
