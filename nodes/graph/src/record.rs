@@ -4,8 +4,10 @@
 //!
 //! The recorder is a ROS node of its own (`<ns>/recorder`) on a participant of its own, in the
 //! launcher's process, started before the run's nodes. It subscribes to what a user would record:
-//! changepoints, shift events, the schedule, commands and their results, progress, `/clock`, and
-//! the run's lines on `/rosout`. The signal writers keep their last messages for late readers
+//! changepoints, shift events, the schedule, the answers to commands, progress, `/clock`, and
+//! the run's lines on `/rosout`. Not `shift/inject` itself: with a second reader there, 76 of a
+//! burst of 1,000 Cyclone DDS commands never reached the scheduler (live_run.sh's flood); each
+//! command is in its answer on `shift/result` and in `commands.csv`. The signal writers keep their last messages for late readers
 //! (`lifelong_bus::qos::signal_writer`), and each node waits for its readers' acknowledgments
 //! before it ends, so the recording holds every message from the first to the last.
 
@@ -229,7 +231,6 @@ impl Recorder {
             c.add::<msgs::Changepoint>(t::CHANGEPOINT, true, |_| true)?;
             c.add::<msgs::ShiftEvent>(t::SHIFT_EVENTS, true, |_| true)?;
             c.add::<msgs::ShiftSchedule>(t::SHIFT_SCHEDULE, true, |_| true)?;
-            c.add::<msgs::ShiftCommand>(t::SHIFT_INJECT, false, |_| true)?;
             c.add::<msgs::CommandResult>(t::SHIFT_RESULT, true, |_| true)?;
             c.add::<msgs::Progress>(t::PROGRESS, true, |_| true)?;
             c.add::<msgs::Clock>(t::CLOCK, false, |_| true)?;
