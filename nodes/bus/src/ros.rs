@@ -300,14 +300,6 @@ impl RosNode {
         })
     }
 
-    /// The value of parameter `name` as the node serves it, if it is a double.
-    pub fn parameter(&self, name: &str) -> Option<f64> {
-        match self.node.get_parameter(name) {
-            Some(ParameterValue::Double(v)) => Some(v),
-            _ => None,
-        }
-    }
-
     /// The node's fully qualified name, e.g. `/demo/seed1/env`.
     pub fn name(&self) -> String {
         self.node.fully_qualified_name()

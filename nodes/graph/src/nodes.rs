@@ -6,7 +6,7 @@ use crate::fit::RunShape;
 use crate::links::Link;
 use crate::live::LiveKnobs;
 use crate::multiprocess::NodeName;
-use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, topics};
+use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use crate::{agents, checkpoints};
 use lifelong_bus::link::{Receiver, Sender};
@@ -250,9 +250,7 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     ports.control_out.send(&ControlMsg::Finished)?;
     metrics.flush()?;
     shifts.flush()?;
-    events_out.let_readers_catch_up();
-    progress_out.let_readers_catch_up();
-    clock_out.let_readers_catch_up();
+    let_readers_catch_up(&[&events_out, &progress_out, &clock_out]);
     Ok(EnvReport {
         steps: spec.total_steps,
         reward_sum: core.reward_sum(),
@@ -395,7 +393,7 @@ fn serve<A: Agent>(
         knobs,
     };
     let last = lifelong_learner::learning::run(&mut agent, &mut node, plan)?;
-    node.progress.let_readers_catch_up();
+    let_readers_catch_up(&[&node.progress]);
     Ok(last)
 }
 
@@ -675,7 +673,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
             if let Some(csv) = curiosity_csv.as_mut() {
                 csv.flush()?;
             }
-            signals.out.let_readers_catch_up();
+            let_readers_catch_up(&[&signals.out]);
             return Ok(signals.detections);
         }
     }
@@ -780,8 +778,7 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                     answer(a)?;
                 }
                 log.flush()?;
-                schedule_out.let_readers_catch_up();
-                results_out.let_readers_catch_up();
+                let_readers_catch_up(&[&schedule_out, &results_out]);
                 return Ok(core.answered());
             }
             Some(ControlMsg::Inject(_)) | None => {}

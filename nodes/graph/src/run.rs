@@ -278,17 +278,37 @@ impl<M: RosMessage> MaybePublisher<M> {
             tracing::warn!("{e}");
         }
     }
+}
 
-    /// At the end of a node: waits (at most [`CATCH_UP`]) until the readers matched so far,
-    /// the run's recorder among them, have acknowledged every message, so none is lost with the
-    /// node's participant. A reader that stays behind is logged, not waited for.
-    pub fn let_readers_catch_up(&self) {
-        if let Some(p) = &self.0 {
-            if !p.wait_for_acknowledgments(CATCH_UP) {
-                tracing::debug!("a reader of {} did not acknowledge in time", p.topic());
-            }
-            std::thread::sleep(LINGER);
+/// A publisher whose readers a node that ends waits for.
+pub trait Acknowledged {
+    /// Waits (at most [`CATCH_UP`]) until the readers matched so far have acknowledged every
+    /// message; whether there was a publisher to wait for.
+    fn wait_for_readers(&self) -> bool;
+}
+
+impl<M: RosMessage> Acknowledged for MaybePublisher<M> {
+    fn wait_for_readers(&self) -> bool {
+        let Some(p) = &self.0 else {
+            return false;
+        };
+        if !p.wait_for_acknowledgments(CATCH_UP) {
+            tracing::debug!("a reader of {} did not acknowledge in time", p.topic());
         }
+        true
+    }
+}
+
+/// At the end of a node: waits until the readers of `publishers` (the run's recorder among
+/// them) have acknowledged every message, then stays [`LINGER`] once, so none is lost with the
+/// node's participant. A reader that stays behind is logged, not waited for.
+pub fn let_readers_catch_up(publishers: &[&dyn Acknowledged]) {
+    let mut any = false;
+    for p in publishers {
+        any |= p.wait_for_readers();
+    }
+    if any {
+        std::thread::sleep(LINGER);
     }
 }
 
