@@ -36,7 +36,10 @@ run_pid=$!
 if python3 -u "$here/tests/interop/rclpy_params.py" $ns learner algorithm.ent_coef 0.001 -1 > "$work/params.log" 2>&1; then
   echo "$(cat "$work/params.log")"
 else
-  echo "FAIL rclpy_params"; cat "$work/params.log"; exit 1
+  echo "FAIL rclpy_params"; cat "$work/params.log"
+  if kill -0 $run_pid 2>/dev/null; then echo "  the run was still going"
+  else echo "  the run had ended:"; tail -n 3 "$work/run.log"; fi
+  exit 1
 fi
 if ! wait $run_pid; then
   echo "FAIL run"; cat "$work/run.log"; exit 1
@@ -58,9 +61,11 @@ for f in curiosity.csv detection.csv train.csv; do
   [ -s "$dir/$f" ] || { echo "FAIL $f missing"; exit 1; }
 done
 echo "ok   detection.csv: $(grep 'icm/forward_error' "$dir/detection.csv")"
-if grep -qE '^[0-9]+,learner,algorithm.ent_coef,0,0.001$' "$dir/params.csv"; then
+# The header and one row: the value taken (the refused one and the declared values are no rows).
+if [ "$(wc -l < "$dir/params.csv")" = 2 ] \
+  && grep -qE '^[0-9]+,learner,algorithm.ent_coef,0,0.001$' "$dir/params.csv"; then
   echo "ok   params.csv: $(tail -n 1 "$dir/params.csv")"
 else
-  echo "FAIL params.csv has no algorithm.ent_coef row"; cat "$dir/params.csv" 2>&1; exit 1
+  echo "FAIL params.csv: expected the header and one algorithm.ent_coef row"; cat "$dir/params.csv" 2>&1; exit 1
 fi
 python3 -u "$here/tests/interop/read_mcap.py" "$dir"

@@ -90,8 +90,10 @@ done
 if grep -q '^rclpy-bad,rotation,0,0,0,0,.*rotation of 45 degrees' "$dir/commands.csv"; then ok "rclpy-bad refused and logged"
 else fail "rclpy-bad"; cat "$dir/commands.csv"; fi
 # The change applies at the curiosity node's next rollout, logged with that step.
-if grep -qE '^[0-9]+,curiosity,changepoint.threshold,10,10.5$' "$dir/params.csv"; then ok "params.csv: $(tail -n 1 "$dir/params.csv")"
-else fail "params.csv has no changepoint.threshold row"; cat "$dir/params.csv" 2>&1; fi
+# The header and one row: the value taken (the refused one and the declared values are no rows).
+if [ "$(wc -l < "$dir/params.csv")" = 2 ] && grep -qE '^[0-9]+,curiosity,changepoint.threshold,10,10.5$' "$dir/params.csv"; then
+  ok "params.csv: $(tail -n 1 "$dir/params.csv")"
+else fail "params.csv: expected the header and one changepoint.threshold row"; cat "$dir/params.csv" 2>&1; fi
 flooded=$(grep -c '^flood-' "$dir/commands.csv" || true)
 if [ "$flooded" = 1000 ]; then ok "flood: 1000 commands in commands.csv, $(grep -c '^flood-[0-9]*,rotation,0,0,0,0,' "$dir/commands.csv" || true) refused, as they should be"
 else fail "flood: $flooded of 1000 commands in commands.csv"; fi

@@ -26,6 +26,30 @@ def call(node, client, request, deadline):
     raise TimeoutError(f"no answer from {client.srv_name}")
 
 
+def wait_for_services(node, clients, until):
+    """Seconds until every client's service was seen (each polled in turn), or None at `until`."""
+    started = time.monotonic()
+    seen = {}
+    while len(seen) < len(clients):
+        for name, c in clients.items():
+            if name not in seen and c.service_is_ready():
+                seen[name] = time.monotonic() - started
+        if time.monotonic() > until:
+            if seen:
+                found = ", ".join(f"{n} after {t:.1f} s" for n, t in seen.items())
+                print(f"  seen: {found}", file=sys.stderr)
+            return None
+        time.sleep(0.1)
+    return max(seen.values())
+
+
+def graph(node, ns):
+    """What this peer sees of the ROS graph under `ns`, for a failure's message."""
+    nodes = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces())
+    services = sorted(n for n, _ in node.get_service_names_and_types() if n.startswith(ns))
+    return f"  nodes seen: {nodes}\n  services seen under {ns}: {services}"
+
+
 def set_request(name, value):
     request = SetParameters.Request()
     request.parameters = [
@@ -45,22 +69,35 @@ def main():
     p.add_argument("good", type=float)
     p.add_argument("bad", type=float)
     p.add_argument("--timeout", type=float, default=90.0)
+    p.add_argument("--patience", type=float, default=8.0)
     a = p.parse_args()
     target = f"{a.ns.rstrip('/')}/{a.node}"
     deadline = time.monotonic() + a.timeout
 
-    rclpy.init()
-    node = rclpy.create_node("params_peer")
-    clients = {
-        "list": node.create_client(ListParameters, f"{target}/list_parameters"),
-        "get": node.create_client(GetParameters, f"{target}/get_parameters"),
-        "set": node.create_client(SetParameters, f"{target}/set_parameters"),
-    }
+    node, clients, found = None, None, None
+    attempt = 0
     try:
-        for c in clients.values():
-            while not c.wait_for_service(timeout_sec=1.0):
+        # A participant that has not seen all three services in `patience` seconds is replaced
+        # by a new one, as a user runs `ros2 param list` again; what it saw is printed, so a
+        # slow or partial discovery shows in the log instead of passing unseen.
+        while found is None:
+            attempt += 1
+            if node is not None:
+                node.destroy_node()
+                rclpy.shutdown()
+            rclpy.init()
+            node = rclpy.create_node("params_peer")
+            clients = {
+                "list": node.create_client(ListParameters, f"{target}/list_parameters"),
+                "get": node.create_client(GetParameters, f"{target}/get_parameters"),
+                "set": node.create_client(SetParameters, f"{target}/set_parameters"),
+            }
+            found = wait_for_services(node, clients, min(deadline, time.monotonic() + a.patience))
+            if found is None:
+                print(f"participant {attempt}: not all services in {a.patience:.0f} s\n"
+                      f"{graph(node, a.ns)}", file=sys.stderr, flush=True)
                 if time.monotonic() > deadline:
-                    raise TimeoutError(f"no service {c.srv_name}")
+                    raise TimeoutError(f"no services of {target} in {a.timeout:.0f} s")
         names = call(node, clients["list"], ListParameters.Request(), deadline).result.names
         if a.name not in names:
             print(f"FAIL {target} lists {names}, not {a.name}")
@@ -82,15 +119,17 @@ def main():
             return 1
         print(
             f"ok {target}: {len(names)} parameters; {a.name} {before} -> {after}; "
-            f"{a.bad} refused: {refused.reason}"
+            f"{a.bad} refused: {refused.reason} (services found after {found:.1f} s"
+            f"{f' by participant {attempt}' if attempt > 1 else ''})"
         )
         return 0
     except TimeoutError as e:
         print(f"FAIL {e}")
         return 1
     finally:
-        node.destroy_node()
-        rclpy.shutdown()
+        if node is not None:
+            node.destroy_node()
+            rclpy.shutdown()
 
 
 if __name__ == "__main__":

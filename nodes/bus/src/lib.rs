@@ -22,14 +22,18 @@
 
 pub mod dds_link;
 pub mod link;
+mod params;
 pub mod qos;
 mod ros;
 pub mod rosout;
 pub mod shm;
 pub mod wire;
 
+pub use params::ParameterClient;
 pub use ros::{
     BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, domain_id,
 };
+/// A ROS 2 parameter's value (ros2-client's).
+pub use ros2_client::ParameterValue;
 /// A ROS 2 QoS profile (ros2-client's).
 pub use ros2_client::QosProfile;

@@ -79,3 +79,9 @@ pub fn record(transient: bool) -> QosProfile {
     };
     reliable(durability, CONTROL_DEPTH, WAIT)
 }
+
+/// Service calls (a parameter client's requests and replies): ROS's services profile
+/// (`rmw_qos_profile_services_default`: reliable, volatile, keep-last 10).
+pub fn services() -> QosProfile {
+    reliable(Durability::Volatile, 10, WAIT)
+}

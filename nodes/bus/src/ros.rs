@@ -41,6 +41,14 @@ pub enum BusError {
         /// Why.
         reason: String,
     },
+    /// A service of another node did not answer, or answered nothing usable.
+    #[error("{service}: {reason}")]
+    Call {
+        /// The service, e.g. `/demo/seed1/learner/set_parameters`.
+        service: String,
+        /// Why.
+        reason: String,
+    },
     /// A message could not be written.
     #[error("cannot publish on {topic}: {reason}")]
     Publish {
@@ -155,13 +163,15 @@ impl RosContext {
             }));
             requests = Some(rx);
         }
-        let node = self
-            .context
-            .new_node(node_name, options)
-            .map_err(|e| BusError::Create {
-                what: what(),
-                reason: format!("{e:?}"),
-            })?;
+        // The store runs the set action once per declared value as it is made: those are the
+        // config's values, no request (they once made a `params.csv` row each at step 0).
+        SHOWING.set(true);
+        let node = self.context.new_node(node_name, options);
+        SHOWING.set(false);
+        let node = node.map_err(|e| BusError::Create {
+            what: what(),
+            reason: format!("{e:?}"),
+        })?;
         Ok(RosNode { node, requests })
     }
 }
@@ -313,6 +323,10 @@ impl RosNode {
     /// The underlying ros2-client node.
     pub fn inner(&self) -> &Node {
         &self.node
+    }
+
+    pub(crate) fn inner_mut(&mut self) -> &mut Node {
+        &mut self.node
     }
 
     fn resolve(&self, topic: &str) -> String {

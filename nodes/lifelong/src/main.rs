@@ -57,6 +57,8 @@ enum Command {
     Echo(ros_tools::EchoArgs),
     /// Inject a shift into a running run over ROS 2 and wait for the answer.
     Inject(ros_tools::InjectArgs),
+    /// List, get or set a running node's live parameters over ROS 2, as `ros2 param` does.
+    Param(ros_tools::ParamArgs),
     /// Step a world under an experiment's shifts with a scripted policy and write what it saw.
     Walk(walk::WalkArgs),
     /// Measure the worlds (env), the node graph (graph), the links (links) or the learning agents
@@ -176,6 +178,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Echo(args) => ros_tools::echo(&args).map(|_| ExitCode::SUCCESS),
         Command::Inject(args) => ros_tools::inject(&args).map(|accepted| {
             if accepted {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            }
+        }),
+        Command::Param(args) => ros_tools::param(&args).map(|taken| {
+            if taken {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::from(2)

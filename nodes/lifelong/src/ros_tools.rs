@@ -373,3 +373,136 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
     std::thread::sleep(Duration::from_millis(100));
     Ok(answer.accepted)
 }
+
+/// Arguments of `lifelong param`.
+#[derive(Debug, clap::Args)]
+pub struct ParamArgs {
+    #[command(subcommand)]
+    pub action: ParamAction,
+    /// ROS domain id (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, global = true)]
+    pub domain: Option<u32>,
+    /// Interface addresses DDS may use.
+    #[arg(
+        long,
+        global = true,
+        default_value = "127.0.0.1",
+        value_delimiter = ','
+    )]
+    pub networks: Vec<Ipv4Addr>,
+    /// Seconds to wait for the node's parameter services, and then for each answer.
+    #[arg(long, global = true, default_value_t = 10)]
+    pub timeout: u64,
+}
+
+/// What `lifelong param` does, as `ros2 param` does it.
+#[derive(Debug, clap::Subcommand)]
+pub enum ParamAction {
+    /// The node's parameters, one per line (`ros2 param list NODE`).
+    List {
+        /// The node, fully qualified: /jbw_colour_swap/seed1/learner.
+        node: String,
+    },
+    /// A parameter's value (`ros2 param get NODE NAME`).
+    Get {
+        /// The node, fully qualified.
+        node: String,
+        /// The parameter, e.g. algorithm.ent_coef.
+        name: String,
+    },
+    /// Sets a parameter (`ros2 param set NODE NAME VALUE`); a refused value is printed with the
+    /// node's reason and exits 2. A number is sent as a double (the live settings are doubles:
+    /// unlike `ros2 param set`, `1` needs no `.0`), `true`/`false` as a boolean.
+    Set {
+        /// The node, fully qualified.
+        node: String,
+        /// The parameter.
+        name: String,
+        /// The value (a negative number is taken as a value, not an option).
+        #[arg(allow_negative_numbers = true)]
+        value: String,
+    },
+}
+
+fn parameter_value_text(v: &lifelong_bus::ParameterValue) -> String {
+    use lifelong_bus::ParameterValue as V;
+    match v {
+        V::NotSet => "Parameter not set.".into(),
+        V::Boolean(b) => format!("Boolean value is: {b}"),
+        V::Integer(i) => format!("Integer value is: {i}"),
+        V::Double(d) => format!("Double value is: {d}"),
+        V::String(s) => format!("String value is: {s}"),
+        other => format!("{other:?}"),
+    }
+}
+
+fn parse_parameter_value(text: &str) -> Result<lifelong_bus::ParameterValue> {
+    use lifelong_bus::ParameterValue as V;
+    match text {
+        "true" => Ok(V::Boolean(true)),
+        "false" => Ok(V::Boolean(false)),
+        _ => match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(V::Double(v)),
+            _ => bail!("value: found {text:?}: expected a finite number, true or false"),
+        },
+    }
+}
+
+/// `lifelong param`: whether a set was taken (list and get are always "taken").
+pub fn param(args: &ParamArgs) -> Result<bool> {
+    let target = match &args.action {
+        ParamAction::List { node }
+        | ParamAction::Get { node, .. }
+        | ParamAction::Set { node, .. } => node,
+    };
+    let value = match &args.action {
+        ParamAction::Set { value, .. } => Some(parse_parameter_value(value)?),
+        _ => None,
+    };
+    let namespace = match target.rsplit_once('/') {
+        Some((ns, name)) if target.starts_with('/') && !ns.is_empty() && !name.is_empty() => ns,
+        _ => bail!(
+            "node: found {target:?}: expected a fully qualified node name such as /jbw_colour_swap/seed1/learner"
+        ),
+    };
+    lifelong_msgs::check_namespace(namespace).map_err(|e| anyhow::anyhow!("node {target}: {e}"))?;
+    let ros = RosContext::new(lifelong_bus::domain_id(args.domain)?, &args.networks)?;
+    let mut node = ros.node(namespace, &format!("lifelong_param_{}", std::process::id()))?;
+    let client = node.parameter_client(target)?;
+    node.spin_in_background()?;
+    let timeout = Duration::from_secs(args.timeout);
+    client.wait_for_services(&node, timeout)?;
+    match &args.action {
+        ParamAction::List { .. } => {
+            let mut names = client.list(timeout)?;
+            names.sort();
+            for n in names {
+                println!("  {n}");
+            }
+            Ok(true)
+        }
+        ParamAction::Get { name, .. } => {
+            let values = client.get(std::slice::from_ref(name), timeout)?;
+            match values.first() {
+                Some(lifelong_bus::ParameterValue::NotSet) | None => {
+                    bail!("{target} has no parameter {name}")
+                }
+                Some(v) => println!("{}", parameter_value_text(v)),
+            }
+            Ok(true)
+        }
+        ParamAction::Set { name, .. } => {
+            let value = value.expect("parsed above for set");
+            match client.set(name, value, timeout)? {
+                Ok(()) => {
+                    println!("Set parameter successful");
+                    Ok(true)
+                }
+                Err(reason) => {
+                    println!("Setting parameter failed: {reason}");
+                    Ok(false)
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! A client of another node's ROS 2 parameter services (`rcl_interfaces`), as `ros2 param list`,
+//! `get` and `set` use them: the `ros2` CLI is not among the PyPI wheels, so `lifelong param`
+//! gives the same three commands.
+
+use crate::ros::{BusError, RosNode};
+use ros2_client::rcl_interfaces::{
+    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
+    SetParametersRequest, SetParametersResponse,
+};
+use ros2_client::service::{Client, ServiceMapping};
+use ros2_client::{Name, ParameterValue, ServiceTypeName};
+use std::time::{Duration, Instant};
+
+/// The parameter services of one remote node.
+pub struct ParameterClient {
+    target: String,
+    list: Client<ListParametersRequest, ListParametersResponse>,
+    get: Client<GetParametersRequest, GetParametersResponse>,
+    set: Client<SetParametersRequest, SetParametersResponse>,
+}
+
+impl RosNode {
+    /// A client of the parameter services of `target`, a fully qualified node name such as
+    /// `/jbw_colour_swap/seed1/learner`. The node must spin ([`RosNode::spin_in_background`])
+    /// for [`ParameterClient::wait_for_services`] to see the services.
+    pub fn parameter_client(&mut self, target: &str) -> Result<ParameterClient, BusError> {
+        let fail = |reason: String| BusError::Create {
+            what: format!("parameter client of {target}"),
+            reason,
+        };
+        let (namespace, node) = match target.rsplit_once('/') {
+            Some((ns, node)) if target.starts_with('/') && !node.is_empty() => {
+                (if ns.is_empty() { "/" } else { ns }, node)
+            }
+            _ => {
+                return Err(fail(format!(
+                    "found {target:?}: expected a fully qualified node name such as /demo/seed1/learner"
+                )));
+            }
+        };
+        let base = format!("{}/{node}", namespace.trim_end_matches('/'));
+        let qos = crate::qos::services();
+        let node = self.inner_mut();
+        macro_rules! client {
+            ($service:literal, $type:literal) => {{
+                let name = Name::new(&base, $service).map_err(|e| fail(format!("{e:?}")))?;
+                node.create_client(
+                    ServiceMapping::Enhanced,
+                    &name,
+                    &ServiceTypeName::new("rcl_interfaces", $type),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .map_err(|e| fail(format!("{e:?}")))?
+            }};
+        }
+        let list = client!("list_parameters", "ListParameters");
+        let get = client!("get_parameters", "GetParameters");
+        let set = client!("set_parameters", "SetParameters");
+        Ok(ParameterClient {
+            target: base,
+            list,
+            get,
+            set,
+        })
+    }
+}
+
+/// Runs `future` until it is ready or `deadline` passes.
+fn until<T>(deadline: Instant, future: impl Future<Output = T>) -> Option<T> {
+    let left = deadline.saturating_duration_since(Instant::now());
+    let work = std::pin::pin!(future);
+    match futures::executor::block_on(futures::future::select(
+        work,
+        futures_timer::Delay::new(left),
+    )) {
+        futures::future::Either::Left((value, _)) => Some(value),
+        futures::future::Either::Right(_) => None,
+    }
+}
+
+impl ParameterClient {
+    /// The node whose parameters these are.
+    pub fn target(&self) -> &str {
+        &self.target
+    }
+
+    fn no_answer(&self, what: &str, timeout: Duration) -> BusError {
+        BusError::Call {
+            service: format!("{}/{what}", self.target),
+            reason: format!("no answer in {:.0} s", timeout.as_secs_f64()),
+        }
+    }
+
+    /// Waits until the three services are matched (a server reads requests and writes
+    /// replies), at most `timeout`.
+    pub fn wait_for_services(&self, node: &RosNode, timeout: Duration) -> Result<(), BusError> {
+        let deadline = Instant::now() + timeout;
+        let all = async {
+            self.list.wait_for_service(node.inner()).await;
+            self.get.wait_for_service(node.inner()).await;
+            self.set.wait_for_service(node.inner()).await;
+        };
+        until(deadline, all).ok_or_else(|| BusError::Call {
+            service: format!("{}/list_parameters", self.target),
+            reason: format!(
+                "no such node's parameter services found in {:.0} s (is the run live, on this ROS domain?)",
+                timeout.as_secs_f64()
+            ),
+        })
+    }
+
+    /// The names of the node's parameters.
+    pub fn list(&self, timeout: Duration) -> Result<Vec<String>, BusError> {
+        let request = ListParametersRequest {
+            prefixes: Vec::new(),
+            depth: 0,
+        };
+        let deadline = Instant::now() + timeout;
+        let answer = until(deadline, self.list.async_call_service(request))
+            .ok_or_else(|| self.no_answer("list_parameters", timeout))?;
+        answer
+            .map(|r| r.result.names)
+            .map_err(|e| self.failed("list_parameters", e))
+    }
+
+    /// The values of `names`, in their order (`NotSet` for one the node does not have).
+    pub fn get(
+        &self,
+        names: &[String],
+        timeout: Duration,
+    ) -> Result<Vec<ParameterValue>, BusError> {
+        let request = GetParametersRequest {
+            names: names.to_vec(),
+        };
+        let deadline = Instant::now() + timeout;
+        let answer = until(deadline, self.get.async_call_service(request))
+            .ok_or_else(|| self.no_answer("get_parameters", timeout))?;
+        answer
+            .map(|r| r.values.into_iter().map(ParameterValue::from).collect())
+            .map_err(|e| self.failed("get_parameters", e))
+    }
+
+    /// Asks the node to set `name` to `value`: `Ok(Err(reason))` when the node refuses it.
+    pub fn set(
+        &self,
+        name: &str,
+        value: ParameterValue,
+        timeout: Duration,
+    ) -> Result<Result<(), String>, BusError> {
+        let request = SetParametersRequest {
+            parameter: vec![
+                ros2_client::Parameter {
+                    name: name.to_string(),
+                    value,
+                }
+                .into(),
+            ],
+        };
+        let deadline = Instant::now() + timeout;
+        let answer = until(deadline, self.set.async_call_service(request))
+            .ok_or_else(|| self.no_answer("set_parameters", timeout))?
+            .map_err(|e| self.failed("set_parameters", e))?;
+        match answer.results.first() {
+            Some(r) if r.successful => Ok(Ok(())),
+            Some(r) => Ok(Err(r.reason.clone())),
+            None => Err(BusError::Call {
+                service: format!("{}/set_parameters", self.target),
+                reason: "the answer holds no result".into(),
+            }),
+        }
+    }
+
+    fn failed(&self, what: &str, e: impl std::fmt::Debug) -> BusError {
+        BusError::Call {
+            service: format!("{}/{what}", self.target),
+            reason: format!("{e:?}"),
+        }
+    }
+}
