@@ -1,6 +1,6 @@
 """Starts one lifelong run the way ROS 2 users start systems: `ros2 launch`.
 
-    ros2 launch launch_configs/ros/lifelong_run.launch.py config:=jbw_colour_swap_quick \
+    ros2 launch launch_configs/ros/lifelong_run.launch.py config:=jbw_colour_swap compress:=10 \
         algo:=ppo_icm seed:=1 out:=runs
 
 The run's launcher (`lifelong run`) starts the five nodes (env, shift_scheduler, actor, learner,
