@@ -2,6 +2,12 @@
 //! ROS topic `<ns>/link/<name>` of `lifelong_msgs/LinkFrame`, reliable and transient-local so the
 //! first frames wait for a reader that joins late. Frames are numbered: a gap is an error.
 //!
+//! A link has one writer. The receiver takes the writer of the first frame that can begin a
+//! link (frame 0, part 0) as the link's, and skips, with a warning, every frame of another
+//! writer on the topic (a stranger's, a script's mistake): those cannot end the run. A stranger
+//! whose plausible frame 0 comes before the node's own is taken for the writer; the run then
+//! fails on the node's frames (never silently): plain DDS cannot tell them apart any better.
+//!
 //! A message is cut into frames of at most [`FRAME_PAYLOAD`] bytes, each `[part u32][parts u32]`
 //! then its bytes, so no frame needs DDS fragmentation (a JellyBean rollout is 3 MB): lost whole
 //! samples are re-sent by the ordinary reliable protocol. A run's last message depends on its
@@ -9,7 +15,7 @@
 //! patience, never silently.
 
 use crate::link::{LinkError, Receiver, Sender};
-use crate::ros::{RosNode, RosPublisher, RosSubscription};
+use crate::ros::{RosNode, RosPublisher, RosSubscription, WriterId};
 use crate::wire::Wire;
 use crate::{BusError, QosProfile};
 use lifelong_msgs::LinkFrame;
@@ -85,6 +91,10 @@ impl<T> Drop for DdsSender<T> {
 /// The receiving end of a DDS link.
 pub struct DdsReceiver<T> {
     subscription: RosSubscription<LinkFrame>,
+    /// The link's writer, once its first frame came.
+    writer: Option<WriterId>,
+    /// Frames of other writers skipped so far.
+    skipped: u64,
     expected: u64,
     partial: Vec<u8>,
     next_part: u32,
@@ -121,6 +131,8 @@ pub fn receiver<T: Wire>(
         .subscription(&format!("link/{name}"), link_qos())?;
     Ok(DdsReceiver {
         subscription,
+        writer: None,
+        skipped: 0,
         expected: 0,
         partial: Vec::new(),
         next_part: 0,
@@ -154,12 +166,45 @@ impl<T: Wire> Sender<T> for DdsSender<T> {
     }
 }
 
+impl<T> DdsReceiver<T> {
+    /// Frames of writers other than the link's own that were skipped.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+
+    fn skip(skipped: &mut u64, topic: &str, frame: &LinkFrame) {
+        *skipped += 1;
+        // The first, then every 1000th: a flood must not flood the log too.
+        if *skipped % 1000 == 1 {
+            tracing::warn!(
+                "{topic}: skipped frame {} ({} bytes) of another writer than the link's, or before its first ({skipped} skipped so far)",
+                frame.sequence,
+                frame.data.len(),
+            );
+        }
+    }
+}
+
 impl<T: Wire + Send> Receiver<T> for DdsReceiver<T> {
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<T>, LinkError> {
         let started = Instant::now();
         let link = || self.subscription.topic().to_string();
         loop {
-            if let Some(frame) = self.subscription.try_take() {
+            if let Some((frame, from)) = self.subscription.try_take_from() {
+                let starts_a_link =
+                    frame.sequence == 0 && frame.data.get(0..4) == Some(&0u32.to_le_bytes()[..]);
+                match self.writer {
+                    Some(w) if w != from => {
+                        Self::skip(&mut self.skipped, self.subscription.topic(), &frame);
+                        continue;
+                    }
+                    None if !starts_a_link => {
+                        Self::skip(&mut self.skipped, self.subscription.topic(), &frame);
+                        continue;
+                    }
+                    None => self.writer = Some(from),
+                    Some(_) => {}
+                }
                 if frame.sequence != self.expected {
                     return Err(LinkError::Transport {
                         link: link(),

@@ -31,7 +31,8 @@ pub mod wire;
 
 pub use params::ParameterClient;
 pub use ros::{
-    BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, domain_id,
+    BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, WriterId,
+    domain_id,
 };
 /// A ROS 2 parameter's value (ros2-client's).
 pub use ros2_client::ParameterValue;

@@ -205,6 +205,10 @@ pub struct RosPublisher<M: RosMessage> {
     topic: String,
 }
 
+/// Which writer wrote a sample (its DDS GUID).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriterId(ros2_client::Gid);
+
 /// A typed ROS 2 subscription.
 pub struct RosSubscription<M: RosMessage> {
     inner: ros2_client::Subscription<M>,
@@ -377,11 +381,23 @@ impl<M: RosMessage + 'static> RosSubscription<M> {
     /// As [`try_take`](Self::try_take), with the writer's source timestamp (nanoseconds since
     /// the Unix epoch, on the writer's clock) when the sample carries one.
     pub fn try_take_stamped(&self) -> Option<(M, Option<i64>)> {
+        self.try_take_with_info()
+            .map(|(message, info)| (message, info.source_timestamp().map(|t| t.to_nanos())))
+    }
+
+    /// As [`try_take`](Self::try_take), with the sample's writer: an id that tells apart the
+    /// writers on one topic (a link's own writer from a stranger's).
+    pub fn try_take_from(&self) -> Option<(M, WriterId)> {
+        self.try_take_with_info()
+            .map(|(message, info)| (message, WriterId(info.publisher_gid())))
+    }
+
+    fn try_take_with_info(&self) -> Option<(M, ros2_client::MessageInfo)> {
         // Bounded, so a reader that keeps failing cannot stall the node's loop.
         for _ in 0..64 {
             match self.inner.take() {
                 Ok(Some((message, info))) => {
-                    return Some((message, info.source_timestamp().map(|t| t.to_nanos())));
+                    return Some((message, info));
                 }
                 Ok(None) => return None,
                 Err(e) => {
