@@ -100,16 +100,22 @@ fn a_strangers_frames_on_a_link_topic_are_skipped_and_every_message_arrives_inta
     data.extend(first.to_bytes());
     let valid = LinkFrame { sequence: 0, data };
 
-    // Garbage before the link's first frame is skipped too (none of it can begin a link).
-    let mut g = Gen(7);
-    for _ in 0..50 {
-        let mut f = stranger_frame(&mut g, &valid, 0);
+    // Before the link's first message has arrived, the stranger writes nothing that could
+    // begin a link: a plausible frame 0 that came first would be taken for the link's (the
+    // documented limit), and which of two writers' samples arrives first is up to DDS. Such
+    // garbage is skipped too.
+    let cannot_begin = |mut f: LinkFrame| {
         if f.sequence == 0 && f.data.get(0..4) == Some(&[0, 0, 0, 0][..]) {
             f.sequence = 1;
         }
-        strange.publish(f).unwrap();
+        f
+    };
+    let mut g = Gen(7);
+    for _ in 0..50 {
+        strange
+            .publish(cannot_begin(stranger_frame(&mut g, &valid, 0)))
+            .unwrap();
     }
-    std::thread::sleep(Duration::from_millis(300));
 
     // Messages of one part and of several (a rollout's size), the stranger writing between.
     let big = Floats(
@@ -130,8 +136,9 @@ fn a_strangers_frames_on_a_link_topic_are_skipped_and_every_message_arrives_inta
     for (i, m) in messages.iter().enumerate() {
         tx.send(m).unwrap();
         for _ in 0..5 {
+            let f = stranger_frame(&mut g, &valid, i as u64 + 1);
             strange
-                .publish(stranger_frame(&mut g, &valid, i as u64 + 1))
+                .publish(if got.is_empty() { cannot_begin(f) } else { f })
                 .unwrap();
         }
         let deadline = Instant::now() + patience;
