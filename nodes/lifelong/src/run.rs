@@ -528,9 +528,12 @@ fn record_outcome(
         )
     })?;
     if status == "interrupted" {
+        // The progress counter is fed by ROS; without it the action log (a byte per step,
+        // flushed as the env stopped) says how far the run got.
+        let logged = std::fs::metadata(run_dir.join(files::ACTIONS)).map_or(0, |m| m.len());
         return Err(Interrupted {
             run_dir: run_dir.to_path_buf(),
-            step: live.step.load(Ordering::Relaxed),
+            step: live.step.load(Ordering::Relaxed).max(logged),
         }
         .into());
     }

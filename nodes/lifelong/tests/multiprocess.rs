@@ -95,6 +95,14 @@ fn ctrl_c_stops_a_run_cleanly_says_how_to_resume_and_exits_130() {
         )),
         "{stderr}"
     );
+    // Past the first shift at 8192, also with ROS off (it once said "at step 0" then).
+    let step: u64 = stderr
+        .split("run interrupted at step ")
+        .nth(1)
+        .and_then(|rest| rest.split(';').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no step in: {stderr}"));
+    assert!(step >= 8192, "{stderr}");
     let status: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(status["status"], "interrupted");
