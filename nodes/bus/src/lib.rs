@@ -29,7 +29,7 @@ pub mod rosout;
 pub mod shm;
 pub mod wire;
 
-pub use params::ParameterClient;
+pub use params::{ParameterClient, split_node_name};
 pub use ros::{
     BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, WriterId,
     domain_id,

@@ -19,6 +19,18 @@ pub struct ParameterClient {
     set: Client<SetParametersRequest, SetParametersResponse>,
 }
 
+/// A fully qualified node name's namespace and name: `/demo/seed1/learner` is
+/// (`/demo/seed1`, `learner`), `/talker` is (`/`, `talker`). `None` for a relative name or one
+/// ending in `/`.
+pub fn split_node_name(target: &str) -> Option<(&str, &str)> {
+    match target.rsplit_once('/') {
+        Some((ns, name)) if target.starts_with('/') && !name.is_empty() => {
+            Some((if ns.is_empty() { "/" } else { ns }, name))
+        }
+        _ => None,
+    }
+}
+
 impl RosNode {
     /// A client of the parameter services of `target`, a fully qualified node name such as
     /// `/jbw_colour_swap/seed1/learner`. The node must spin ([`RosNode::spin_in_background`])
@@ -28,15 +40,10 @@ impl RosNode {
             what: format!("parameter client of {target}"),
             reason,
         };
-        let (namespace, node) = match target.rsplit_once('/') {
-            Some((ns, node)) if target.starts_with('/') && !node.is_empty() => {
-                (if ns.is_empty() { "/" } else { ns }, node)
-            }
-            _ => {
-                return Err(fail(format!(
-                    "found {target:?}: expected a fully qualified node name such as /demo/seed1/learner"
-                )));
-            }
+        let Some((namespace, node)) = split_node_name(target) else {
+            return Err(fail(format!(
+                "found {target:?}: expected a fully qualified node name such as /demo/seed1/learner"
+            )));
         };
         let base = format!("{}/{node}", namespace.trim_end_matches('/'));
         let qos = crate::qos::services();

@@ -459,11 +459,10 @@ pub fn param(args: &ParamArgs) -> Result<bool> {
         ParamAction::Set { value, .. } => Some(parse_parameter_value(value)?),
         _ => None,
     };
-    let namespace = match target.rsplit_once('/') {
-        Some((ns, name)) if target.starts_with('/') && !ns.is_empty() && !name.is_empty() => ns,
-        _ => bail!(
+    let Some((namespace, _)) = lifelong_bus::split_node_name(target) else {
+        bail!(
             "node: found {target:?}: expected a fully qualified node name such as /jbw_colour_swap/seed1/learner"
-        ),
+        );
     };
     lifelong_msgs::check_namespace(namespace).map_err(|e| anyhow::anyhow!("node {target}: {e}"))?;
     let ros = RosContext::new(lifelong_bus::domain_id(args.domain)?, &args.networks)?;

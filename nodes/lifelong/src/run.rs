@@ -210,13 +210,18 @@ fn check_namespace_free(
     Ok(())
 }
 
+/// The steps a run directory's action log holds (a byte per step).
+fn logged_steps(run_dir: &Path) -> u64 {
+    std::fs::metadata(run_dir.join(files::ACTIONS)).map_or(0, |m| m.len())
+}
+
 /// `lifelong run --resume RUN_DIR`: the newest checkpoint whose steps the action log covers.
 fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     let (mut spec, launch) = lifelong_graph::read_resolved(dir).map_err(anyhow::Error::msg)?;
     // Before anything is read for the resume, so no other launcher changes the files meanwhile.
     let lock = lock_run_dir(dir)?;
     let log = dir.join(files::ACTIONS);
-    let logged = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
+    let logged = logged_steps(dir);
     let steps = lifelong_graph::checkpoints::checkpoint_steps(dir);
     if steps.last() == Some(&spec.total_steps) {
         bail!(
@@ -528,12 +533,11 @@ fn record_outcome(
         )
     })?;
     if status == "interrupted" {
-        // The progress counter is fed by ROS; without it the action log (a byte per step,
-        // flushed as the env stopped) says how far the run got.
-        let logged = std::fs::metadata(run_dir.join(files::ACTIONS)).map_or(0, |m| m.len());
+        // The progress counter is fed by ROS; without it the action log (flushed as the env
+        // stopped) says how far the run got.
         return Err(Interrupted {
             run_dir: run_dir.to_path_buf(),
-            step: live.step.load(Ordering::Relaxed).max(logged),
+            step: live.step.load(Ordering::Relaxed).max(logged_steps(run_dir)),
         }
         .into());
     }

@@ -7,6 +7,7 @@
 mod common;
 
 use common::{lifelong, serial, temp_dir};
+use lifelong_graph::checkpoints::{checkpoint_path, checkpoint_steps};
 use std::path::Path;
 
 const NS: &str = "/live_params/seed1";
@@ -25,36 +26,17 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// The checkpoints of `run`, by step.
-fn checkpoints(run: &Path) -> Vec<(u64, std::path::PathBuf)> {
-    let mut found: Vec<(u64, std::path::PathBuf)> = std::fs::read_dir(run.join("checkpoints"))
-        .unwrap()
-        .filter_map(|e| {
-            let path = e.unwrap().path();
-            let name = path.file_name()?.to_str()?;
-            let step = name
-                .strip_prefix("learner-")?
-                .strip_suffix(".ckpt")?
-                .parse()
-                .ok()?;
-            Some((step, path))
-        })
-        .collect();
-    found.sort();
-    found
-}
-
 /// A copy of `run` as a run killed before its checkpoint at `before` was written leaves it:
 /// the checkpoints from `before` on are gone (the resume cuts the logs back itself). Returns
 /// the copy and the step it resumes from.
 fn killed_before(run: &Path, before: u64, to: &Path) -> (std::path::PathBuf, u64) {
     copy_dir(run, to);
-    for (step, path) in checkpoints(to) {
+    for step in checkpoint_steps(to) {
         if step >= before {
-            std::fs::remove_file(path).unwrap();
+            std::fs::remove_file(checkpoint_path(to, step)).unwrap();
         }
     }
-    let from = checkpoints(to).last().expect("a checkpoint before").0;
+    let from = *checkpoint_steps(to).last().expect("a checkpoint before");
     (to.to_path_buf(), from)
 }
 
