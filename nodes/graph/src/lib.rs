@@ -22,6 +22,7 @@ pub mod actor;
 pub mod agents;
 pub mod checkpoints;
 pub mod detection;
+pub mod fault;
 pub mod fit;
 pub mod inprocess;
 pub mod links;

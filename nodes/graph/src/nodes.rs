@@ -732,6 +732,9 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                 a.result.reason
             );
         }
+        if a.result.accepted {
+            crate::fault::point(crate::fault::SCHEDULER_ACCEPTED_UNLOGGED);
+        }
         // On disk before the answer goes out: a scheduler killed in between leaves the row, so
         // a resume still sees the accepted command.
         a.write(&mut log)?;

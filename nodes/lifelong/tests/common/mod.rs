@@ -99,6 +99,14 @@ pub fn pid_of(pattern: &str) -> Option<i32> {
     None
 }
 
+/// Has [`Serial`] kill `launcher` at the end of the test should it still be alive.
+pub fn track(launcher: &std::process::Child) {
+    LAUNCHERS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(launcher.id());
+}
+
 /// Starts a multi-process run of `config` into `out` that goes on until it is stopped; its
 /// output is piped when `read_output`, else dropped.
 pub fn start_endless_run(config: &Path, out: &Path, read_output: bool) -> std::process::Child {
@@ -129,10 +137,7 @@ pub fn start_run_with(
         .stderr(output())
         .spawn()
         .unwrap();
-    LAUNCHERS
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push(launcher.id());
+    track(&launcher);
     launcher
 }
 
