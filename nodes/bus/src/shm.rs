@@ -4,7 +4,7 @@
 //! never see each other, and a run's leftovers after a crash are removed by [`remove_stale`].
 
 use crate::link::{LinkError, Receiver, Sender};
-use crate::wire::{Decoder, Encoder, Wire};
+use crate::wire::{Encoder, Wire};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::ipc_threadsafe;
@@ -443,8 +443,8 @@ impl<T: Wire + Send> Receiver<T> for ShmReceiver<T> {
                                 .map_err(|e| transport(&self.name, &e))?;
                         }
                     }
-                    let mut d = Decoder::new(sample.payload());
-                    let m = T::decode(&mut d).map_err(|e| LinkError::Transport {
+                    // Whole: bytes left over are as wrong as bytes missing (as on a DDS link).
+                    let m = T::from_bytes(sample.payload()).map_err(|e| LinkError::Transport {
                         link: self.name.clone(),
                         reason: e.to_string(),
                     })?;

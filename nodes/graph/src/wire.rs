@@ -548,14 +548,13 @@ mod tests {
         no_mutation_panics::<T>(&bytes);
     }
 
-    /// A property over the bytes a peer process could put on a link: the valid encoding cut
+    /// The bytes a peer process could put on a link, made from a message's valid encoding: cut
     /// short, with bits flipped, with a length prefix made huge, with garbage behind it, or
-    /// random. Decoding gives a message or an error, never a panic or an abort, and a message
-    /// that decodes encodes to bytes that decode to it again.
-    fn no_mutation_panics<T: Wire + PartialEq + std::fmt::Debug>(valid: &[u8]) {
+    /// random; 2000 of them, the same for the same encoding length.
+    fn mutations(valid: &[u8]) -> impl Iterator<Item = Vec<u8>> + '_ {
         let mut g = lifelong_env::rng::SplitMix64::new(valid.len() as u64);
-        let mut below = |n: usize| (g.next_u64() % n.max(1) as u64) as usize;
-        for case in 0..2000 {
+        (0..2000).map(move |case| {
+            let mut below = |n: usize| (g.next_u64() % n.max(1) as u64) as usize;
             let mut b = valid.to_vec();
             match case % 5 {
                 0 => b.truncate(below(b.len() + 1)),
@@ -579,6 +578,14 @@ mod tests {
                 3 => b.extend((0..1 + below(64)).map(|_| below(256) as u8)),
                 _ => b = (0..below(256)).map(|_| below(256) as u8).collect(),
             }
+            b
+        })
+    }
+
+    /// A property over [`mutations`]: decoding gives a message or an error, never a panic or an
+    /// abort, and a message that decodes encodes to bytes that decode to it again.
+    fn no_mutation_panics<T: Wire + PartialEq + std::fmt::Debug>(valid: &[u8]) {
+        for (case, b) in mutations(valid).enumerate() {
             if let Ok(m) = T::from_bytes(&b) {
                 // Not always the same bytes (CDR padding inside a control message is not read),
                 // but a fixed point: the message's encoding decodes to the same encoding.
@@ -748,5 +755,142 @@ mod tests {
                 .to_string()
                 .contains("2 rewards")
         );
+    }
+
+    /// Bytes as they are: puts any bytes on a link.
+    struct Raw(Vec<u8>);
+
+    impl Wire for Raw {
+        fn encoded_len(&self) -> usize {
+            self.0.len()
+        }
+        fn encode(&self, out: &mut Encoder<'_>) {
+            out.bytes(&self.0);
+        }
+        fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
+            Ok(Raw(d.bytes(d.remaining())?.to_vec()))
+        }
+    }
+
+    /// Over a real shared-memory link, each of `valid`'s [`mutations`] (and `valid` itself) is
+    /// taken as [`Wire::from_bytes`] takes it: the same message, or a transport error naming the
+    /// link (which fails the run), never a panic; and the link carries the next sample after an
+    /// error as before.
+    fn shm_link_takes_bytes_as_from_bytes<T>(
+        node: &lifelong_bus::shm::ShmNode,
+        link: &str,
+        valid: &T,
+    ) where
+        T: Wire + PartialEq + std::fmt::Debug + Send,
+    {
+        use lifelong_bus::link::{LinkError, Receiver as _, Sender as _};
+        let patience = std::time::Duration::from_secs(10);
+        let mut to = node.sender::<Raw>(link, 1, patience).unwrap();
+        // Declared after the sender, so dropped before it (a sender waits for its readers).
+        let mut from = node
+            .receiver::<T>(link, lifelong_bus::shm::Waiting::Eager)
+            .unwrap();
+        let valid = valid.to_bytes();
+        for (case, b) in std::iter::once(valid.clone())
+            .chain(mutations(&valid))
+            .enumerate()
+        {
+            to.send(&Raw(b.clone())).unwrap();
+            match (T::from_bytes(&b), from.recv_timeout(patience)) {
+                // As encoded: a NaN the bits made is not equal to itself.
+                (Ok(m), Ok(Some(n))) => {
+                    assert_eq!(m.to_bytes(), n.to_bytes(), "{link} case {case}: {m:?}")
+                }
+                (Err(_), Err(LinkError::Transport { link: named, .. })) => {
+                    assert_eq!(named, link)
+                }
+                (want, got) => panic!(
+                    "{link} case {case}, {} bytes: from_bytes gives {want:?}, the link {got:?}",
+                    b.len()
+                ),
+            }
+        }
+    }
+
+    #[test]
+    fn a_peers_bytes_on_a_real_shm_link_are_a_message_or_an_error_never_a_panic() {
+        /// Removes the link's shared memory however the test ends.
+        struct Removed(String);
+        impl Drop for Removed {
+            fn drop(&mut self) {
+                let _ = lifelong_bus::shm::remove_run(&self.0);
+            }
+        }
+        let prefix = lifelong_bus::shm::run_prefix(std::process::id(), 0x5eed_b17e);
+        let _removed = Removed(prefix.clone());
+        {
+            let node = lifelong_bus::shm::ShmNode::new(&prefix, "prop").unwrap();
+            let net = NetSpec {
+                body: Body::Mlp { obs_len: 4 },
+                head: Head::ActorCritic,
+                n_actions: 2,
+                input_scaling: InputScaling::AsIs,
+            };
+            let n: usize = net.layout().iter().map(|p| p.len()).sum();
+            shm_link_takes_bytes_as_from_bytes(
+                &node,
+                "steps",
+                &StepMsg {
+                    step: 7,
+                    obs: vec![0.0, 1.0, 0.5],
+                    reward: -1.0,
+                    horizon_end: true,
+                    last: false,
+                    replay_action: Some(1),
+                },
+            );
+            shm_link_takes_bytes_as_from_bytes(&node, "actions", &ActionMsg { step: 9, action: 2 });
+            shm_link_takes_bytes_as_from_bytes(
+                &node,
+                "rollouts",
+                &RolloutMsg {
+                    first_step: 2048,
+                    obs_len: 2,
+                    obs: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+                    actions: vec![0, 1],
+                    rewards: vec![0.5, -0.5],
+                    dones: vec![0, 1],
+                    policy_version: 3,
+                    last: true,
+                },
+            );
+            shm_link_takes_bytes_as_from_bytes(
+                &node,
+                "policy",
+                &PolicyMsg {
+                    version: 5,
+                    policy: Some(AgentPolicy::Net {
+                        net,
+                        selection: Selection::Sample,
+                        params: (0..n).map(|i| i as f32).collect(),
+                    }),
+                },
+            );
+            shm_link_takes_bytes_as_from_bytes(
+                &node,
+                "intrinsic",
+                &IntrinsicMsg {
+                    first_step: 0,
+                    state: vec![0.5, 1.5],
+                    reward: vec![0.25, 2.0],
+                },
+            );
+            shm_link_takes_bytes_as_from_bytes(
+                &node,
+                "control",
+                &ControlMsg::Inject(ShiftCommand {
+                    request_id: "x".into(),
+                    shift: lifelong_msgs::ShiftSpec::rotation(90),
+                    ..Default::default()
+                }),
+            );
+        }
+        lifelong_bus::shm::remove_run(&prefix).unwrap();
+        assert_eq!(lifelong_bus::shm::nodes_left(&prefix).unwrap(), 0);
     }
 }
