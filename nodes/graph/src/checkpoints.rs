@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 pub fn checkpoint_path(run_dir: &Path, step: u64) -> PathBuf {
     run_dir
         .join(files::CHECKPOINTS)
-        .join(format!("learner-{step}.ckpt"))
+        .join(files::checkpoint(step))
 }
 
 /// The steps of the learner checkpoints in a run directory, oldest first.
@@ -18,13 +18,7 @@ pub fn checkpoint_steps(run_dir: &Path) -> Vec<u64> {
     let mut steps: Vec<u64> = std::fs::read_dir(run_dir.join(files::CHECKPOINTS))
         .into_iter()
         .flatten()
-        .filter_map(|e| {
-            let name = e.ok()?.file_name().into_string().ok()?;
-            name.strip_prefix("learner-")?
-                .strip_suffix(".ckpt")?
-                .parse()
-                .ok()
-        })
+        .filter_map(|e| files::checkpoint_step(e.ok()?.file_name().to_str()?))
         .collect();
     steps.sort_unstable();
     steps
@@ -47,7 +41,9 @@ pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<
             },
             Err(e) => format!("cannot read it: {e}"),
         };
-        let kept = path.with_extension("ckpt.damaged");
+        let mut kept = path.clone().into_os_string();
+        kept.push(files::DAMAGED_SUFFIX);
+        let kept = PathBuf::from(kept);
         let fate = match std::fs::rename(&path, &kept) {
             Ok(()) => format!("kept as {}", kept.display()),
             Err(e) => format!("could not be set aside ({e})"),
@@ -66,7 +62,7 @@ pub fn save(run_dir: &Path, bytes: &[u8], step: u64) -> Result<(), NodeError> {
         move |source| NodeError::Io { path, source }
     };
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    let tmp = dir.join("learner.ckpt.tmp");
+    let tmp = dir.join(files::CHECKPOINT_PARTIAL);
     std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
     let path = checkpoint_path(run_dir, step);
     std::fs::rename(&tmp, &path).map_err(io(&path))?;

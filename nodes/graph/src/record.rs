@@ -39,7 +39,7 @@ pub struct RecordError {
 pub fn file_name(resume_step: Option<u64>) -> String {
     match resume_step {
         None => lifelong_rundir::files::RECORDING.to_string(),
-        Some(step) => format!("ros-resumed-at-{step}.mcap"),
+        Some(step) => lifelong_rundir::files::resumed_recording(step),
     }
 }
 

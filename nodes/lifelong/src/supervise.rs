@@ -8,6 +8,7 @@ use indicatif::ProgressBar;
 use lifelong_bus::{RosContext, qos};
 use lifelong_graph::{Live, topics};
 use lifelong_msgs as msgs;
+use lifelong_rundir::files;
 use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -111,7 +112,7 @@ pub fn run_processes(
     bar: &ProgressBar,
 ) -> Result<Outcome> {
     let exe = std::env::current_exe().context("cannot find this program to start the nodes")?;
-    let logs = run_dir.join("logs");
+    let logs = run_dir.join(files::LOGS);
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let mut watch = match ros {
         Some(r) => {
@@ -131,7 +132,7 @@ pub fn run_processes(
         .iter()
         .map(|nodes| lifelong_graph::process_name(nodes))
     {
-        let log_path = logs.join(format!("{name}.log"));
+        let log_path = logs.join(files::log(&name));
         let log = std::fs::File::create(&log_path)
             .with_context(|| format!("cannot create {}", log_path.display()))?;
         let mut command = Command::new(&exe);
@@ -186,7 +187,7 @@ pub fn run_processes(
             }
         }
         if let Some((name, status)) = failed_now {
-            let why = describe(status, &logs.join(format!("{name}.log")));
+            let why = describe(status, &logs.join(files::log(&name)));
             // A node that waited out its patience fails first, but the culprit is the one it
             // waited for: a node stopped by SIGSTOP (or a debugger) is named instead.
             let stopped = children
@@ -235,7 +236,7 @@ pub fn run_processes(
         .filter_map(|c| {
             let status = c.exit.expect("all exited");
             (!status.success()).then(|| {
-                let why = describe(status, &logs.join(format!("{}.log", c.name)));
+                let why = describe(status, &logs.join(files::log(&c.name)));
                 let why = match &stopped_culprit {
                     Some(n) if *n == c.name => {
                         format!("was stopped (SIGSTOP) past the patience, then {why}")

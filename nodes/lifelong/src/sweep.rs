@@ -266,9 +266,8 @@ fn run_job(args: &SweepArgs, job: &Job, slot: usize, logs: &Path, bar: &Progress
         Ok(e) => e,
         Err(e) => return Outcome::Failed(format!("cannot find this program: {e}")),
     };
-    let log_path = logs.join(format!(
-        "{}.log",
-        job.dir.file_name().unwrap_or_default().to_string_lossy()
+    let log_path = logs.join(files::log(
+        &job.dir.file_name().unwrap_or_default().to_string_lossy(),
     ));
     let attempt = |resume: bool| -> Result<bool> {
         let log = std::fs::File::create(&log_path)
@@ -392,7 +391,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         println!("{total} environment steps in all; nothing started (--dry-run)");
         return Ok(true);
     }
-    let logs = out_dir.join("sweep-logs");
+    let logs = out_dir.join(files::SWEEP_LOGS);
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(jobs.len() as u64));

@@ -170,7 +170,7 @@ pub fn write(
 /// What `lifelong sweep` left in `dir/sweep.json` (the figure preset, the scale, the wall time),
 /// as lines for the top of `report.md`; nothing when the runs did not come from a sweep.
 pub fn sweep_heading(dir: &std::path::Path) -> String {
-    let Some(v) = std::fs::read_to_string(dir.join("sweep.json"))
+    let Some(v) = std::fs::read_to_string(dir.join(lifelong_rundir::files::SWEEP_JSON))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
     else {

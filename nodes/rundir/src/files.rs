@@ -18,7 +18,9 @@
 //! | `ros.mcap` | launcher | the run's ROS traffic, as `ros2 bag record -s mcap` writes it |
 //! | `detection.csv` | launcher | each detector against the true shifts |
 //! | `resources.csv` | node processes | peak memory and CPU time per node |
+//! | `logs/<node>.log` | launcher | each node process's standard error |
 //! | `sweep.csv`, `sweep.json` | `lifelong sweep` | in a sweep's folder, one row per run |
+//! | `sweep-logs/<run>.log` | `lifelong sweep` | in a sweep's folder, each run's output |
 
 /// The config with every default filled in.
 pub const CONFIG_RESOLVED: &str = "config.resolved.json";
@@ -44,7 +46,7 @@ pub const CURIOSITY: &str = "curiosity.csv";
 pub const DETECTOR_SIGNALS: &str = "detector_signals.csv";
 /// Detections.
 pub const CHANGEPOINTS: &str = "changepoints.csv";
-/// The run's ROS traffic (a resumed run's: `ros-resumed-at-<step>.mcap`).
+/// The run's ROS traffic (a resumed run's: [`resumed_recording`]).
 pub const RECORDING: &str = "ros.mcap";
 /// Live parameter changes.
 pub const PARAMS: &str = "params.csv";
@@ -52,10 +54,46 @@ pub const PARAMS: &str = "params.csv";
 pub const DETECTION: &str = "detection.csv";
 /// Memory and CPU per node process.
 pub const RESOURCES: &str = "resources.csv";
+/// The folder of the node processes' logs.
+pub const LOGS: &str = "logs";
+
+/// `<name>.log`: a node process's log in [`LOGS`], a sweep's run's output in [`SWEEP_LOGS`].
+pub fn log(name: &str) -> String {
+    format!("{name}.log")
+}
+
+/// A sweep's folder of its runs' output.
+pub const SWEEP_LOGS: &str = "sweep-logs";
+
 /// A sweep's runs and their status.
 pub const SWEEP_CSV: &str = "sweep.csv";
 /// A sweep's settings (figure preset, scale, wall time).
 pub const SWEEP_JSON: &str = "sweep.json";
+
+/// The recording of a run resumed at `step` (which replays the steps before its checkpoint, so
+/// it publishes the whole run again, beside the first recording).
+pub fn resumed_recording(step: u64) -> String {
+    format!("ros-resumed-at-{step}.mcap")
+}
+
+/// The learner's checkpoint at `step`, in [`CHECKPOINTS`].
+pub fn checkpoint(step: u64) -> String {
+    format!("learner-{step}.ckpt")
+}
+
+/// The step of a [`checkpoint`] file name; `None` for any other name.
+pub fn checkpoint_step(name: &str) -> Option<u64> {
+    name.strip_prefix("learner-")?
+        .strip_suffix(".ckpt")?
+        .parse()
+        .ok()
+}
+
+/// A checkpoint being written, in [`CHECKPOINTS`]: renamed to its [`checkpoint`] name when whole.
+pub const CHECKPOINT_PARTIAL: &str = "learner.ckpt.tmp";
+
+/// A damaged checkpoint set aside for `--resume` keeps its name with this after it.
+pub const DAMAGED_SUFFIX: &str = ".damaged";
 
 /// `metrics.csv` of a JellyBean world.
 pub const METRICS_JELLYBEAN: [&str; 6] = [
@@ -112,3 +150,23 @@ pub const CHANGEPOINTS_HEADER: [&str; 6] = [
 pub const PARAMS_HEADER: [&str; 5] = ["step", "node", "parameter", "old_value", "new_value"];
 /// `resources.csv`.
 pub const RESOURCES_HEADER: [&str; 3] = ["node", "peak_rss_mib", "cpu_seconds"];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoint_names_give_back_their_step_and_no_other_name_does() {
+        assert_eq!(checkpoint(8192), "learner-8192.ckpt");
+        assert_eq!(checkpoint_step(&checkpoint(8192)), Some(8192));
+        let damaged = format!("{}{DAMAGED_SUFFIX}", checkpoint(8192));
+        for other in [
+            CHECKPOINT_PARTIAL,
+            &damaged,
+            "learner-.ckpt",
+            "learner-x.ckpt",
+        ] {
+            assert_eq!(checkpoint_step(other), None, "{other}");
+        }
+    }
+}
