@@ -131,6 +131,9 @@ fn main() -> ExitCode {
         .with(
             tracing_subscriber::fmt::layer()
                 .with_writer(std::io::stderr)
+                // Colour for a terminal only: a node's stderr is its log file, whose last line
+                // the launcher quotes and run.json keeps.
+                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
                 .with_filter(filter),
         )
         .with(rosout)

@@ -271,6 +271,14 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             dir.display()
         );
     }
+    // What the resumed nodes keep of the run, train.csv's rows before the checkpoint and the
+    // live changes in params.csv, is read whole before any node starts: a damaged file refuses
+    // the resume with its line, before the env rewrites the files it replays.
+    lifelong_graph::live::read_log(dir)?;
+    let train = dir.join(files::TRAIN);
+    if std::fs::metadata(&train).is_ok_and(|m| m.len() > 0) {
+        CsvTable::read(&train)?;
+    }
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
     let links = match launch.wiring {

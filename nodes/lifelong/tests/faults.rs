@@ -306,6 +306,37 @@ fn a_resume_from_damaged_files_refuses_before_it_touches_anything() {
         "a refused resume changed the run's files"
     );
 
+    // What the resumed nodes keep, damaged: train.csv with a row cut short, params.csv with a
+    // value that is no number. Refused before any node starts, so the files the env replays
+    // are not rewritten either.
+    for (file, damage, said) in [
+        ("train.csv", &b"1,2\n"[..], "train.csv: line "),
+        (
+            "params.csv",
+            &b"step,node,parameter,old_value,new_value\n4096,learner,algorithm.ent_coef,0,lots\n"[..],
+            "params.csv: line 2",
+        ),
+    ] {
+        let path = run.join(file);
+        let kept = std::fs::read(&path).ok();
+        let damaged = match (&kept, file) {
+            (Some(k), "train.csv") => [&k[..], damage].concat(),
+            _ => damage.to_vec(),
+        };
+        std::fs::write(&path, damaged).unwrap();
+        let (code, stderr) = resume();
+        assert_eq!(code, Some(1), "{file}: {stderr}");
+        assert!(stderr.contains(said), "{file}: {stderr}");
+        match kept {
+            Some(k) => std::fs::write(&path, k).unwrap(),
+            None => std::fs::remove_file(&path).unwrap(),
+        }
+        assert!(
+            before == snapshot(),
+            "a refused resume changed the run's files ({file})"
+        );
+    }
+
     // A config.resolved.json cut short: refused, naming the file.
     let resolved = run.join("config.resolved.json");
     let kept = std::fs::read(&resolved).unwrap();
