@@ -29,18 +29,6 @@ fn assert_csvs_have_headers(run: &Path) {
     }
 }
 
-fn assert_nothing_left(run: &Path, prefix: &str) {
-    assert!(
-        pid_of(&format!("--run-dir {}", run.display())).is_none(),
-        "a node process is still alive"
-    );
-    assert_eq!(
-        shm_files(prefix),
-        Vec::<String>::new(),
-        "shared memory left behind"
-    );
-}
-
 /// A delay in [0, 1.5) s that differs from one case (and one test run) to the next, so the kill
 /// lands at different points of the rollout cycle.
 fn some_delay(case: usize) -> Duration {

@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{lifelong, serial, temp_dir, track, wait_until_under_way};
+use common::{assert_nothing_left, lifelong, serial, temp_dir, track, wait_until_under_way};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -135,10 +135,11 @@ fn a_shift_that_took_effect_before_the_scheduler_died_unlogged_is_refused_on_res
     let config = write_config(&dir);
     let out = dir.join("runs");
     let launcher = start_armed(&config, &out, 100_000_000);
-    let (run, _) = wait_until_under_way(&out);
+    let (run, prefix) = wait_until_under_way(&out);
     // As soon as possible: the env applies it at its next step, within microseconds of its
     // acceptance, long before the launcher stops it for the dead scheduler.
     assert_ended_by_the_scheduler(inject_into_armed(launcher, 0), &run);
+    assert_nothing_left(&run, &prefix);
     let rows = injected_rows(&run);
     assert_eq!(rows.len(), 1, "{rows:?}");
     assert!(rows[0].ends_with(",gw_swap,1,injected,doomed"), "{rows:?}");
@@ -184,8 +185,9 @@ fn a_shift_accepted_for_later_whose_scheduler_died_unlogged_resumes_as_if_never_
     const AT: u64 = 140_000;
     let out = dir.join("runs");
     let launcher = start_armed(&config, &out, STEPS);
-    let (run, _) = wait_until_under_way(&out);
+    let (run, prefix) = wait_until_under_way(&out);
     assert_ended_by_the_scheduler(inject_into_armed(launcher, AT), &run);
+    assert_nothing_left(&run, &prefix);
     // Stopped long before step AT: the shift is in no file.
     assert_eq!(injected_rows(&run), Vec::<String>::new());
 

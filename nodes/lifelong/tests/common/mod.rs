@@ -176,3 +176,16 @@ pub fn shm_files(prefix: &str) -> Vec<String> {
         .filter(|n| n.starts_with(prefix))
         .collect()
 }
+
+/// No node process of `run` is alive and no shared-memory file under `prefix` is left.
+pub fn assert_nothing_left(run: &Path, prefix: &str) {
+    assert!(
+        pid_of(&format!("--run-dir {}", run.display())).is_none(),
+        "a node process is still alive"
+    );
+    assert_eq!(
+        shm_files(prefix),
+        Vec::<String>::new(),
+        "shared memory left behind"
+    );
+}
