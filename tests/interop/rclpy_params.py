@@ -1,7 +1,8 @@
 """A live setting of a running node, turned as `ros2 param` turns it, from real rclpy (Fast DDS).
 
-Lists the node's parameters, reads one, asks for a value out of range (it must be refused with
-its reason), then for a good one (it must be taken and read back).
+Lists the node's parameters, reads one's description (type, text and constraints, as `ros2 param
+describe` shows them), asks for a value out of range (it must be refused with its reason), then
+for a good one (it must be taken and read back).
 
     usage: rclpy_params.py NS NODE NAME GOOD BAD [--timeout S]
 """
@@ -12,7 +13,7 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 
 
 def call(node, client, request, deadline):
@@ -77,7 +78,7 @@ def main():
     node, clients, found = None, None, None
     attempt = 0
     try:
-        # A participant that has not seen all three services in `patience` seconds is replaced
+        # A participant that has not seen all four services in `patience` seconds is replaced
         # by a new one, as a user runs `ros2 param list` again; what it saw is printed, so a
         # slow or partial discovery shows in the log instead of passing unseen.
         while found is None:
@@ -91,6 +92,8 @@ def main():
                 "list": node.create_client(ListParameters, f"{target}/list_parameters"),
                 "get": node.create_client(GetParameters, f"{target}/get_parameters"),
                 "set": node.create_client(SetParameters, f"{target}/set_parameters"),
+                "describe": node.create_client(
+                    DescribeParameters, f"{target}/describe_parameters"),
             }
             found = wait_for_services(node, clients, min(deadline, time.monotonic() + a.patience))
             if found is None:
@@ -101,6 +104,13 @@ def main():
         names = call(node, clients["list"], ListParameters.Request(), deadline).result.names
         if a.name not in names:
             print(f"FAIL {target} lists {names}, not {a.name}")
+            return 1
+        # What `ros2 param describe` shows: the node's description and constraints.
+        described = call(node, clients["describe"],
+                         DescribeParameters.Request(names=[a.name]), deadline).descriptors[0]
+        if (described.type != ParameterType.PARAMETER_DOUBLE or not described.description
+                or "a number" not in described.additional_constraints):
+            print(f"FAIL {a.name} described as {described}")
             return 1
         get = GetParameters.Request(names=[a.name])
         before = call(node, clients["get"], get, deadline).values[0].double_value
@@ -119,7 +129,8 @@ def main():
             return 1
         print(
             f"ok {target}: {len(names)} parameters; {a.name} {before} -> {after}; "
-            f"{a.bad} refused: {refused.reason} (services found after {found:.1f} s"
+            f"{a.bad} refused: {refused.reason}; constraints: "
+            f"{described.additional_constraints} (services found after {found:.1f} s"
             f"{f' by participant {attempt}' if attempt > 1 else ''})"
         )
         return 0

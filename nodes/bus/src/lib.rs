@@ -29,10 +29,10 @@ pub mod rosout;
 pub mod shm;
 pub mod wire;
 
-pub use params::{ParameterClient, split_node_name};
+pub use params::{ParameterClient, ParameterDescription, split_node_name};
 pub use ros::{
-    BusError, LiveParameters, RosContext, RosNode, RosPublisher, RosSubscription, WriterId,
-    domain_id,
+    BusError, DeclaredParameter, LiveParameters, RosContext, RosNode, RosPublisher,
+    RosSubscription, WriterId, domain_id,
 };
 /// A ROS 2 parameter's value (ros2-client's).
 pub use ros2_client::ParameterValue;

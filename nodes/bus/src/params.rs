@@ -1,11 +1,12 @@
 //! A client of another node's ROS 2 parameter services (`rcl_interfaces`), as `ros2 param list`,
-//! `get` and `set` use them: the `ros2` CLI is not among the PyPI wheels, so `lifelong param`
-//! gives the same three commands.
+//! `get`, `set` and `describe` use them: the `ros2` CLI is not among the PyPI wheels, so
+//! `lifelong param` gives the same four commands.
 
 use crate::ros::{BusError, RosNode};
 use ros2_client::rcl_interfaces::{
-    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
-    SetParametersRequest, SetParametersResponse,
+    DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest,
+    GetParametersResponse, ListParametersRequest, ListParametersResponse, SetParametersRequest,
+    SetParametersResponse,
 };
 use ros2_client::service::{Client, ServiceMapping};
 use ros2_client::{Name, ParameterValue, ServiceTypeName};
@@ -17,6 +18,23 @@ pub struct ParameterClient {
     list: Client<ListParametersRequest, ListParametersResponse>,
     get: Client<GetParametersRequest, GetParametersResponse>,
     set: Client<SetParametersRequest, SetParametersResponse>,
+    describe: Client<DescribeParametersRequest, DescribeParametersResponse>,
+}
+
+/// What a node says of one of its parameters (`ros2 param describe`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterDescription {
+    /// The parameter.
+    pub name: String,
+    /// Its type, as `ros2 param describe` names it (`double`, `boolean`, ...; `not set` for a
+    /// parameter the node does not have).
+    pub type_name: &'static str,
+    /// What it is.
+    pub description: String,
+    /// The values it takes, in words.
+    pub constraints: String,
+    /// Whether it can be changed at all.
+    pub read_only: bool,
 }
 
 /// A fully qualified node name's namespace and name: `/demo/seed1/learner` is
@@ -64,11 +82,13 @@ impl RosNode {
         let list = client!("list_parameters", "ListParameters");
         let get = client!("get_parameters", "GetParameters");
         let set = client!("set_parameters", "SetParameters");
+        let describe = client!("describe_parameters", "DescribeParameters");
         Ok(ParameterClient {
             target: base,
             list,
             get,
             set,
+            describe,
         })
     }
 }
@@ -99,7 +119,7 @@ impl ParameterClient {
         }
     }
 
-    /// Waits until the three services are matched (a server reads requests and writes
+    /// Waits until the four services are matched (a server reads requests and writes
     /// replies), at most `timeout`.
     pub fn wait_for_services(&self, node: &RosNode, timeout: Duration) -> Result<(), BusError> {
         let deadline = Instant::now() + timeout;
@@ -107,6 +127,7 @@ impl ParameterClient {
             self.list.wait_for_service(node.inner()).await;
             self.get.wait_for_service(node.inner()).await;
             self.set.wait_for_service(node.inner()).await;
+            self.describe.wait_for_service(node.inner()).await;
         };
         until(deadline, all).ok_or_else(|| BusError::Call {
             service: format!("{}/list_parameters", self.target),
@@ -176,6 +197,45 @@ impl ParameterClient {
                 reason: "the answer holds no result".into(),
             }),
         }
+    }
+
+    /// What the node says of `names`, in their order.
+    pub fn describe(
+        &self,
+        names: &[String],
+        timeout: Duration,
+    ) -> Result<Vec<ParameterDescription>, BusError> {
+        let request = DescribeParametersRequest {
+            names: names.to_vec(),
+        };
+        let deadline = Instant::now() + timeout;
+        let answer = until(deadline, self.describe.async_call_service(request))
+            .ok_or_else(|| self.no_answer("describe_parameters", timeout))?
+            .map_err(|e| self.failed("describe_parameters", e))?;
+        // rcl_interfaces/msg/ParameterType, named as ros2param prints them.
+        let type_name = |t: u8| match t {
+            1 => "boolean",
+            2 => "integer",
+            3 => "double",
+            4 => "string",
+            5 => "byte array",
+            6 => "boolean array",
+            7 => "integer array",
+            8 => "double array",
+            9 => "string array",
+            _ => "not set",
+        };
+        Ok(answer
+            .values
+            .into_iter()
+            .map(|d| ParameterDescription {
+                name: d.name,
+                type_name: type_name(d.r#type),
+                description: d.description,
+                constraints: d.additional_constraints,
+                read_only: d.read_only,
+            })
+            .collect())
     }
 
     fn failed(&self, what: &str, e: impl std::fmt::Debug) -> BusError {

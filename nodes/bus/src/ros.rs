@@ -138,12 +138,18 @@ impl RosContext {
             what: what(),
             reason: format!("{e:?}"),
         })?;
-        let mut options = NodeOptions::new().enable_rosout(true);
+        let mut options = NodeOptions::new().enable_rosout(true).describe_parameter(
+            "use_sim_time",
+            "ROS's built-in: whether this node's ROS clock follows /clock (the run itself counts environment steps, which the env publishes on /clock)",
+            "",
+        );
         let mut requests = None;
         if let Some(LiveParameters { declared, check }) = parameters {
-            let names: Vec<String> = declared.iter().map(|(n, _)| n.clone()).collect();
-            for (name, value) in &declared {
-                options = options.declare_parameter(name, ParameterValue::Double(*value));
+            let names: Vec<String> = declared.iter().map(|d| d.name.clone()).collect();
+            for d in &declared {
+                options = options
+                    .declare_parameter(&d.name, ParameterValue::Double(d.value))
+                    .describe_parameter(&d.name, &d.description, &d.constraints);
             }
             // The store has already refused a change of type (`ros2 param set` reads `1` as an
             // integer: a double is written `1.0`); `use_sim_time` is the store's own.
@@ -178,11 +184,24 @@ impl RosContext {
 
 /// A node's live parameters: doubles named by their config paths.
 pub struct LiveParameters {
-    /// Each parameter's name and starting value.
-    pub declared: Vec<(String, f64)>,
+    /// Each parameter.
+    pub declared: Vec<DeclaredParameter>,
     /// Why a value cannot be set, if it cannot. Runs on the ROS spinner's thread for each
     /// request, and for each [`RosNode::show_parameter`].
     pub check: Box<ParameterCheck>,
+}
+
+/// One live parameter as a node declares it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredParameter {
+    /// Its name (a config path, such as `algorithm.ent_coef`).
+    pub name: String,
+    /// Its starting value.
+    pub value: f64,
+    /// What it is, for `ros2 param describe`.
+    pub description: String,
+    /// The values it takes, in words, for `ros2 param describe`.
+    pub constraints: String,
 }
 
 /// Says why a value cannot be given to a parameter, if it cannot.

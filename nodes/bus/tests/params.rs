@@ -2,7 +2,9 @@
 //! [`ParameterClient`], as `ros2 param` turns them. Run inside a private network namespace
 //! (scripts/test.sh does); domain 64 is this file's.
 
-use lifelong_bus::{LiveParameters, ParameterValue, RosContext};
+use lifelong_bus::{
+    DeclaredParameter, LiveParameters, ParameterDescription, ParameterValue, RosContext,
+};
 use std::net::Ipv4Addr;
 use std::time::{Duration, Instant};
 
@@ -24,7 +26,12 @@ fn a_remote_client_lists_gets_and_sets_and_a_bad_value_is_refused_with_its_reaso
     let served = RosContext::new(64, &[Ipv4Addr::LOCALHOST]).unwrap();
     let asking = RosContext::new(64, &[Ipv4Addr::LOCALHOST]).unwrap();
     let parameters = LiveParameters {
-        declared: vec![("algorithm.ent_coef".into(), 0.0)],
+        declared: vec![DeclaredParameter {
+            name: "algorithm.ent_coef".into(),
+            value: 0.0,
+            description: "PPO's entropy coefficient".into(),
+            constraints: "a number >= 0".into(),
+        }],
         check: Box::new(|name, value| {
             if value >= 0.0 {
                 Ok(())
@@ -49,6 +56,24 @@ fn a_remote_client_lists_gets_and_sets_and_a_bad_value_is_refused_with_its_reaso
     assert_eq!(names, ["algorithm.ent_coef", "use_sim_time"]);
     let get = || client.get(&["algorithm.ent_coef".into()], WAIT).unwrap();
     assert_eq!(get(), [ParameterValue::Double(0.0)]);
+    // What the node declared of it, and for a name it does not have, ros2-client's default.
+    let described = client
+        .describe(&["algorithm.ent_coef".into(), "nothing".into()], WAIT)
+        .unwrap();
+    assert_eq!(
+        described[0],
+        ParameterDescription {
+            name: "algorithm.ent_coef".into(),
+            type_name: "double",
+            description: "PPO's entropy coefficient".into(),
+            constraints: "a number >= 0".into(),
+            read_only: false,
+        }
+    );
+    assert_eq!(
+        (described[1].type_name, described[1].read_only),
+        ("not set", true)
+    );
 
     let refused = client
         .set("algorithm.ent_coef", ParameterValue::Double(-1.0), WAIT)

@@ -51,6 +51,21 @@ pub struct LiveSetting {
     pub range: Range,
     /// Its value now.
     pub value: f64,
+    /// What it is and when a change takes effect, for `ros2 param describe`.
+    pub description: &'static str,
+}
+
+impl LiveSetting {
+    /// The values it takes, in words, for `ros2 param describe`.
+    pub fn constraints(&self) -> String {
+        match self.name {
+            ALPHA | BETA => format!(
+                "{}, with algorithm.curiosity.alpha + algorithm.curiosity.beta at most 1",
+                self.range.expected()
+            ),
+            _ => self.range.expected().to_string(),
+        }
+    }
 }
 
 /// The live settings of one node of a run, with their values now (none by default).
@@ -76,28 +91,74 @@ impl LiveSettings {
     /// The live settings `owner` has in a run of `config`, at the config's values.
     pub fn of(config: &ExperimentConfig, owner: Owner) -> Self {
         let mut settings = Vec::new();
-        let mut add = |name, range, value| {
-            settings.push(LiveSetting { name, range, value });
+        let mut add = |name, range, value, description| {
+            settings.push(LiveSetting {
+                name,
+                range,
+                value,
+                description,
+            });
         };
+        // Both nodes apply a change at the next rollout boundary (and log it in params.csv).
         match owner {
             Owner::Learner => {
                 if let AlgorithmConfig::Ppo(p) = &config.algorithm.config {
-                    add(ENT_COEF, Range::NonNegative, p.ent_coef);
+                    add(
+                        ENT_COEF,
+                        Range::NonNegative,
+                        p.ent_coef,
+                        "PPO's entropy coefficient (SB3 ent_coef); a change applies from the next rollout",
+                    );
                     if let Some(c) = &p.curiosity {
-                        add(ALPHA, Range::Probability, c.alpha);
+                        add(
+                            ALPHA,
+                            Range::Probability,
+                            c.alpha,
+                            "weight of the curiosity reward in the mixed reward (the extrinsic weight is 1 - alpha - beta); a change applies from the next rollout",
+                        );
                         // Without a reward model at the start there is no r_r to weigh.
                         if c.beta > 0.0 {
-                            add(BETA, Range::Probability, c.beta);
+                            add(
+                                BETA,
+                                Range::Probability,
+                                c.beta,
+                                "weight of the reward model's error in the mixed reward; a change applies from the next rollout",
+                            );
                         }
                     }
                 }
             }
             Owner::Curiosity => {
                 let c = &config.changepoint;
-                add(THRESHOLD, c.threshold_range(), c.threshold());
                 match c.detector {
-                    DetectorKind::PageHinkley => add(DRIFT, Range::NonNegative, c.drift),
-                    DetectorKind::Bocpd => add(HAZARD, Range::UnitOpen, c.hazard),
+                    DetectorKind::PageHinkley => {
+                        add(
+                            THRESHOLD,
+                            c.threshold_range(),
+                            c.threshold(),
+                            "Page-Hinkley threshold (lambda) of every detector of this run; a change applies from the next rollout",
+                        );
+                        add(
+                            DRIFT,
+                            Range::NonNegative,
+                            c.drift,
+                            "Page-Hinkley drift (delta) of every detector of this run; a change applies from the next rollout",
+                        );
+                    }
+                    DetectorKind::Bocpd => {
+                        add(
+                            THRESHOLD,
+                            c.threshold_range(),
+                            c.threshold(),
+                            "BOCPD's detection threshold on the probability of a changepoint, for every detector of this run; a change applies from the next rollout",
+                        );
+                        add(
+                            HAZARD,
+                            Range::UnitOpen,
+                            c.hazard,
+                            "BOCPD's hazard rate (prior probability of a changepoint per evaluation); a change applies from the next rollout",
+                        );
+                    }
                 }
             }
         }

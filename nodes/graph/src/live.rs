@@ -7,7 +7,7 @@
 
 use crate::multiprocess::NodeName;
 use crate::run::{NodeContext, NodeError, SharedRosNode};
-use lifelong_bus::LiveParameters;
+use lifelong_bus::{DeclaredParameter, LiveParameters};
 use lifelong_config::ExperimentConfig;
 use lifelong_config::live::{LiveSettings, Owner};
 use lifelong_rundir::{CsvTable, CsvWriter, RunDirError, files};
@@ -33,7 +33,12 @@ pub fn declaration(config: &ExperimentConfig, node: NodeName) -> Option<LivePara
     }
     let declared = settings
         .iter()
-        .map(|s| (s.name.to_string(), s.value))
+        .map(|s| DeclaredParameter {
+            name: s.name.to_string(),
+            value: s.value,
+            description: s.description.to_string(),
+            constraints: s.constraints(),
+        })
         .collect();
     let asked = Mutex::new(settings);
     Some(LiveParameters {
@@ -301,15 +306,33 @@ mod tests {
     #[test]
     fn the_ros_check_follows_the_values_asked_for() {
         let params = declaration(&icm(), NodeName::Learner).unwrap();
+        let declared: Vec<(&str, f64)> = params
+            .declared
+            .iter()
+            .map(|d| (d.name.as_str(), d.value))
+            .collect();
+        assert_eq!(declared, [(ENT_COEF, 0.0), (ALPHA, 0.85)]);
         assert_eq!(
-            params.declared,
-            [(ENT_COEF.to_string(), 0.0), (ALPHA.to_string(), 0.85)]
+            params.declared[1].constraints,
+            "a number in [0, 1], with algorithm.curiosity.alpha + algorithm.curiosity.beta at most 1"
+        );
+        assert!(
+            params.declared[0]
+                .description
+                .contains("entropy coefficient")
         );
         assert!((params.check)(ALPHA, 0.5).is_ok());
         assert!((params.check)(ENT_COEF, -0.1).is_err());
         assert!(declaration(&icm(), NodeName::Env).is_none());
         let curiosity = declaration(&icm(), NodeName::Curiosity).unwrap();
-        assert_eq!(curiosity.declared[0], (THRESHOLD.to_string(), 10.0));
+        assert_eq!(
+            (
+                curiosity.declared[0].name.as_str(),
+                curiosity.declared[0].value
+            ),
+            (THRESHOLD, 10.0)
+        );
+        assert_eq!(curiosity.declared[0].constraints, "a number > 0");
     }
 
     #[test]

@@ -410,6 +410,15 @@ pub enum ParamAction {
         /// The parameter, e.g. algorithm.ent_coef.
         name: String,
     },
+    /// What the node says of parameters (`ros2 param describe NODE NAME...`): type, description
+    /// and constraints.
+    Describe {
+        /// The node, fully qualified.
+        node: String,
+        /// The parameters.
+        #[arg(required = true)]
+        names: Vec<String>,
+    },
     /// Sets a parameter (`ros2 param set NODE NAME VALUE`); a refused value is printed with the
     /// node's reason and exits 2. A number is sent as a double (the live settings are doubles:
     /// unlike `ros2 param set`, `1` needs no `.0`), `true`/`false` as a boolean.
@@ -453,6 +462,7 @@ pub fn param(args: &ParamArgs) -> Result<bool> {
     let target = match &args.action {
         ParamAction::List { node }
         | ParamAction::Get { node, .. }
+        | ParamAction::Describe { node, .. }
         | ParamAction::Set { node, .. } => node,
     };
     let value = match &args.action {
@@ -487,6 +497,27 @@ pub fn param(args: &ParamArgs) -> Result<bool> {
                     bail!("{target} has no parameter {name}")
                 }
                 Some(v) => println!("{}", parameter_value_text(v)),
+            }
+            Ok(true)
+        }
+        ParamAction::Describe { names, .. } => {
+            for d in client.describe(names, timeout)? {
+                if d.type_name == "not set" {
+                    bail!("{target} has no parameter {}", d.name);
+                }
+                // As ros2param prints a descriptor.
+                println!("Parameter name: {}", d.name);
+                println!("  Type: {}", d.type_name);
+                if !d.description.is_empty() {
+                    println!("  Description: {}", d.description);
+                }
+                println!("  Constraints:");
+                if d.read_only {
+                    println!("    Read only: true");
+                }
+                if !d.constraints.is_empty() {
+                    println!("    Additional constraints: {}", d.constraints);
+                }
             }
             Ok(true)
         }

@@ -120,6 +120,23 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
         String::from_utf8_lossy(&taken.stderr),
         run_log()
     );
+    let described = quiet()
+        .args([
+            "param",
+            "describe",
+            &format!("{NS}/learner"),
+            "algorithm.ent_coef",
+        ])
+        .args(["--domain", "77", "--timeout", "60"])
+        .output()
+        .unwrap();
+    let described_stdout = String::from_utf8_lossy(&described.stdout);
+    assert!(described.status.success(), "{described_stdout}");
+    assert!(
+        described_stdout.starts_with("Parameter name: algorithm.ent_coef\n  Type: double\n  Description: PPO's entropy coefficient")
+            && described_stdout.ends_with("  Constraints:\n    Additional constraints: a number >= 0\n"),
+        "{described_stdout}"
+    );
     let refused = param("learner", "algorithm.ent_coef", "-1");
     let refused_stdout = String::from_utf8_lossy(&refused.stdout);
     assert_eq!(refused.status.code(), Some(2), "{refused_stdout}");

@@ -37,6 +37,8 @@ pub struct NodeOptions {
   pub(crate) allow_undeclared_parameters: bool,
   pub(crate) parameter_validator: Option<Box<ParameterFunc>>,
   pub(crate) parameter_set_action: Option<Box<ParameterFunc>>,
+  // lifelong patch: (name, description, additional constraints) for `describe_parameters`.
+  pub(crate) parameter_descriptions: Vec<(String, String, String)>,
 }
 
 impl NodeOptions {
@@ -52,7 +54,24 @@ impl NodeOptions {
       allow_undeclared_parameters: false,
       parameter_validator: None,
       parameter_set_action: None,
+      parameter_descriptions: Vec::new(),
     }
+  }
+
+  /// What `describe_parameters` (`ros2 param describe`) says of parameter `name`: its
+  /// description and, in plain words, the constraints its values must meet (lifelong patch).
+  pub fn describe_parameter(
+    mut self,
+    name: &str,
+    description: &str,
+    additional_constraints: &str,
+  ) -> NodeOptions {
+    self.parameter_descriptions.push((
+      name.to_owned(),
+      description.to_owned(),
+      additional_constraints.to_owned(),
+    ));
+    self
   }
   pub fn enable_rosout(self, enable_rosout: bool) -> NodeOptions {
     NodeOptions {

@@ -351,6 +351,8 @@ pub(crate) struct ParameterStore {
   validator: Option<Mutex<Box<ParameterFunc>>>,
   set_action: Option<Mutex<Box<ParameterFunc>>>,
   use_sim_time: AtomicBool,
+  // lifelong patch: description and additional constraints by name, for `describe`.
+  descriptions: BTreeMap<String, (String, String)>,
 }
 
 impl ParameterStore {
@@ -384,6 +386,7 @@ impl ParameterStore {
       validator: validator.map(Mutex::new),
       set_action: set_action.map(Mutex::new),
       use_sim_time: AtomicBool::new(false),
+      descriptions: BTreeMap::new(),
     };
     for (name, value) in &initial {
       store.check_value(name, value)?;
@@ -424,12 +427,30 @@ impl ParameterStore {
       .collect()
   }
 
+  /// The descriptions `describe` gives (lifelong patch): (name, description, additional
+  /// constraints).
+  pub fn with_descriptions(mut self, described: &[(String, String, String)]) -> Self {
+    for (name, description, constraints) in described {
+      self
+        .descriptions
+        .insert(name.clone(), (description.clone(), constraints.clone()));
+    }
+    self
+  }
+
   pub fn describe(&self, names: &[String]) -> Vec<ParameterDescriptor> {
     let values = self.values.lock().unwrap();
     names
       .iter()
       .map(|name| match values.get(name) {
-        Some(value) => ParameterDescriptor::from_value(name, value),
+        Some(value) => {
+          let mut d = ParameterDescriptor::from_value(name, value);
+          if let Some((description, constraints)) = self.descriptions.get(name) {
+            d.description = description.clone();
+            d.additional_constraints = constraints.clone();
+          }
+          d
+        }
         None => ParameterDescriptor::unknown(name),
       })
       .collect()
