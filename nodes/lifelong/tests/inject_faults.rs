@@ -35,7 +35,7 @@ fn start_armed(config: &Path, out: &Path, steps: u64) -> Child {
     let launcher = lifelong()
         .env(
             lifelong_graph::fault::VARIABLE,
-            "scheduler_accepted_unlogged",
+            lifelong_graph::fault::SCHEDULER_ACCEPTED_UNLOGGED,
         )
         .env("RUST_LOG", "warn,rustdds=off")
         .arg("run")
