@@ -272,6 +272,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                 g.samples.len()
             );
         }
+        per_seed(&mut out, runs, c, over);
         if !c.tests.is_empty() {
             let _ = writeln!(
                 out,
@@ -410,9 +411,132 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
     out
 }
 
+/// At most this many shift periods get a column each in the per-seed table (the paper's
+/// observation shifts have 4; a reward inversion every 1e5 steps has 20, too many to read).
+const MAX_PERIODS: usize = 6;
+
+/// A step as the paper writes it: `5e5`, `1.5e6`, or the number itself when it is not that
+/// round.
+fn step_label(step: u64) -> String {
+    if step == 0 {
+        return "0".into();
+    }
+    let exponent = step.ilog10();
+    let unit = 10u64.pow(exponent);
+    match (
+        step % unit == 0,
+        step % (unit / 10).max(1) == 0 && exponent > 0,
+    ) {
+        (true, _) => format!("{}e{exponent}", step / unit),
+        (false, true) => format!("{}e{exponent}", step as f64 / unit as f64),
+        _ => step.to_string(),
+    }
+}
+
+/// Each seed's mean reward per step `over` the compared span and, when the runs share their
+/// shift steps and there are few, in each period between shifts: the numbers behind the
+/// medians, seed by seed.
+fn per_seed(out: &mut String, runs: &[RunData], c: &Comparison, over: &str) {
+    let of = |g: &Group, seed: u64| {
+        runs.iter().find(|r| {
+            r.status == "finished"
+                && r.experiment == c.experiment
+                && r.label == g.label
+                && r.seed == seed
+        })
+    };
+    let members: Vec<(&Group, u64, f64, &RunData)> = c
+        .groups
+        .iter()
+        .flat_map(|g| {
+            g.seeds
+                .iter()
+                .zip(&g.means)
+                .filter_map(move |(&s, &m)| Some((g, s, m, of(g, s)?)))
+        })
+        .collect();
+    let Some((_, _, _, first)) = members.first() else {
+        return;
+    };
+    let mut bounds: Vec<u64> = first.shifts.clone();
+    bounds.dedup();
+    let periods = if !bounds.is_empty()
+        && bounds.len() < MAX_PERIODS
+        && members.iter().all(|m| m.3.shifts == first.shifts)
+    {
+        let end = first.rewards.last().map_or(0, |r| r.0);
+        let mut edges = vec![0];
+        edges.extend(bounds.iter().copied().filter(|&b| b > 0 && b < end));
+        edges.push(end);
+        edges.windows(2).map(|w| (w[0], w[1])).collect()
+    } else {
+        Vec::new()
+    };
+    let _ = write!(out, "\nPer seed: mean reward per step {over}");
+    if !periods.is_empty() {
+        let _ = write!(out, ", and in each period between shifts");
+    }
+    let _ = writeln!(out, ".\n");
+    let _ = write!(out, "| algorithm | seed | {over} |");
+    for (a, b) in &periods {
+        let _ = write!(out, " {}-{} |", step_label(*a), step_label(*b));
+    }
+    let _ = writeln!(out, "\n|---|---|---|{}", "---|".repeat(periods.len()));
+    for (g, seed, mean, run) in members {
+        let _ = write!(out, "| {} | {seed} | {mean:.4} |", g.label);
+        for &(a, b) in &periods {
+            let v: Vec<f64> = run
+                .rewards
+                .iter()
+                .filter(|(s, _)| *s > a && *s <= b)
+                .map(|(_, r)| *r)
+                .collect();
+            let _ = write!(
+                out,
+                " {:.4} |",
+                v.iter().sum::<f64>() / v.len().max(1) as f64
+            );
+        }
+        let _ = writeln!(out);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_seed_gets_its_mean_and_the_means_between_its_shifts() {
+        // Rows at 1000..=5000, shifts at 2000 and 4000: periods (0, 2000], (2000, 4000],
+        // (4000, 5000].
+        let runs = vec![
+            RunData::for_test("a", 1, &[1.0, 2.0, 3.0, 4.0, 5.0], &[2000, 4000]),
+            RunData::for_test("a", 2, &[0.0, 0.0, 1.0, 1.0, 1.0], &[2000, 4000]),
+        ];
+        let md = markdown(&runs);
+        assert!(
+            md.contains("| algorithm | seed | after the first shift | 0-2e3 | 2e3-4e3 | 4e3-5e3 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| a | 1 | 4.0000 | 1.5000 | 3.5000 | 5.0000 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| a | 2 | 1.0000 | 0.0000 | 1.0000 | 1.0000 |"),
+            "{md}"
+        );
+        // Runs that do not share their shifts get the mean alone.
+        let mixed = vec![
+            runs[0].clone(),
+            RunData::for_test("a", 3, &[1.0; 5], &[3000]),
+        ];
+        assert!(markdown(&mixed).contains("| a | 3 | 1.0000 |\n"));
+        assert_eq!(
+            [0, 500_000, 1_000_000, 1_500_000, 12_288, 2048].map(step_label),
+            ["0", "5e5", "1e6", "1.5e6", "12288", "2048"]
+        );
+    }
 
     fn run(label: &str, seed: u64, rewards: &[f64]) -> RunData {
         RunData::for_test(label, seed, rewards, &[2000])
