@@ -424,8 +424,8 @@ fn step_label(step: u64) -> String {
     let exponent = step.ilog10();
     let unit = 10u64.pow(exponent);
     match (
-        step % unit == 0,
-        step % (unit / 10).max(1) == 0 && exponent > 0,
+        step.is_multiple_of(unit),
+        exponent > 0 && step.is_multiple_of(unit / 10),
     ) {
         (true, _) => format!("{}e{exponent}", step / unit),
         (false, true) => format!("{}e{exponent}", step as f64 / unit as f64),
