@@ -600,6 +600,27 @@ mod tests {
         }
     }
 
+    fn a_rollout() -> RolloutMsg {
+        RolloutMsg {
+            first_step: 2048,
+            obs_len: 2,
+            obs: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            actions: vec![0, 1],
+            rewards: vec![0.5, -0.5],
+            dones: vec![0, 1],
+            policy_version: 3,
+            last: true,
+        }
+    }
+
+    fn an_injection() -> ControlMsg {
+        ControlMsg::Inject(ShiftCommand {
+            request_id: "x".into(),
+            shift: lifelong_msgs::ShiftSpec::rotation(90),
+            ..Default::default()
+        })
+    }
+
     #[test]
     fn every_link_message_round_trips_and_truncation_is_an_error() {
         round_trip(StepMsg {
@@ -644,16 +665,7 @@ mod tests {
             )
             .is_err()
         );
-        round_trip(RolloutMsg {
-            first_step: 2048,
-            obs_len: 2,
-            obs: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
-            actions: vec![0, 1],
-            rewards: vec![0.5, -0.5],
-            dones: vec![0, 1],
-            policy_version: 3,
-            last: true,
-        });
+        round_trip(a_rollout());
         round_trip(PolicyMsg {
             version: 4,
             policy: Some(AgentPolicy::Random { seed: 99 }),
@@ -697,11 +709,7 @@ mod tests {
                 }),
             });
         }
-        round_trip(ControlMsg::Inject(ShiftCommand {
-            request_id: "x".into(),
-            shift: lifelong_msgs::ShiftSpec::rotation(90),
-            ..Default::default()
-        }));
+        round_trip(an_injection());
         round_trip(ControlMsg::InjectReply {
             request_id: "x".into(),
             result: Ok(100),
@@ -845,20 +853,7 @@ mod tests {
                 },
             );
             shm_link_takes_bytes_as_from_bytes(&node, "actions", &ActionMsg { step: 9, action: 2 });
-            shm_link_takes_bytes_as_from_bytes(
-                &node,
-                "rollouts",
-                &RolloutMsg {
-                    first_step: 2048,
-                    obs_len: 2,
-                    obs: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
-                    actions: vec![0, 1],
-                    rewards: vec![0.5, -0.5],
-                    dones: vec![0, 1],
-                    policy_version: 3,
-                    last: true,
-                },
-            );
+            shm_link_takes_bytes_as_from_bytes(&node, "rollouts", &a_rollout());
             shm_link_takes_bytes_as_from_bytes(
                 &node,
                 "policy",
@@ -880,15 +875,7 @@ mod tests {
                     reward: vec![0.25, 2.0],
                 },
             );
-            shm_link_takes_bytes_as_from_bytes(
-                &node,
-                "control",
-                &ControlMsg::Inject(ShiftCommand {
-                    request_id: "x".into(),
-                    shift: lifelong_msgs::ShiftSpec::rotation(90),
-                    ..Default::default()
-                }),
-            );
+            shm_link_takes_bytes_as_from_bytes(&node, "control", &an_injection());
         }
         lifelong_bus::shm::remove_run(&prefix).unwrap();
         assert_eq!(lifelong_bus::shm::nodes_left(&prefix).unwrap(), 0);
