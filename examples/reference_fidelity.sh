@@ -11,6 +11,7 @@
 #                converge" means under each).
 #
 #   examples/reference_fidelity.sh [OUT] [colour_swap|rotation|stationary ...]
+#   SEEDS="4 5" examples/reference_fidelity.sh OUT rotation    # only some seeds (default 1-5)
 #
 # Runs go one after another (each run's five processes fill two cores): about 10 min a PPO run
 # and 17-20 min a PPO+ICM run on a 2-core machine with nothing else running. Run the script
@@ -31,7 +32,10 @@ fi
 # this script resumes it from its last checkpoint.
 sweep() { "$bin" sweep "$@" --no-ros || echo "reference_fidelity: a run failed; run the script again to resume it" >&2; }
 for part in "${parts[@]}"; do
-  for seed in 1 2 3 4 5; do
+  for seed in ${SEEDS:-1 2 3 4 5}; do
+    case $seed in
+      ''|*[!0-9]*) echo "SEEDS: '$seed' is not a seed: expected non-negative integers, e.g. SEEDS=\"4 5\"" >&2; exit 2 ;;
+    esac
     case $part in
       colour_swap)
         sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity reference --seeds "$seed" --out "$out/colour_swap"

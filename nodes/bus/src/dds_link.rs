@@ -193,18 +193,12 @@ impl<T: Wire + Send> Receiver<T> for DdsReceiver<T> {
             if let Some((frame, from)) = self.subscription.try_take_from() {
                 let starts_a_link =
                     frame.sequence == 0 && frame.data.get(0..4) == Some(&0u32.to_le_bytes()[..]);
-                match self.writer {
-                    Some(w) if w != from => {
-                        Self::skip(&mut self.skipped, self.subscription.topic(), &frame);
-                        continue;
-                    }
-                    None if !starts_a_link => {
-                        Self::skip(&mut self.skipped, self.subscription.topic(), &frame);
-                        continue;
-                    }
-                    None => self.writer = Some(from),
-                    Some(_) => {}
+                let ours = self.writer.map_or(starts_a_link, |w| w == from);
+                if !ours {
+                    Self::skip(&mut self.skipped, self.subscription.topic(), &frame);
+                    continue;
                 }
+                self.writer = Some(from);
                 if frame.sequence != self.expected {
                     return Err(LinkError::Transport {
                         link: link(),

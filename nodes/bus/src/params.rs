@@ -9,7 +9,7 @@ use ros2_client::rcl_interfaces::{
     SetParametersResponse,
 };
 use ros2_client::service::{Client, ServiceMapping};
-use ros2_client::{Name, ParameterValue, ServiceTypeName};
+use ros2_client::{Message, Name, ParameterValue, ServiceTypeName};
 use std::time::{Duration, Instant};
 
 /// The parameter services of one remote node.
@@ -112,11 +112,25 @@ impl ParameterClient {
         &self.target
     }
 
-    fn no_answer(&self, what: &str, timeout: Duration) -> BusError {
-        BusError::Call {
-            service: format!("{}/{what}", self.target),
-            reason: format!("no answer in {:.0} s", timeout.as_secs_f64()),
-        }
+    /// One request to `service` of the node and its answer, within `timeout`.
+    fn call<Q, A>(
+        &self,
+        client: &Client<Q, A>,
+        service: &str,
+        request: Q,
+        timeout: Duration,
+    ) -> Result<A, BusError>
+    where
+        Q: Message + 'static,
+        A: Message + 'static,
+    {
+        let fail = |reason| BusError::Call {
+            service: format!("{}/{service}", self.target),
+            reason,
+        };
+        until(Instant::now() + timeout, client.async_call_service(request))
+            .ok_or_else(|| fail(format!("no answer in {:.0} s", timeout.as_secs_f64())))?
+            .map_err(|e| fail(format!("{e:?}")))
     }
 
     /// Waits until the four services are matched (a server reads requests and writes
@@ -144,12 +158,8 @@ impl ParameterClient {
             prefixes: Vec::new(),
             depth: 0,
         };
-        let deadline = Instant::now() + timeout;
-        let answer = until(deadline, self.list.async_call_service(request))
-            .ok_or_else(|| self.no_answer("list_parameters", timeout))?;
-        answer
-            .map(|r| r.result.names)
-            .map_err(|e| self.failed("list_parameters", e))
+        let answer = self.call(&self.list, "list_parameters", request, timeout)?;
+        Ok(answer.result.names)
     }
 
     /// The values of `names`, in their order (`NotSet` for one the node does not have).
@@ -161,12 +171,12 @@ impl ParameterClient {
         let request = GetParametersRequest {
             names: names.to_vec(),
         };
-        let deadline = Instant::now() + timeout;
-        let answer = until(deadline, self.get.async_call_service(request))
-            .ok_or_else(|| self.no_answer("get_parameters", timeout))?;
-        answer
-            .map(|r| r.values.into_iter().map(ParameterValue::from).collect())
-            .map_err(|e| self.failed("get_parameters", e))
+        let answer = self.call(&self.get, "get_parameters", request, timeout)?;
+        Ok(answer
+            .values
+            .into_iter()
+            .map(ParameterValue::from)
+            .collect())
     }
 
     /// Asks the node to set `name` to `value`: `Ok(Err(reason))` when the node refuses it.
@@ -185,10 +195,7 @@ impl ParameterClient {
                 .into(),
             ],
         };
-        let deadline = Instant::now() + timeout;
-        let answer = until(deadline, self.set.async_call_service(request))
-            .ok_or_else(|| self.no_answer("set_parameters", timeout))?
-            .map_err(|e| self.failed("set_parameters", e))?;
+        let answer = self.call(&self.set, "set_parameters", request, timeout)?;
         match answer.results.first() {
             Some(r) if r.successful => Ok(Ok(())),
             Some(r) => Ok(Err(r.reason.clone())),
@@ -208,10 +215,7 @@ impl ParameterClient {
         let request = DescribeParametersRequest {
             names: names.to_vec(),
         };
-        let deadline = Instant::now() + timeout;
-        let answer = until(deadline, self.describe.async_call_service(request))
-            .ok_or_else(|| self.no_answer("describe_parameters", timeout))?
-            .map_err(|e| self.failed("describe_parameters", e))?;
+        let answer = self.call(&self.describe, "describe_parameters", request, timeout)?;
         // rcl_interfaces/msg/ParameterType, named as ros2param prints them.
         let type_name = |t: u8| match t {
             1 => "boolean",
@@ -236,12 +240,5 @@ impl ParameterClient {
                 read_only: d.read_only,
             })
             .collect())
-    }
-
-    fn failed(&self, what: &str, e: impl std::fmt::Debug) -> BusError {
-        BusError::Call {
-            service: format!("{}/{what}", self.target),
-            reason: format!("{e:?}"),
-        }
     }
 }
