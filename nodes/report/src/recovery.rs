@@ -14,8 +14,8 @@
 //! - forward transfer: mean reward per step over the first `TRANSFER_ROWS` rows after the shift
 //!   minus the same over the run's first rows (positive: the run starts better than from
 //!   scratch);
-//! - detection delay: steps from the shift to the first detection of any signal before the next
-//!   shift.
+//! - detection delay: steps from the shift to the first detection of any signal (a row of
+//!   `changepoints.csv`) before the next shift.
 
 use crate::plots::EMA_ALPHA;
 use crate::runs::RunData;
@@ -55,12 +55,7 @@ pub fn recoveries(run: &RunData) -> Vec<ShiftRecovery> {
         [a] => *a as f64,
         [] => return Vec::new(),
     };
-    let mut detections: Vec<u64> = run
-        .signals
-        .iter()
-        .filter(|s| s.detected)
-        .map(|s| s.step)
-        .collect();
+    let mut detections = run.changepoints.clone();
     detections.sort_unstable();
     // A row belongs after the shift when it ends after the shift's step.
     let first_row_after = |s: u64| steps.iter().position(|&t| t > s).unwrap_or(steps.len());
@@ -137,20 +132,10 @@ pub fn recoveries(run: &RunData) -> Vec<ShiftRecovery> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runs::Signal;
 
     fn run(rewards: &[f64], shifts: &[u64], detections: &[u64]) -> RunData {
         RunData {
-            signals: detections
-                .iter()
-                .map(|&step| Signal {
-                    step,
-                    detector: "page_hinkley".into(),
-                    component: "x".into(),
-                    value: 1.0,
-                    detected: true,
-                })
-                .collect(),
+            changepoints: detections.to_vec(),
             ..RunData::for_test("a", 1, rewards, shifts)
         }
     }

@@ -48,6 +48,10 @@ pub struct RunData {
     pub detection: Vec<DetectionSummary>,
     /// Every detector evaluation of `detector_signals.csv`; empty without the file.
     pub signals: Vec<Signal>,
+    /// Steps of the detections logged in `changepoints.csv`, in file order; empty without the
+    /// file. The same detections as the `detected` rows of `detector_signals.csv`, but from the
+    /// small log that every run keeps: result folders leave the signals file out for its size.
+    pub changepoints: Vec<u64>,
     /// (step, predicted reward of a green item, of a red item) per rollout, from the reward
     /// model's columns of `curiosity.csv`; empty without them.
     pub predictions: Vec<(u64, f64, f64)>,
@@ -166,6 +170,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         shift_events: files.shift_events,
         detection: files.detection,
         signals: files.signals,
+        changepoints: files.changepoints,
         predictions: files.predictions,
     })
 }
@@ -178,6 +183,7 @@ struct RunFiles {
     shift_events: Vec<(u64, String, f64)>,
     detection: Vec<DetectionSummary>,
     signals: Vec<Signal>,
+    changepoints: Vec<u64>,
     predictions: Vec<(u64, f64, f64)>,
 }
 
@@ -214,6 +220,15 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
                         detected: t.text(r, detected) == "1",
                     })
                 })
+                .collect::<Result<_, ReportError>>()?
+        }
+        None => Vec::new(),
+    };
+    let changepoints = match optional(&dir.join(files::CHANGEPOINTS))? {
+        Some(t) => {
+            let [step] = t.columns(["step"])?;
+            (0..t.len())
+                .map(|r| Ok(t.number(r, step)?))
                 .collect::<Result<_, ReportError>>()?
         }
         None => Vec::new(),
@@ -260,6 +275,7 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
         shift_events,
         detection,
         signals,
+        changepoints,
         predictions,
     })
 }
@@ -319,6 +335,7 @@ impl RunData {
             shift_events: Vec::new(),
             detection: Vec::new(),
             signals: Vec::new(),
+            changepoints: Vec::new(),
             predictions: Vec::new(),
         }
     }
@@ -341,6 +358,7 @@ impl RunData {
             shift_events: shifts.iter().map(|&s| (s, "s".into(), 1.0)).collect(),
             detection: Vec::new(),
             signals: Vec::new(),
+            changepoints: Vec::new(),
             predictions: Vec::new(),
         }
     }
@@ -380,14 +398,15 @@ impl RunData {
         out
     }
 
-    /// The run's first `steps` steps only: metrics rows, shift events, detector evaluations and
-    /// reward-model predictions up to that step, to compare runs of different lengths over a
+    /// The run's first `steps` steps only: metrics rows, shift events, detector evaluations,
+    /// detections and reward-model predictions up to that step, to compare runs of different lengths over a
     /// common prefix. The detection summary (`detection.csv`, over the whole run) is dropped.
     pub fn until(mut self, steps: u64) -> RunData {
         self.rewards.retain(|(step, _)| *step <= steps);
         self.shifts.retain(|&step| step < steps);
         self.shift_events.retain(|(step, _, _)| *step < steps);
         self.signals.retain(|s| s.step <= steps);
+        self.changepoints.retain(|&step| step <= steps);
         self.predictions.retain(|(step, _, _)| *step <= steps);
         self.detection.clear();
         self
@@ -490,6 +509,28 @@ mod tests {
         std::fs::write(dir.join("shifts.csv"), "step,name,intensity\n").unwrap();
         let r = load_run(&dir).unwrap();
         assert_eq!(r.rewards, vec![(1000, 0.5), (2000, 0.25)]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn detections_come_from_changepoints_csv_without_the_signals_file() {
+        // A result folder keeps changepoints.csv and leaves out detector_signals.csv: the
+        // detection delay must still be measured (it was NaN in every row of the reports).
+        let dir = run_dir("changepoints");
+        std::fs::write(dir.join("shifts.csv"), "step,name,intensity\n1000,s,1\n").unwrap();
+        std::fs::write(
+            dir.join("changepoints.csv"),
+            "step,detector,component,value,score,threshold\n\
+             640,page_hinkley,x,0.1,11,10\n1472,page_hinkley,y,0.2,12,10\n",
+        )
+        .unwrap();
+        let r = load_run(&dir).unwrap();
+        assert!(r.signals.is_empty());
+        assert_eq!(r.changepoints, vec![640, 1472]);
+        // The first detection after the shift at 1000 is 472 steps later; 640 came before it.
+        let m = crate::recovery::recoveries(&r);
+        assert_eq!(m[0].detection_delay, Some(472));
+        assert_eq!(r.until(1000).changepoints, vec![640]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
