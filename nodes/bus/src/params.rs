@@ -136,20 +136,34 @@ impl ParameterClient {
     /// Waits until the four services are matched (a server reads requests and writes
     /// replies), at most `timeout`.
     pub fn wait_for_services(&self, node: &RosNode, timeout: Duration) -> Result<(), BusError> {
+        // ros2-client's wait reads the match state when it starts and then again only on a
+        // discovery event, which its spinner hands over through an 8-slot channel with
+        // `try_send`: when a burst of events (a run's five nodes announcing themselves) fills
+        // the channel before this thread drains it, the event of the match is dropped and the
+        // wait goes on for ever with the server there (seen once in CI: 60 s, then "not
+        // found"). Starting the wait again every RECHECK reads the match state afresh.
+        const RECHECK: Duration = Duration::from_millis(250);
         let deadline = Instant::now() + timeout;
-        let all = async {
-            self.list.wait_for_service(node.inner()).await;
-            self.get.wait_for_service(node.inner()).await;
-            self.set.wait_for_service(node.inner()).await;
-            self.describe.wait_for_service(node.inner()).await;
-        };
-        until(deadline, all).ok_or_else(|| BusError::Call {
-            service: format!("{}/list_parameters", self.target),
-            reason: format!(
-                "no such node's parameter services found in {:.0} s (is the run live, on this ROS domain?)",
-                timeout.as_secs_f64()
-            ),
-        })
+        loop {
+            let all = async {
+                self.list.wait_for_service(node.inner()).await;
+                self.get.wait_for_service(node.inner()).await;
+                self.set.wait_for_service(node.inner()).await;
+                self.describe.wait_for_service(node.inner()).await;
+            };
+            if until((Instant::now() + RECHECK).min(deadline), all).is_some() {
+                return Ok(());
+            }
+            if Instant::now() >= deadline {
+                return Err(BusError::Call {
+                    service: format!("{}/list_parameters", self.target),
+                    reason: format!(
+                        "no such node's parameter services found in {:.0} s (is the run live, on this ROS domain?)",
+                        timeout.as_secs_f64()
+                    ),
+                });
+            }
+        }
     }
 
     /// The names of the node's parameters.
