@@ -399,8 +399,9 @@ impl RunData {
     }
 
     /// The run's first `steps` steps only: metrics rows, shift events, detector evaluations,
-    /// detections and reward-model predictions up to that step, to compare runs of different lengths over a
-    /// common prefix. The detection summary (`detection.csv`, over the whole run) is dropped.
+    /// detections and reward-model predictions up to that step, to compare runs of different
+    /// lengths over a common prefix. The detection summary (`detection.csv`, over the whole
+    /// run) is dropped.
     pub fn until(mut self, steps: u64) -> RunData {
         self.rewards.retain(|(step, _)| *step <= steps);
         self.shifts.retain(|&step| step < steps);
