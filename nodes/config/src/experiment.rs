@@ -787,7 +787,7 @@ fn read_experiment(
             matches!(world, WorldConfig::JellyBean(_)),
             curiosity.is_some(),
         );
-        algorithm.label.push_str(suffix);
+        algorithm.label.push_str(&suffix);
     }
     match curiosity {
         Some(c) => {

@@ -9,13 +9,14 @@
 //! ```yaml
 //! fidelity: reference
 //! fidelity: {preset: reference, icm_reference_pairs: false}   # the scaling alone
+//! fidelity: {vision_divisor: 16}                               # a smaller dose of it
 //! ```
 
 use crate::yaml::{Ctx, Node};
 use serde_json::{Value, json};
 
 /// Which of the reference code's quirks a run reproduces.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Fidelity {
     /// The policy, value and Q networks read JellyBean's vision divided by 255, so they see
     /// {0, 1/255} where the world gives {0, 1}. The reference declares the vision as a `uint8`
@@ -30,6 +31,21 @@ pub struct Fidelity {
     /// minibatch loop builds them (SPEC section 4); `algorithm.curiosity.minibatches:
     /// reference_pairs`. Only runs with curiosity.
     pub icm_reference_pairs: bool,
+    /// Not a quirk but its dose, to measure what the scaling does: the policy, value and
+    /// Q-networks read JellyBean's vision divided by this (1: as the world gives it). 255 is
+    /// `vision_scaled_by_255` (a config that says 255 gets that quirk, its label and its
+    /// bytes), so this is 1 whenever the quirk is on. Between 1 and [`MAX_VISION_DIVISOR`].
+    pub vision_divisor: u32,
+}
+
+/// The largest `vision_divisor`: 1/65535 of a {0, 1} input is already far below anything the
+/// networks' first layer resolves at its initial scale.
+pub const MAX_VISION_DIVISOR: u32 = 65_535;
+
+impl Default for Fidelity {
+    fn default() -> Self {
+        Fidelity::CORRECTED
+    }
 }
 
 /// The named starting points of a `fidelity` section.
@@ -46,12 +62,44 @@ impl Fidelity {
     pub const CORRECTED: Fidelity = Fidelity {
         vision_scaled_by_255: false,
         icm_reference_pairs: false,
+        vision_divisor: 1,
     };
     /// Every quirk of the reference code.
     pub const REFERENCE: Fidelity = Fidelity {
         vision_scaled_by_255: true,
         icm_reference_pairs: true,
+        vision_divisor: 1,
     };
+
+    /// What the policy's networks divide JellyBean's vision by: 255 with the quirk, else
+    /// `vision_divisor`.
+    pub fn effective_vision_divisor(&self) -> u32 {
+        if self.vision_scaled_by_255 {
+            255
+        } else {
+            self.vision_divisor
+        }
+    }
+
+    /// `vision_divisor` as the quirk where it is 255, and a check that both are not set.
+    fn with_divisor(mut self, divisor: u32) -> Result<Fidelity, String> {
+        if !(1..=MAX_VISION_DIVISOR).contains(&divisor) {
+            return Err(format!(
+                "found {divisor}: expected a whole number from 1 to {MAX_VISION_DIVISOR}"
+            ));
+        }
+        match (self.vision_scaled_by_255, divisor) {
+            (_, 255) => self.vision_scaled_by_255 = true,
+            (true, 1) => {}
+            (true, d) => {
+                return Err(format!(
+                    "found {d} with vision_scaled_by_255 on: expected one of them (the quirk is a divisor of 255)"
+                ));
+            }
+            (false, d) => self.vision_divisor = d,
+        }
+        Ok(self)
+    }
 
     fn quirk_mut(&mut self, name: &str) -> Option<&mut bool> {
         match name {
@@ -77,10 +125,16 @@ impl Fidelity {
     /// of their own: `_ref` when every quirk that applies to the run is on, `_scaled255` when the
     /// scaling is on without the rest, nothing otherwise. `jellybean`: whether the scaling
     /// applies; `curiosity`: whether the pairing does.
-    pub fn label_suffix(&self, jellybean: bool, curiosity: bool) -> &'static str {
+    /// A `vision_divisor` other than 1 and 255 gives `_div<N>`, followed by `_refpairs` when the
+    /// pairing is on too.
+    pub fn label_suffix(&self, jellybean: bool, curiosity: bool) -> String {
         let scaling = jellybean && self.vision_scaled_by_255;
         let pairs = curiosity && self.icm_reference_pairs;
-        if !(scaling || pairs) {
+        let divisor = match jellybean && self.vision_divisor != 1 {
+            true => format!("_div{}", self.vision_divisor),
+            false => String::new(),
+        };
+        let quirks = if !(scaling || pairs) {
             ""
         } else if scaling == jellybean && pairs == curiosity {
             "_ref"
@@ -88,22 +142,34 @@ impl Fidelity {
             "_scaled255"
         } else {
             "_refpairs"
-        }
+        };
+        divisor + quirks
     }
 
     /// The section as JSON (also YAML): loading it gives this value back.
+    /// `vision_divisor` only when it is not 1, so the configs of runs without it read as before.
     pub fn to_json(&self) -> Value {
-        json!({
+        let mut v = json!({
             "vision_scaled_by_255": self.vision_scaled_by_255,
             "icm_reference_pairs": self.icm_reference_pairs,
-        })
+        });
+        if self.vision_divisor != 1 {
+            v["vision_divisor"] = json!(self.vision_divisor);
+        }
+        v
     }
 
     /// The `--fidelity` value that gives this fidelity back.
     pub fn flag_value(&self) -> String {
         match PRESETS.iter().find(|(_, f)| f == self) {
             Some((name, _)) => name.to_string(),
-            None => self.on().join(","),
+            None => {
+                let mut items: Vec<String> = self.on().iter().map(|q| q.to_string()).collect();
+                if self.vision_divisor != 1 {
+                    items.push(format!("vision_divisor={}", self.vision_divisor));
+                }
+                items.join(",")
+            }
         }
     }
 
@@ -114,7 +180,17 @@ impl Fidelity {
             return Ok(*f);
         }
         let mut f = Fidelity::CORRECTED;
+        let mut divisor = None;
         for name in value.split(',').map(str::trim) {
+            if let Some(d) = name.strip_prefix("vision_divisor=") {
+                let d = d.parse::<u32>().map_err(|_| {
+                    format!(
+                        "--fidelity: vision_divisor={d}: expected a whole number from 1 to {MAX_VISION_DIVISOR}"
+                    )
+                })?;
+                divisor = Some(d);
+                continue;
+            }
             match f.quirk_mut(name) {
                 Some(q) => *q = true,
                 None => {
@@ -124,13 +200,18 @@ impl Fidelity {
                     );
                     return Err(format!(
                         "--fidelity: found {name:?}{hint}: expected corrected, reference, or quirk \
-                         names separated by commas ({})",
+                         names separated by commas ({}), and vision_divisor=N",
                         QUIRKS.join(", ")
                     ));
                 }
             }
         }
-        Ok(f)
+        match divisor {
+            Some(d) => f
+                .with_divisor(d)
+                .map_err(|e| format!("--fidelity: vision_divisor: {e}")),
+            None => Ok(f),
+        }
     }
 }
 
@@ -152,6 +233,14 @@ pub(crate) fn read(node: &Node<'_>, ctx: &mut Ctx) -> Option<Fidelity> {
     for name in QUIRKS {
         m.bool_into(ctx, name, f.quirk_mut(name).expect("a quirk's name"));
     }
+    if let Some(node) = m.take("vision_divisor")
+        && let Some(d) = node.u64(ctx)
+    {
+        match f.with_divisor(u32::try_from(d).unwrap_or(u32::MAX)) {
+            Ok(with) => f = with,
+            Err(e) => ctx.problem(&node, e),
+        }
+    }
     m.finish(ctx);
     Some(f)
 }
@@ -168,7 +257,7 @@ mod tests {
             Fidelity::parse_flag("vision_scaled_by_255"),
             Ok(Fidelity {
                 vision_scaled_by_255: true,
-                icm_reference_pairs: false
+                ..Fidelity::CORRECTED
             })
         );
         assert_eq!(
@@ -204,5 +293,46 @@ mod tests {
         let pairs = Fidelity::parse_flag("icm_reference_pairs").unwrap();
         assert_eq!(pairs.label_suffix(true, true), "_refpairs");
         assert_eq!(Fidelity::CORRECTED.label_suffix(true, true), "");
+        let div = Fidelity::parse_flag("vision_divisor=16").unwrap();
+        assert_eq!(div.label_suffix(true, false), "_div16");
+        assert_eq!(div.label_suffix(false, false), "");
+        let div_pairs = Fidelity::parse_flag("vision_divisor=16,icm_reference_pairs").unwrap();
+        assert_eq!(div_pairs.label_suffix(true, true), "_div16_refpairs");
+    }
+
+    #[test]
+    fn a_vision_divisor_of_255_is_the_quirk_and_others_are_doses_of_it() {
+        assert_eq!(
+            Fidelity::parse_flag("vision_divisor=255").unwrap(),
+            Fidelity::parse_flag("vision_scaled_by_255").unwrap()
+        );
+        let d = Fidelity::parse_flag("vision_divisor=16").unwrap();
+        assert_eq!((d.vision_divisor, d.effective_vision_divisor()), (16, 16));
+        assert_eq!(d.to_json()["vision_divisor"], 16);
+        assert!(
+            Fidelity::CORRECTED
+                .to_json()
+                .get("vision_divisor")
+                .is_none()
+        );
+        assert_eq!(Fidelity::parse_flag(&d.flag_value()), Ok(d));
+        assert_eq!(Fidelity::REFERENCE.effective_vision_divisor(), 255);
+        for (flag, want) in [
+            (
+                "vision_divisor=0",
+                "found 0: expected a whole number from 1 to 65535",
+            ),
+            (
+                "vision_divisor=x",
+                "vision_divisor=x: expected a whole number from 1 to 65535",
+            ),
+            (
+                "vision_scaled_by_255,vision_divisor=16",
+                "found 16 with vision_scaled_by_255 on: expected one of them",
+            ),
+        ] {
+            let e = Fidelity::parse_flag(flag).unwrap_err();
+            assert!(e.contains(want), "{flag}: {e}");
+        }
     }
 }

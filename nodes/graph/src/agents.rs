@@ -23,8 +23,8 @@ pub fn net_for(config: &ExperimentConfig) -> NetSpec {
     };
     // SB3 divides image observation spaces by 255; the reference declares JellyBean's vision
     // as one (lifelong_config::fidelity). CartPole's state is no image.
-    let input_scaling = match body {
-        Body::Cnn { .. } if config.fidelity.vision_scaled_by_255 => InputScaling::DividedBy255,
+    let input_scaling = match (body, config.fidelity.effective_vision_divisor()) {
+        (Body::Cnn { .. }, d) if d != 1 => InputScaling::DividedBy(d),
         _ => InputScaling::AsIs,
     };
     NetSpec {
@@ -130,7 +130,7 @@ mod tests {
     fn only_jellybeans_vision_is_scaled_and_only_with_the_quirk() {
         assert_eq!(
             net("jellybean", Fidelity::REFERENCE).input_scaling,
-            InputScaling::DividedBy255
+            InputScaling::DividedBy(255)
         );
         assert_eq!(
             net("jellybean", Fidelity::CORRECTED).input_scaling,
@@ -139,6 +139,20 @@ mod tests {
         // CartPole's state is a vector, not an image space: SB3 leaves it as it is.
         assert_eq!(
             net("cartpole", Fidelity::REFERENCE).input_scaling,
+            InputScaling::AsIs
+        );
+        // A dose of the scaling: the divisor as given; 255 is the quirk.
+        let dose = |flag: &str| Fidelity::parse_flag(flag).unwrap();
+        assert_eq!(
+            net("jellybean", dose("vision_divisor=16")).input_scaling,
+            InputScaling::DividedBy(16)
+        );
+        assert_eq!(
+            net("jellybean", dose("vision_divisor=255")),
+            net("jellybean", dose("vision_scaled_by_255"))
+        );
+        assert_eq!(
+            net("cartpole", dose("vision_divisor=16")).input_scaling,
             InputScaling::AsIs
         );
     }

@@ -260,8 +260,10 @@ impl Wire for PolicyMsg {
                 Some(AgentPolicy::Random { .. }) => 8,
                 None => 0,
                 Some(AgentPolicy::Net {
-                    selection, params, ..
-                }) => NET_LEN + selection_len(selection) + seq_len(params.len(), 4),
+                    net,
+                    selection,
+                    params,
+                }) => net_len(net) + selection_len(selection) + seq_len(params.len(), 4),
             }
     }
     fn encode(&self, out: &mut Encoder<'_>) {
@@ -312,8 +314,14 @@ impl Wire for PolicyMsg {
     }
 }
 
-/// Body tag and size, head tag, actions, input scaling.
-const NET_LEN: usize = 4 + 8 + 4 + 4 + 4;
+/// Body tag and size, head tag, actions, input scaling (and its divisor when it is not 255).
+fn net_len(net: &NetSpec) -> usize {
+    let divisor = match net.input_scaling {
+        InputScaling::DividedBy(d) if d != 255 => 4,
+        _ => 0,
+    };
+    4 + 8 + 4 + 4 + 4 + divisor
+}
 
 fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
     match net.body {
@@ -331,10 +339,15 @@ fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
         Head::Q => 1,
     });
     out.u32(net.n_actions as u32);
-    out.u32(match net.input_scaling {
-        InputScaling::AsIs => 0,
-        InputScaling::DividedBy255 => 1,
-    });
+    // 255 keeps the tag it had before other divisors existed.
+    match net.input_scaling {
+        InputScaling::AsIs => out.u32(0),
+        InputScaling::DividedBy(255) => out.u32(1),
+        InputScaling::DividedBy(d) => {
+            out.u32(2);
+            out.u32(d);
+        }
+    }
 }
 
 fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
@@ -355,7 +368,11 @@ fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
     }
     let input_scaling = match d.u32()? {
         0 => InputScaling::AsIs,
-        1 => InputScaling::DividedBy255,
+        1 => InputScaling::DividedBy(255),
+        2 => match d.u32()? {
+            d @ 2..=65_535 => InputScaling::DividedBy(d),
+            d => return Err(WireError(format!("input divisor {d}"))),
+        },
         k => return Err(WireError(format!("input scaling {k}"))),
     };
     Ok(NetSpec {
@@ -706,6 +723,31 @@ mod tests {
                     net,
                     selection,
                     params: (0..n).map(|i| i as f32).collect(),
+                }),
+            });
+        }
+        // Every input scaling: 255 keeps its one-word tag, other divisors carry theirs.
+        let cnn = NetSpec {
+            body: Body::Cnn { side: 11 },
+            head: Head::ActorCritic,
+            n_actions: 3,
+            input_scaling: InputScaling::AsIs,
+        };
+        let n_cnn: usize = cnn.layout().iter().map(|p| p.len()).sum();
+        for input_scaling in [
+            InputScaling::DividedBy(255),
+            InputScaling::DividedBy(16),
+            InputScaling::DividedBy(65_535),
+        ] {
+            round_trip(PolicyMsg {
+                version: 6,
+                policy: Some(AgentPolicy::Net {
+                    net: NetSpec {
+                        input_scaling,
+                        ..cnn
+                    },
+                    selection: Selection::Sample,
+                    params: vec![0.5; n_cnn],
                 }),
             });
         }

@@ -8,6 +8,7 @@ use crate::learning::{Agent, AgentPolicy, LearnerPorts, RolloutRef, TrainColumns
 use crate::mix::Mixer;
 use crate::nets::NetSpec;
 use crate::policy::Selection;
+use crate::ppo::Plasticity;
 use crate::ppo::{Ppo, Rollout};
 use lifelong_env::rng::mix64;
 use lifelong_nn::math::mean_of;
@@ -29,13 +30,15 @@ impl RandomAgent {
 impl Agent for RandomAgent {
     fn train_columns(&self) -> TrainColumns {
         TrainColumns {
-            header: vec![
+            header: [
                 "policy_version",
                 "first_step",
                 "steps",
                 "reward_mean",
                 "horizon_ends",
-            ],
+            ]
+            .map(String::from)
+            .to_vec(),
             step_column: "first_step",
             keeps_row_at_resume_step: false,
         }
@@ -119,6 +122,10 @@ impl Agent for PpoAgent {
                 "mixed_reward_mean",
             ]);
         }
+        let mut header: Vec<String> = header.into_iter().map(String::from).collect();
+        if self.ppo.diagnoses() {
+            header.extend(Plasticity::columns(&self.ppo.weight_names()));
+        }
         TrainColumns {
             header,
             step_column: "first_step",
@@ -192,6 +199,10 @@ impl Agent for PpoAgent {
             .map(|(i, m)| [mean_of(&i.state), mean_of(&i.reward), mean_of(m)]);
         if let Some(means) = &means {
             row.extend(means.iter().map(|m| m as &dyn std::fmt::Display));
+        }
+        let health = s.plasticity.as_ref().map(Plasticity::values);
+        if let Some(values) = &health {
+            row.extend(values.iter().map(|v| v as &dyn std::fmt::Display));
         }
         ports.train_row(&row)?;
         ports.progress(
@@ -339,7 +350,7 @@ pub struct DqnRow {
 impl Agent for DqnAgent {
     fn train_columns(&self) -> TrainColumns {
         TrainColumns {
-            header: vec![
+            header: [
                 "step",
                 "gradient_steps",
                 "loss",
@@ -347,7 +358,9 @@ impl Agent for DqnAgent {
                 "grad_norm",
                 "epsilon",
                 "replay_size",
-            ],
+            ]
+            .map(String::from)
+            .to_vec(),
             step_column: "step",
             keeps_row_at_resume_step: true,
         }

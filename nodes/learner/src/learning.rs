@@ -88,7 +88,7 @@ pub enum AgentPolicy {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainColumns {
     /// The header.
-    pub header: Vec<&'static str>,
+    pub header: Vec<String>,
     /// The column of the row's step.
     pub step_column: &'static str,
     /// Whether a row at the resume step itself belongs to the checkpoint (DQN's rows are written

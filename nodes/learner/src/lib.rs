@@ -10,7 +10,8 @@
 //! - [`mix`]: the reward PPO learns from under Reactive Exploration, optionally auto-balanced.
 //! - [`nets`]: the JellyBean CNN, SB3's MlpPolicy, the Q-nets, with SB3's initialisation, on the
 //!   shared layers, parameters, Adam and initialisation of [`lifelong_nn`].
-//! - [`ppo`]: GAE with the soft horizon, the clipped loss, the update loop.
+//! - [`ppo`]: GAE with the soft horizon, the clipped loss, the update loop; [`plasticity`]: the
+//!   dormant units, feature rank and norms its updates report.
 //! - [`dqn`] and [`replay`]: the replay ring (each observation stored once), epsilon schedules,
 //!   Huber loss, target network.
 //! - [`checkpoint`]: learner state to bytes and back.
@@ -21,6 +22,7 @@ pub mod dqn;
 pub mod learning;
 pub mod mix;
 pub mod nets;
+pub mod plasticity;
 pub mod policy;
 pub mod ppo;
 pub mod replay;

@@ -14,7 +14,7 @@ use burn::tensor::activation::{relu, tanh};
 use burn::tensor::{Device, Tensor};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::init::{fan_in_uniform, orthogonal};
-use lifelong_nn::layers::{batch, conv_layout, conv_stack, dense, linear};
+use lifelong_nn::layers::{CONV2, batch, conv_layout, conv_out, conv_stack_layers, dense, linear};
 use lifelong_nn::params::{ParamSpec, Params};
 
 /// What the network reads.
@@ -47,11 +47,12 @@ pub enum InputScaling {
     /// The observation as the world gives it.
     #[default]
     AsIs,
-    /// The observation divided by 255, as Stable-Baselines3 preprocesses an observation space
-    /// declared as a `uint8` image (`preprocess_obs`, `normalize_images=True`): what the
-    /// reference's networks see of JellyBean's {0, 1} vision (config `fidelity:
-    /// vision_scaled_by_255`).
-    DividedBy255,
+    /// The observation divided by this, in f32. 255 is how Stable-Baselines3 preprocesses an
+    /// observation space declared as a `uint8` image (`preprocess_obs`, `normalize_images=True`):
+    /// what the reference's networks see of JellyBean's {0, 1} vision (config `fidelity:
+    /// vision_scaled_by_255`); other divisors measure what that scaling does (`fidelity:
+    /// {vision_divisor: N}`).
+    DividedBy(u32),
 }
 
 /// A network: body, head and action count. Its layout and forward pass follow from these.
@@ -154,6 +155,10 @@ pub struct Output {
     pub actions: Tensor<2>,
     /// State values `[batch, 1]` (`ActorCritic` only).
     pub value: Option<Tensor<2>>,
+    /// The CNN's hidden activations after their ReLU, `[rows, units]`: layer 1 (one row per
+    /// position as layer 2's windows read them), layer 2 (one row per position) and the 128
+    /// features; empty for the MLPs. Computed by the pass anyway; for diagnostics.
+    pub hidden: Vec<Tensor<2>>,
 }
 
 impl NetSpec {
@@ -164,24 +169,30 @@ impl NetSpec {
         let scaled: Vec<f32>;
         let obs = match self.input_scaling {
             InputScaling::AsIs => obs,
-            InputScaling::DividedBy255 => {
+            InputScaling::DividedBy(d) => {
                 // SB3: `obs.float() / 255.0`, in f32.
-                scaled = obs.iter().map(|x| x / 255.0).collect();
+                let d = d as f32;
+                scaled = obs.iter().map(|x| x / d).collect();
                 &scaled
             }
         };
         match self.body {
             Body::Cnn { side } => {
-                let h = conv_stack(p, obs, side, device);
-                let features = relu(dense(h, p, 4));
+                let (h1, h) = conv_stack_layers(p, obs, side, device);
+                let features = relu(dense(h.clone(), p, 4));
+                let positions = conv_out(conv_out(side)).pow(2);
+                let h2 = h.reshape([obs.len() / obs_len * positions, CONV2]);
+                let hidden = vec![h1, h2, features.clone()];
                 match self.head {
                     Head::ActorCritic => Output {
                         actions: dense(features.clone(), p, 6),
                         value: Some(dense(features, p, 8)),
+                        hidden,
                     },
                     Head::Q => Output {
                         actions: dense(features, p, 6),
                         value: None,
+                        hidden,
                     },
                 }
             }
@@ -194,6 +205,7 @@ impl NetSpec {
                         Output {
                             actions: dense(pi, p, 8),
                             value: Some(dense(vf, p, 10)),
+                            hidden: Vec::new(),
                         }
                     }
                     Head::Q => {
@@ -201,6 +213,7 @@ impl NetSpec {
                         Output {
                             actions: dense(h, p, 4),
                             value: None,
+                            hidden: Vec::new(),
                         }
                     }
                 }
@@ -212,6 +225,7 @@ impl NetSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lifelong_nn::layers::conv_stack;
     use lifelong_nn::params::to_vec;
 
     fn cnn() -> NetSpec {
@@ -290,7 +304,7 @@ mod tests {
     fn sb3_image_scaling_feeds_the_first_layer_a_255th_of_the_view() {
         let net = cnn();
         let scaled = NetSpec {
-            input_scaling: InputScaling::DividedBy255,
+            input_scaling: InputScaling::DividedBy(255),
             ..net
         };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);

@@ -141,6 +141,53 @@ pub struct TrainStats {
     pub explained_variance: f64,
     /// Gradient steps taken.
     pub gradient_steps: u64,
+    /// How much of the network still learns (the CNN only).
+    pub plasticity: Option<Plasticity>,
+}
+
+/// The diagnostics of [`crate::plasticity`] for one update of the CNN: the hidden layers from
+/// the last minibatch's forward pass, the norms after the update.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Plasticity {
+    /// Per hidden layer (conv1, conv2, features), the fraction of dormant units at each of
+    /// [`crate::plasticity::DORMANT_TAUS`].
+    pub dormant: Vec<Vec<f64>>,
+    /// srank of the 128 features over the minibatch.
+    pub feature_srank: f64,
+    /// Effective rank of the 128 features over the minibatch.
+    pub feature_effective_rank: f64,
+    /// L2 norm of each weight matrix after the update, in layout order.
+    pub weight_norms: Vec<f64>,
+    /// Mean L2 norm of the first layer's weight gradient over the minibatches, before the clip.
+    pub first_layer_grad_norm: f64,
+}
+
+/// The names of the hidden layers of [`Plasticity::dormant`].
+pub const HIDDEN_LAYERS: [&str; 3] = ["conv1", "conv2", "features"];
+
+impl Plasticity {
+    /// The train.csv columns, for a network whose weight matrices are `weights` (names).
+    pub fn columns(weights: &[String]) -> Vec<String> {
+        let mut c = Vec::new();
+        for layer in HIDDEN_LAYERS {
+            for tau in crate::plasticity::DORMANT_TAUS {
+                c.push(format!("{layer}_dormant_{tau}"));
+            }
+        }
+        c.extend(["features_srank".into(), "features_effective_rank".into()]);
+        c.extend(weights.iter().map(|w| format!("{w}_norm")));
+        c.push("conv1.weight_grad_norm".into());
+        c
+    }
+
+    /// The values of [`Plasticity::columns`], in order.
+    pub fn values(&self) -> Vec<f64> {
+        let mut v: Vec<f64> = self.dormant.iter().flatten().copied().collect();
+        v.extend([self.feature_srank, self.feature_effective_rank]);
+        v.extend(&self.weight_norms);
+        v.push(self.first_layer_grad_norm);
+        v
+    }
 }
 
 /// The PPO learner: parameters, optimiser and the RNG that shuffles minibatches.
@@ -251,10 +298,14 @@ impl Ppo {
         let batch_size = (self.config.batch_size as usize).max(1);
         let mut order: Vec<usize> = (0..n).collect();
         let (mut kl_sum, mut kl_n, mut clipped, mut counted) = (0.0, 0usize, 0usize, 0usize);
+        let cnn = self.diagnoses();
+        let first_layer = self.params.layout.first().map_or(0, |p| p.len());
+        let (mut plasticity, mut first_grad) = (None, 0.0);
+        let chunks = n.div_ceil(batch_size);
         for epoch in 0..self.config.n_epochs {
             shuffle(&mut order, &mut self.rng);
             let last_epoch = epoch + 1 == self.config.n_epochs;
-            for chunk in order.chunks(batch_size) {
+            for (k, chunk) in order.chunks(batch_size).enumerate() {
                 let b = chunk.len();
                 let mut x = Vec::with_capacity(b * obs_len);
                 for &i in chunk {
@@ -270,6 +321,9 @@ impl Ppo {
                 let d = &self.train;
                 let p = self.params.to_tensors(d, true);
                 let out = self.net.forward(&p, &x, d);
+                if cnn && last_epoch && k + 1 == chunks {
+                    plasticity = Some(hidden_health(&out.hidden));
+                }
                 let l = loss(
                     out.actions,
                     out.value.expect("actor-critic"),
@@ -283,6 +337,7 @@ impl Ppo {
                 );
                 let grads = l.total.backward();
                 let mut g = flat_grads(&p, &self.params.layout, &grads);
+                first_grad += crate::plasticity::norm(&g[..first_layer]);
                 stats.grad_norm += clip_global_norm(&mut g, self.config.max_grad_norm);
                 self.adam.step(&mut self.params.values, &g);
                 stats.gradient_steps += 1;
@@ -309,9 +364,57 @@ impl Ppo {
         stats.grad_norm /= k;
         stats.approx_kl = kl_sum / kl_n.max(1) as f64;
         stats.clip_fraction = clipped as f64 / counted.max(1) as f64;
+        stats.plasticity = plasticity.map(|mut h: Plasticity| {
+            h.weight_norms = self
+                .params
+                .layout
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.name.ends_with(".weight"))
+                .map(|(i, _)| crate::plasticity::norm(self.params.slice(i)))
+                .collect();
+            h.first_layer_grad_norm = first_grad / k;
+            h
+        });
         self.updates += 1;
         stats
     }
+
+    /// Whether its updates report [`Plasticity`]: the CNN's do.
+    pub fn diagnoses(&self) -> bool {
+        matches!(self.net.body, crate::nets::Body::Cnn { .. })
+    }
+
+    /// The names of the weight matrices, whose norms [`Plasticity`] keeps.
+    pub fn weight_names(&self) -> Vec<String> {
+        self.params
+            .layout
+            .iter()
+            .filter(|s| s.name.ends_with(".weight"))
+            .map(|s| s.name.clone())
+            .collect()
+    }
+}
+
+/// Dormant units per hidden layer and the rank of the features, from a forward pass's
+/// [`crate::nets::Output::hidden`].
+fn hidden_health(hidden: &[Tensor<2>]) -> Plasticity {
+    use crate::plasticity::{
+        DORMANT_TAUS, SRANK_DELTA, dormant_fractions, effective_rank, singular_values, srank,
+    };
+    let mut h = Plasticity::default();
+    for (i, t) in hidden.iter().enumerate() {
+        let [rows, units] = t.dims();
+        let values = to_vec(t.clone().detach());
+        h.dormant
+            .push(dormant_fractions(&values, units, &DORMANT_TAUS));
+        if i + 1 == hidden.len() {
+            let s = singular_values(&values, rows, units);
+            h.feature_srank = srank(&s, SRANK_DELTA) as f64;
+            h.feature_effective_rank = effective_rank(&s);
+        }
+    }
+    h
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
@@ -321,6 +424,71 @@ fn scalar(t: Tensor<1>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cnn_update_reports_its_plasticity_and_an_mlp_update_does_not() {
+        use crate::nets::{Body, Head, InputScaling};
+        let net = NetSpec {
+            body: Body::Cnn { side: 11 },
+            head: Head::ActorCritic,
+            n_actions: 3,
+            input_scaling: InputScaling::AsIs,
+        };
+        let config = PpoConfig {
+            n_steps: 128,
+            n_epochs: 2,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(config.clone(), net, 7);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let n = 128;
+        let obs: Vec<f32> = (0..(n + 1) * net.obs_len())
+            .map(|_| (rng.below(10) == 0) as u8 as f32)
+            .collect();
+        let actions: Vec<u32> = (0..n).map(|_| rng.below(3) as u32).collect();
+        let rewards: Vec<f32> = (0..n).map(|i| (i % 7 == 0) as u8 as f32).collect();
+        let r = Rollout {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+            dones: &vec![0; n],
+        };
+        let s = ppo.learn(&r);
+        let h = s.plasticity.expect("the CNN reports its plasticity");
+        assert_eq!(h.dormant.len(), 3);
+        assert!(h.dormant.iter().flatten().all(|f| (0.0..=1.0).contains(f)));
+        // At tau = 0.025 at least as many units are dormant as at 0.
+        assert!(h.dormant.iter().all(|d| d[1] >= d[0]));
+        // 64 samples of 128 features: srank at most 64.
+        assert!((1.0..=64.0).contains(&h.feature_srank), "{h:?}");
+        assert!(h.feature_effective_rank >= 1.0 && h.feature_effective_rank <= 64.0);
+        let names = ppo.weight_names();
+        assert_eq!(names[0], "conv1.weight");
+        assert_eq!(h.weight_norms.len(), names.len());
+        assert_eq!(
+            h.weight_norms[0],
+            crate::plasticity::norm(ppo.params.slice(0))
+        );
+        assert!(h.first_layer_grad_norm > 0.0);
+        assert_eq!(Plasticity::columns(&names).len(), h.values().len());
+        // The MLP's updates carry none.
+        let mlp = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::ActorCritic,
+            n_actions: 2,
+            input_scaling: InputScaling::AsIs,
+        };
+        let mut small = Ppo::new(config, mlp, 7);
+        let obs = vec![0.1f32; (n + 1) * 4];
+        let actions = vec![1u32; n];
+        let r = Rollout {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+            dones: &vec![0; n],
+        };
+        assert!(!small.diagnoses() && small.learn(&r).plasticity.is_none());
+    }
 
     #[test]
     fn gae_by_hand_with_a_soft_horizon_cut() {

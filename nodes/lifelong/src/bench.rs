@@ -24,6 +24,12 @@ pub struct BenchArgs {
     /// Steps per measurement.
     #[arg(long, default_value_t = 5_000_000)]
     pub steps: u64,
+    /// `learning`: the folder of committed runs to compare with (jbw_stationary PPO, corrected).
+    #[arg(
+        long,
+        default_value = "docs/results/reference_fidelity_stationary/runs"
+    )]
+    pub band: std::path::PathBuf,
 }
 
 /// What `lifelong bench` measures.
@@ -43,6 +49,11 @@ pub enum Target {
     /// (target: at most 30%), for the ICM at the paper's 10 passes per rollout and fewer, RND
     /// and the ICM with the reward model.
     Curiosity,
+    /// Learning quality: PPO on JellyBean-Base, seeds 1-5, 120,000 steps each, against the
+    /// committed 5-seed runs (`--band`): per-seed means, a seed-level test and interval of the
+    /// difference, the 20,000-step windows against the committed band, and which seeds are bit
+    /// for bit the committed ones. A change that alters how well the learner learns shows here.
+    Learning,
 }
 
 fn rate(steps: u64, f: impl FnOnce()) -> f64 {
@@ -59,7 +70,123 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         Target::Links => links(),
         Target::Agents => agents(),
         Target::Curiosity => curiosity(),
+        Target::Learning => learning(&args.band),
     }
+}
+
+/// Steps of each run of the learning benchmark, and its windows.
+const LEARNING_STEPS: u64 = 120_000;
+const LEARNING_WINDOW: u64 = 20_000;
+
+fn learning(band: &std::path::Path) -> Result<()> {
+    use lifelong_report::seed_level::{compare_seeds, draw_seed};
+    let committed: Vec<lifelong_report::RunData> = lifelong_report::find_runs(band)
+        .with_context(|| format!("--band {}", band.display()))?
+        .into_iter()
+        .filter(|r| r.experiment == "jbw_stationary" && r.label == "ppo" && !r.is_damaged())
+        .map(|r| r.until(LEARNING_STEPS))
+        .collect();
+    if committed.is_empty() {
+        anyhow::bail!(
+            "--band {}: no jbw_stationary PPO (corrected) run found: expected the committed runs of docs/results/reference_fidelity_stationary/runs",
+            band.display()
+        );
+    }
+    let out = std::env::temp_dir().join(format!("lifelong-bench-learning-{}", std::process::id()));
+    std::fs::create_dir_all(&out)?;
+    println!(
+        "lifelong bench learning: PPO on JellyBean-Base, {LEARNING_STEPS} steps a seed, against {} committed run(s) in {}; this machine's kernel: {}",
+        committed.len(),
+        band.display(),
+        lifelong_nn::kernel::kernel()
+    );
+    let mut today = Vec::new();
+    for seed in committed.iter().map(|r| r.seed) {
+        let (rate, dir) = run_child(
+            &[
+                "jbw_stationary",
+                "--algo",
+                "ppo",
+                "--seed",
+                &seed.to_string(),
+                "--steps",
+                &LEARNING_STEPS.to_string(),
+                "--no-ros",
+            ],
+            &out,
+        )?;
+        let run = lifelong_report::load_run(&dir)?;
+        let earlier = committed
+            .iter()
+            .find(|r| r.seed == seed)
+            .expect("a seed of the band");
+        let same = run.rewards == earlier.rewards;
+        let first_apart = run
+            .rewards
+            .iter()
+            .zip(&earlier.rewards)
+            .find(|(a, b)| a != b)
+            .map(|(a, _)| a.0);
+        println!(
+            "  seed {seed}: mean reward per step {:.4} (committed {:.4}), {rate:.0} steps/s, {}",
+            run.mean_after_first_shift(),
+            earlier.mean_after_first_shift(),
+            match (same, first_apart) {
+                (true, _) => "bit for bit the committed run".to_string(),
+                (false, Some(step)) => format!("apart from the committed run from step {step}"),
+                (false, None) => "rows differ in number".to_string(),
+            }
+        );
+        today.push(run);
+    }
+    let means = |runs: &[lifelong_report::RunData]| -> Vec<f64> {
+        runs.iter().map(|r| r.mean_after_first_shift()).collect()
+    };
+    let c = compare_seeds(
+        &means(&today),
+        &means(&committed),
+        draw_seed(&["today", "committed"]),
+    );
+    let (u, p) = c.mann_whitney.unwrap_or((f64::NAN, f64::NAN));
+    println!(
+        "  today - committed: {:+.4}, 95% Welch [{:+.4}, {:+.4}], bootstrap [{:+.4}, {:+.4}]; exact Mann-Whitney U = {u}, p = {p:.3}",
+        c.bootstrap.map_or(f64::NAN, |b| b.estimate),
+        c.welch.map_or(f64::NAN, |w| w.interval.low),
+        c.welch.map_or(f64::NAN, |w| w.interval.high),
+        c.bootstrap.map_or(f64::NAN, |b| b.low),
+        c.bootstrap.map_or(f64::NAN, |b| b.high),
+    );
+    let window = |r: &lifelong_report::RunData, end: u64| {
+        let v: Vec<f64> = r
+            .rewards
+            .iter()
+            .filter(|(s, _)| *s > end - LEARNING_WINDOW && *s <= end)
+            .map(|(_, x)| *x)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    println!("  window       today's median   committed band (min-max over seeds)");
+    let mut inside = 0;
+    let windows = LEARNING_STEPS / LEARNING_WINDOW;
+    for w in 1..=windows {
+        let end = w * LEARNING_WINDOW;
+        let now: Vec<f64> = today.iter().map(|r| window(r, end)).collect();
+        let then: Vec<f64> = committed.iter().map(|r| window(r, end)).collect();
+        let (lo, hi) = then
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        let m = lifelong_report::stats::median(&now);
+        inside += usize::from(lo <= m && m <= hi);
+        println!(
+            "  {:>6}-{:<6} {m:>13.4}   [{lo:.4}, {hi:.4}]{}",
+            end - LEARNING_WINDOW,
+            end,
+            if lo <= m && m <= hi { "" } else { "  outside" }
+        );
+    }
+    println!("  {inside} of {windows} windows' medians inside the committed band");
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
 }
 
 fn curiosity() -> Result<()> {

@@ -4,6 +4,7 @@ mod bench;
 mod demo;
 mod experiments;
 mod node;
+mod provenance;
 mod ros_tools;
 mod run;
 mod supervise;

@@ -319,6 +319,9 @@ fn execute(
 ) -> Result<PathBuf> {
     let config = spec.config.clone();
     let (total_steps, run_dir) = (spec.total_steps, spec.run_dir.clone());
+    // Before the nodes write anything: a resume reads the earlier launches' segments from the
+    // run.json that the end of this launch replaces.
+    let provenance = crate::provenance::segments(&run_dir, spec.resume_step);
     let launch = Launch {
         wiring: match links {
             None => Wiring::InProcess,
@@ -384,7 +387,7 @@ fn execute(
     let elapsed = started.elapsed().as_secs_f64();
     // A recording that fails loses the recording, never the run.
     let recorded = recorder.map(|r| r.finish());
-    record_outcome(&run_dir, &launch, &outcome, &live, elapsed)?;
+    record_outcome(&run_dir, &launch, &outcome, &live, elapsed, provenance)?;
     let detection =
         lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)
             .map_err(|e| anyhow::anyhow!("detection.csv: {e}"))?;
@@ -503,14 +506,15 @@ fn run_threads(
     })
 }
 
-/// Writes `run.json` (finished, interrupted or failed, and each failure), and turns an ending
-/// other than finished into the command's error.
+/// Writes `run.json` (finished, interrupted or failed, each failure, and the provenance of each
+/// launch), and turns an ending other than finished into the command's error.
 fn record_outcome(
     run_dir: &Path,
     launch: &Launch,
     outcome: &Outcome,
     live: &Live,
     elapsed: f64,
+    provenance: Vec<serde_json::Value>,
 ) -> Result<()> {
     let failures = &outcome.failures;
     let status = if failures.is_empty() {
@@ -525,6 +529,7 @@ fn record_outcome(
         "mode": launch.wiring.mode(),
         "seconds": elapsed,
         "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
+        "provenance": provenance,
     });
     lifelong_rundir::write_atomic(
         &run_dir.join(files::RUN_JSON),

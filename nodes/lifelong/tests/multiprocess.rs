@@ -347,7 +347,7 @@ algorithm: {preset: ppo_icm, curiosity: {epochs: 1, alpha: 0.5, beta: 0.2}}
             .lines()
             .next()
             .unwrap()
-            .ends_with(",state_reward_mean,model_reward_mean,mixed_reward_mean"),
+            .contains(",state_reward_mean,model_reward_mean,mixed_reward_mean,conv1_dormant_0,"),
         "{train}"
     );
     assert_eq!(train.lines().count(), 1 + 2, "{train}");

@@ -53,14 +53,27 @@ pub fn conv_layout(out: &mut Vec<ParamSpec>, side: usize) -> usize {
 /// shared by two windows are computed twice: 36 rows per image where 25 are distinct for side
 /// 11, cheaper than the copies they replace.
 pub fn conv_stack(p: &[Tensor<2>], obs: &[f32], side: usize, device: &Device) -> Tensor<2> {
+    conv_stack_layers(p, obs, side, device).1
+}
+
+/// [`conv_stack`] with layer 1's activations too: `([batch * s2 * s2 * 9, 32], [batch, 256])`
+/// for side 11 (layer 1's rows are its positions as layer 2's windows read them, shared
+/// positions twice), for diagnostics of the hidden units.
+pub fn conv_stack_layers(
+    p: &[Tensor<2>],
+    obs: &[f32],
+    side: usize,
+    device: &Device,
+) -> (Tensor<2>, Tensor<2>) {
     let b = obs.len() / (side * side * 3);
     let s2 = conv_out(conv_out(side));
     let x: Tensor<2> = Tensor::from_data(
         TensorData::new(window_patches(obs, side), [b * s2 * s2 * 9, 27]),
         device,
     );
-    let h = relu(dense(x, p, 0)).reshape([b * s2 * s2, 9 * CONV1]);
-    relu(dense(h, p, 2)).reshape([b, s2 * s2 * CONV2])
+    let h1 = relu(dense(x, p, 0));
+    let h = h1.clone().reshape([b * s2 * s2, 9 * CONV1]);
+    (h1, relu(dense(h, p, 2)).reshape([b, s2 * s2 * CONV2]))
 }
 
 /// Layer 1's im2col for [`conv_stack`], from the observations themselves (which need no

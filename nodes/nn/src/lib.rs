@@ -9,10 +9,12 @@
 //! - [`layers`]: linear layers and the JellyBean im2col convolutions.
 //! - [`math`]: log-softmax, shuffle, explained variance, mean.
 //! - [`cpu`]: one rayon thread per node, flush-to-zero.
+//! - [`kernel`]: which matrix-product kernel this machine runs, and a fingerprint of its bits.
 
 pub mod adam;
 pub mod cpu;
 pub mod init;
+pub mod kernel;
 pub mod layers;
 pub mod math;
 pub mod params;

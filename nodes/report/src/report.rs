@@ -1,9 +1,19 @@
-//! The statistics table of a set of runs: per experiment, each algorithm's reward after the first
-//! shift across seeds, pairwise Wilcoxon rank-sum tests as in the paper (per-1000-step rewards
-//! after the first shift, every 10th, seeds pooled), and how each signal detected the shifts.
+//! The statistics tables of a set of runs: per experiment, what made each group's runs
+//! (fidelity, build, kernel), each algorithm's reward after the first shift across seeds, the
+//! seed-level comparisons that lead ([`crate::seed_level`]: exact tests on per-seed means, the
+//! effect with intervals, collapses before the first shift set apart, 2x2 interactions), the
+//! paper's pooled Wilcoxon rank-sum tests beside them (per-1000-step rewards after the first
+//! shift, every 10th, seeds pooled) with how autocorrelated those samples are, and how each
+//! signal detected the shifts.
 
-use crate::runs::RunData;
-use crate::stats::{RankSum, median, quantile, rank_sum};
+use crate::runs::{Design, RunData};
+use crate::seed_level::{
+    Cell, Collapse, Interaction, SeedComparison, collapsed_before_first_shift, compare_seeds,
+    draw_seed, interaction,
+};
+use crate::stats::{
+    Exactness, RankSum, effective_sample_size, lag1_autocorrelation, median, quantile, rank_sum,
+};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -21,7 +31,35 @@ pub struct Group {
     pub means: Vec<f64>,
     /// The test samples of all seeds.
     pub samples: Vec<f64>,
+    /// The agent and the reference quirks of its runs (those of its first seed).
+    pub design: Design,
+    /// Runs that collapsed before the first shift.
+    pub collapsed: Vec<Collapse>,
+    /// The lag-1 autocorrelation of each seed's test samples, median over seeds.
+    pub autocorrelation: f64,
+    /// What the pooled samples are worth as independent samples: the sum over seeds of
+    /// [`effective_sample_size`].
+    pub effective_samples: f64,
+    /// Each distinct build and kernel among its runs' launches, with how many runs have it.
+    pub provenance: Vec<(String, usize)>,
+    /// The CPU models its runs ran on.
+    pub cpus: Vec<String>,
 }
+
+impl Group {
+    /// The per-seed means without the seeds that collapsed before the first shift.
+    pub fn means_without_collapsed(&self) -> Vec<f64> {
+        self.seeds
+            .iter()
+            .zip(&self.means)
+            .filter(|(s, _)| !self.collapsed.iter().any(|c| c.seed == **s))
+            .map(|(_, m)| *m)
+            .collect()
+    }
+}
+
+/// A pair of groups compared seed by seed: (a, b, the comparison).
+pub type SeedTest = (String, String, SeedComparison);
 
 /// One experiment's algorithms and their pairwise tests.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,8 +68,17 @@ pub struct Comparison {
     pub experiment: String,
     /// Algorithms, by label.
     pub groups: Vec<Group>,
-    /// (a, b, test of a against b) for every pair.
+    /// (a, b, test of a against b) for every pair: the paper's pooled test.
     pub tests: Vec<(String, String, RankSum)>,
+    /// Every pair compared seed by seed.
+    pub seed_tests: Vec<SeedTest>,
+    /// The pairs with a collapsed run, compared again without the collapsed runs.
+    pub without_collapsed: Vec<SeedTest>,
+    /// Every 2x2 design of two agents and two fidelities the groups complete.
+    pub interactions: Vec<Interaction>,
+    /// What a reader must know before trusting the comparison (mixed builds, unrecorded
+    /// provenance).
+    pub warnings: Vec<String>,
     /// Whether any run of the experiment has a shift: without one, the means and the tests
     /// are over whole runs.
     pub shifted: bool,
@@ -54,33 +101,171 @@ pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
                 .into_iter()
                 .map(|(label, mut rs)| {
                     rs.sort_by_key(|r| r.seed);
-                    Group {
-                        label,
-                        seeds: rs.iter().map(|r| r.seed).collect(),
-                        means: rs.iter().map(|r| r.mean_after_first_shift()).collect(),
-                        samples: rs
-                            .iter()
-                            .flat_map(|r| r.samples_after_first_shift(SUBSAMPLE))
-                            .collect(),
-                    }
+                    group(label, &rs)
                 })
                 .collect();
             let mut tests = Vec::new();
-            for i in 0..groups.len() {
-                for j in i + 1..groups.len() {
-                    if let Some(t) = rank_sum(&groups[i].samples, &groups[j].samples) {
-                        tests.push((groups[i].label.clone(), groups[j].label.clone(), t));
+            let (mut seed_tests, mut without_collapsed) = (Vec::new(), Vec::new());
+            for (i, a) in groups.iter().enumerate() {
+                for b in &groups[i + 1..] {
+                    let names = (a.label.clone(), b.label.clone());
+                    if let Some(t) = rank_sum(&a.samples, &b.samples) {
+                        tests.push((names.0.clone(), names.1.clone(), t));
+                    }
+                    let seed = draw_seed(&[&a.label, &b.label]);
+                    let c = compare_seeds(&a.means, &b.means, seed);
+                    seed_tests.push((names.0.clone(), names.1.clone(), c));
+                    if !(a.collapsed.is_empty() && b.collapsed.is_empty()) {
+                        let (ma, mb) = (a.means_without_collapsed(), b.means_without_collapsed());
+                        let c = compare_seeds(&ma, &mb, seed);
+                        without_collapsed.push((names.0, names.1, c));
                     }
                 }
             }
+            let warnings = warnings(&groups);
             Comparison {
                 experiment,
+                interactions: interactions(&groups),
                 groups,
                 tests,
+                seed_tests,
+                without_collapsed,
+                warnings,
                 shifted,
             }
         })
         .collect()
+}
+
+/// One algorithm's runs (sorted by seed) as a [`Group`].
+fn group(label: String, runs: &[&RunData]) -> Group {
+    let samples_of: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|r| r.samples_after_first_shift(SUBSAMPLE))
+        .collect();
+    let rhos: Vec<f64> = samples_of
+        .iter()
+        .map(|s| lag1_autocorrelation(s))
+        .filter(|r| r.is_finite())
+        .collect();
+    let mut provenance: Vec<(String, usize)> = Vec::new();
+    let mut cpus: Vec<String> = Vec::new();
+    for r in runs {
+        let mut keys: Vec<String> = r.provenance.iter().map(|s| s.key()).collect();
+        if keys.is_empty() {
+            keys.push("not recorded".into());
+        }
+        keys.sort();
+        keys.dedup();
+        for k in keys {
+            match provenance.iter_mut().find(|(key, _)| *key == k) {
+                Some(entry) => entry.1 += 1,
+                None => provenance.push((k, 1)),
+            }
+        }
+        for s in &r.provenance {
+            if !s.cpu.is_empty() && !cpus.contains(&s.cpu) {
+                cpus.push(s.cpu.clone());
+            }
+        }
+    }
+    Group {
+        label,
+        seeds: runs.iter().map(|r| r.seed).collect(),
+        means: runs.iter().map(|r| r.mean_after_first_shift()).collect(),
+        effective_samples: samples_of
+            .iter()
+            .map(|s| effective_sample_size(s.len(), lag1_autocorrelation(s)))
+            .sum(),
+        samples: samples_of.into_iter().flatten().collect(),
+        design: runs.first().map(|r| r.design.clone()).unwrap_or_default(),
+        collapsed: runs
+            .iter()
+            .filter_map(|r| collapsed_before_first_shift(r))
+            .collect(),
+        autocorrelation: median(&rhos),
+        provenance,
+        cpus,
+    }
+}
+
+/// Every 2x2 design the groups complete: two agents (labels without their fidelity suffix)
+/// and two fidelities (the sets of quirks seen on), each cell the group of that agent whose
+/// quirks are the fidelity's as they act on it (the ICM pairs do nothing without curiosity, so
+/// `ppo_ref` is PPO's cell under the reference's fidelity and under the scaling alone).
+fn interactions(groups: &[Group]) -> Vec<Interaction> {
+    let mut agents: Vec<&str> = groups.iter().map(|g| g.design.agent.as_str()).collect();
+    agents.sort_unstable();
+    agents.dedup();
+    let mut fidelities: Vec<Vec<String>> = groups.iter().map(|g| g.design.on.clone()).collect();
+    fidelities.sort();
+    fidelities.dedup();
+    let cell = |agent: &str, fidelity: &[String]| {
+        groups.iter().position(|g| {
+            g.design.agent == agent && g.design.effective() == g.design.on_of(fidelity)
+        })
+    };
+    let mut seen: Vec<[usize; 4]> = Vec::new();
+    let mut out = Vec::new();
+    for (i, a1) in agents.iter().enumerate() {
+        for a2 in &agents[i + 1..] {
+            for (j, f1) in fidelities.iter().enumerate() {
+                for f2 in &fidelities[j + 1..] {
+                    let Some(cells) = [cell(a1, f1), cell(a2, f1), cell(a1, f2), cell(a2, f2)]
+                        .into_iter()
+                        .collect::<Option<Vec<usize>>>()
+                    else {
+                        continue;
+                    };
+                    let cells: [usize; 4] = cells.try_into().expect("four cells");
+                    let mut distinct = cells.to_vec();
+                    distinct.sort_unstable();
+                    distinct.dedup();
+                    if distinct.len() < 4 || seen.contains(&cells) {
+                        continue;
+                    }
+                    seen.push(cells);
+                    out.push(interaction(cells.map(|k| Cell {
+                        label: &groups[k].label,
+                        means: &groups[k].means,
+                    })));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// What the groups' provenance says a reader must know: runs whose build or kernel was not
+/// recorded, and a comparison whose runs come from more than one build or kernel.
+fn warnings(groups: &[Group]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut keys: Vec<&str> = groups
+        .iter()
+        .flat_map(|g| g.provenance.iter().map(|(k, _)| k.as_str()))
+        .filter(|k| *k != "not recorded")
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let unrecorded: usize = groups
+        .iter()
+        .flat_map(|g| &g.provenance)
+        .filter(|(k, _)| k == "not recorded")
+        .map(|(_, n)| n)
+        .sum();
+    if unrecorded > 0 {
+        out.push(format!(
+            "{unrecorded} run(s) carry no provenance (made before run.json recorded the build and the kernel, or launched by a launcher that was killed): that every cell comes from one build cannot be checked."
+        ));
+    }
+    if keys.len() > 1 {
+        out.push(format!(
+            "the runs of this comparison come from {} builds or kernels: {}. Runs of one seed and config agree bit for bit only within one.",
+            keys.len(),
+            keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    out
 }
 
 /// File name of an experiment's learning-curve figure.
@@ -254,6 +439,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         } else {
             "over the whole run (the experiment has no shifts)"
         };
+        provenance(&mut out, c);
         let _ = writeln!(
             out,
             "Mean reward per step {over}, across seeds: median [interquartile range].\n"
@@ -273,11 +459,28 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             );
         }
         per_seed(&mut out, runs, c, over);
+        seed_level(&mut out, c, over);
         if !c.tests.is_empty() {
             let _ = writeln!(
                 out,
-                "\nWilcoxon rank-sum tests (two-sided) on every {SUBSAMPLE}th per-row reward {over}, seeds pooled:\n"
+                "\n### The paper's method: pooled rank-sum tests\n\nWilcoxon rank-sum tests (two-sided) on every {SUBSAMPLE}th per-row reward {over}, seeds pooled, as the paper tests. These samples are not independent: within a run, neighbouring samples are correlated (lag-1 autocorrelation below), so they are worth far fewer independent samples than their number (AR(1) effective size n(1 - r)/(1 + r), summed over seeds) and these p-values overstate the evidence. They stand here for comparison with the paper's; the seed-level tests above lead.\n"
             );
+            let _ = writeln!(
+                out,
+                "| algorithm | pooled samples | lag-1 autocorrelation (median over seeds) | effective samples |"
+            );
+            let _ = writeln!(out, "|---|---|---|---|");
+            for g in &c.groups {
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {} | {:.0} |",
+                    g.label,
+                    g.samples.len(),
+                    number(g.autocorrelation, 2),
+                    g.effective_samples
+                );
+            }
+            let _ = writeln!(out);
             let _ = writeln!(out, "| a | b | z | p | at level 0.05 |");
             let _ = writeln!(out, "|---|---|---|---|---|");
             for (a, b, t) in &c.tests {
@@ -409,6 +612,164 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         }
     }
     out
+}
+
+/// A number with `digits` decimals, or "n/a" where it is not defined (too few seeds).
+fn number(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "n/a".into()
+    }
+}
+
+/// A p-value: three significant digits, in e-notation below 0.001.
+fn p_value(p: f64) -> String {
+    match p {
+        p if !p.is_finite() => "n/a".into(),
+        p if p < 1e-3 => format!("{p:.2e}"),
+        p => format!("{p:.3}"),
+    }
+}
+
+/// "[low, high]" of an interval, or "n/a".
+fn interval(i: Option<crate::stats::Interval>) -> String {
+    match i {
+        Some(i) => format!("[{:+.4}, {:+.4}]", i.low, i.high),
+        None => "n/a".into(),
+    }
+}
+
+/// The provenance table: what each group's runs are (fidelity) and what made them (build,
+/// kernel, CPU), and the warnings of [`warnings`].
+fn provenance(out: &mut String, c: &Comparison) {
+    let _ = writeln!(
+        out,
+        "What each group is and what made its runs (build: the binary's commit and profile; kernel: the matrix-product kernel, its blocking and the fingerprint of a fixed product, equal where the arithmetic is bit for bit the same):\n"
+    );
+    let _ = writeln!(
+        out,
+        "| algorithm | fidelity | runs by build and kernel | CPU |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|");
+    for g in &c.groups {
+        let builds: Vec<String> = g
+            .provenance
+            .iter()
+            .map(|(k, n)| format!("{n}: {k}"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} |",
+            g.label,
+            g.design.describe(),
+            builds.join("; "),
+            if g.cpus.is_empty() {
+                "not recorded".into()
+            } else {
+                g.cpus.join("; ")
+            }
+        );
+    }
+    let _ = writeln!(out);
+    for w in &c.warnings {
+        let _ = writeln!(out, "**Warning:** {w}\n");
+    }
+}
+
+/// The seed-level tables: every pair, the pairs again without collapsed runs, the 2x2
+/// interactions.
+fn seed_level(out: &mut String, c: &Comparison, over: &str) {
+    if c.seed_tests.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\n### Seed-level comparisons\n\nOne sample per seed: its mean reward per step {over}. Difference of the groups' means (a - b) with 95% intervals from a percentile bootstrap over seeds ({} resamples; rough with 5 seeds, where it covers less than 95%) and from Welch's t; two-sided p-values of the exact Mann-Whitney U test and of the permutation test of the difference of means (over every split of the seeds; \"MC\": over {} random splits).\n",
+        crate::stats::BOOTSTRAP_RESAMPLES,
+        crate::stats::PERMUTATIONS
+    );
+    seed_table(out, &c.seed_tests);
+    let collapsed: Vec<(&str, &Collapse)> = c
+        .groups
+        .iter()
+        .flat_map(|g| g.collapsed.iter().map(|k| (g.label.as_str(), k)))
+        .collect();
+    if !collapsed.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nRuns that collapsed before the first shift (their mean reward per step over the last tenth of the period before the first shift is below {} of their best tenth of it, and lower by more than {}):\n",
+            crate::seed_level::COLLAPSE_SHARE,
+            crate::seed_level::COLLAPSE_DROP
+        );
+        for (label, k) in collapsed {
+            let _ = writeln!(
+                out,
+                "- {label} seed {}: {:.4} over the last {} steps before the shift, best tenth {:.4}",
+                k.seed, k.last, k.tenth_steps, k.best
+            );
+        }
+        let _ = writeln!(out, "\nThe same comparisons without the collapsed runs:\n");
+        seed_table(out, &c.without_collapsed);
+    }
+    if !c.interactions.is_empty() {
+        let _ = writeln!(
+            out,
+            "\n2x2 interactions: (d - c) - (b - a), how much more the second agent gains over the first under the second fidelity than under the first, with 95% intervals (bootstrap over seeds; Welch's t with Welch-Satterthwaite degrees of freedom) and Welch's two-sided p:\n"
+        );
+        let _ = writeln!(
+            out,
+            "| a | b | c | d | (d - c) - (b - a) | 95% bootstrap | 95% Welch | Welch p |"
+        );
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
+        for i in &c.interactions {
+            let [a, b, cc, d] = &i.labels;
+            let estimate = i.bootstrap.map_or(f64::NAN, |b| b.estimate);
+            let _ = writeln!(
+                out,
+                "| {a} | {b} | {cc} | {d} | {:+.4} | {} | {} | {} |",
+                estimate,
+                interval(i.bootstrap),
+                interval(i.welch.map(|w| w.interval)),
+                p_value(i.welch.map_or(f64::NAN, |w| w.p_value))
+            );
+        }
+    }
+}
+
+/// One row per pair: seeds, difference and intervals, tests, verdict at 0.05 by Mann-Whitney.
+fn seed_table(out: &mut String, tests: &[SeedTest]) {
+    let _ = writeln!(
+        out,
+        "| a | b | seeds | mean a - b | 95% bootstrap | 95% Welch | Mann-Whitney U | p (exact) | permutation p | at level 0.05 |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|");
+    for (a, b, t) in tests {
+        let estimate = t.bootstrap.map_or(f64::NAN, |i| i.estimate);
+        let (u, p) = t.mann_whitney.unwrap_or((f64::NAN, f64::NAN));
+        let permutation = match t.permutation {
+            Some((p, Exactness::Exact)) => p_value(p),
+            Some((p, Exactness::MonteCarlo)) => format!("{} (MC)", p_value(p)),
+            None => "n/a".into(),
+        };
+        let verdict = match (p < 0.05, estimate > 0.0) {
+            _ if !p.is_finite() => "n/a".to_string(),
+            (false, _) => "no significant difference".to_string(),
+            (true, true) => format!("{a} > {b}"),
+            (true, false) => format!("{b} > {a}"),
+        };
+        let _ = writeln!(
+            out,
+            "| {a} | {b} | {} vs {} | {:+.4} | {} | {} | {} | {} | {permutation} | {verdict} |",
+            t.n_a,
+            t.n_b,
+            estimate,
+            interval(t.bootstrap),
+            interval(t.welch.map(|w| w.interval)),
+            number(u, 1),
+            p_value(p),
+        );
+    }
 }
 
 /// At most this many shift periods get a column each in the per-seed table (the paper's
@@ -583,6 +944,141 @@ mod tests {
         assert!(md.contains("| a | 2 | 13.0000 |"), "{md}");
         assert!(
             md.contains("a > b") || md.contains("no significant difference"),
+            "{md}"
+        );
+    }
+
+    /// A run of a 2x2 design on JellyBean with curiosity or not and the given quirks on.
+    fn designed(label: &str, agent: &str, on: &[&str], seed: u64, level: f64) -> RunData {
+        let mut rewards = vec![0.1; 10];
+        rewards.extend([level + 0.001 * seed as f64; 20]);
+        let mut r = RunData::for_test(label, seed, &rewards, &[10_000]);
+        r.design = Design {
+            agent: agent.into(),
+            applicable: if agent.contains("icm") {
+                vec!["icm_reference_pairs".into(), "vision_scaled_by_255".into()]
+            } else {
+                vec!["vision_scaled_by_255".into()]
+            },
+            on: on.iter().map(|q| q.to_string()).collect(),
+        };
+        r
+    }
+
+    #[test]
+    fn a_two_by_two_design_gets_its_interactions_and_the_seed_level_tables_lead() {
+        let both = ["icm_reference_pairs", "vision_scaled_by_255"];
+        let mut runs = Vec::new();
+        for seed in 1..=5 {
+            runs.push(designed("ppo", "ppo", &[], seed, 0.14));
+            runs.push(designed("ppo_icm", "ppo_icm", &[], seed, 0.13));
+            runs.push(designed("ppo_ref", "ppo", &both, seed, 0.04));
+            runs.push(designed("ppo_icm_ref", "ppo_icm", &both, seed, 0.09));
+            runs.push(designed(
+                "ppo_icm_scaled255",
+                "ppo_icm",
+                &["vision_scaled_by_255"],
+                seed,
+                0.10,
+            ));
+        }
+        let c = &compare(&runs)[0];
+        // ppo_ref is PPO's cell under the reference's fidelity and under the scaling alone.
+        let labels: Vec<[String; 4]> = c.interactions.iter().map(|i| i.labels.clone()).collect();
+        assert_eq!(
+            labels,
+            vec![
+                ["ppo", "ppo_icm", "ppo_ref", "ppo_icm_ref"].map(String::from),
+                ["ppo", "ppo_icm", "ppo_ref", "ppo_icm_scaled255"].map(String::from),
+            ]
+        );
+        // (0.09 - 0.04) - (0.13 - 0.14) = 0.06: the seed offsets cancel.
+        let i = &c.interactions[0];
+        assert!((i.bootstrap.unwrap().estimate - 0.06).abs() < 1e-9, "{i:?}");
+        // Every pair seed by seed: 5 against 5, completely separated where the levels differ.
+        assert_eq!(c.seed_tests.len(), 10);
+        let (a, b, t) = &c.seed_tests[0];
+        assert_eq!((a.as_str(), b.as_str()), ("ppo", "ppo_icm"));
+        assert!((t.mann_whitney.unwrap().1 - 2.0 / 252.0).abs() < 1e-12);
+        let md = markdown(&runs);
+        let lead = md
+            .find("### Seed-level comparisons")
+            .expect("seed-level section");
+        let pooled = md.find("### The paper's method").expect("pooled section");
+        assert!(lead < pooled, "{md}");
+        assert!(md.contains("| ppo | ppo_icm | 5 vs 5 | +0.0100 |"), "{md}");
+        assert!(
+            md.contains("| ppo | ppo_icm | ppo_ref | ppo_icm_ref | +0.0600 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| ppo_ref | reference: vision_scaled_by_255 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| ppo_icm_scaled255 | vision_scaled_by_255 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| ppo | corrected (no quirk of the reference) |"),
+            "{md}"
+        );
+        // No run says what made it: the report says so.
+        assert!(
+            md.contains("**Warning:** 25 run(s) carry no provenance"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn a_comparison_that_mixes_builds_says_so_and_collapsed_runs_are_set_apart() {
+        let segment = |build: &str| crate::runs::Segment {
+            from_step: 0,
+            build: Some(build.into()),
+            profile: "release".into(),
+            cpu: "cpu".into(),
+            kernel: "gemm avx512f, fingerprint 01".into(),
+        };
+        let mut runs = Vec::new();
+        for seed in 1..=5 {
+            let mut a = run("a", seed, &[0.1 + 0.01 * seed as f64; 30]);
+            a.provenance = vec![segment("abc")];
+            let mut b = run("b", seed, &[0.05 * seed as f64; 30]);
+            b.provenance = vec![segment(if seed == 5 { "def+dirty" } else { "abc" })];
+            runs.push(a);
+            runs.push(b);
+        }
+        // Seed 3 of b learned and then fell to nothing before the shift at 2000... with 2
+        // rows before the shift no tenth exists: give it a longer pre-shift period.
+        let mut collapsed = vec![0.2; 90];
+        collapsed.extend([0.0; 10]);
+        collapsed.extend([0.0; 30]);
+        let mut c3 = RunData::for_test("b", 3, &collapsed, &[100_000]);
+        c3.provenance = vec![segment("abc")];
+        runs.retain(|r| !(r.label == "b" && r.seed == 3));
+        runs.push(c3);
+        let c = &compare(&runs)[0];
+        assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+        assert!(
+            c.warnings[0].contains("2 builds or kernels"),
+            "{:?}",
+            c.warnings
+        );
+        assert_eq!(c.groups[1].collapsed.len(), 1);
+        assert_eq!(c.groups[1].collapsed[0].seed, 3);
+        let (_, _, without) = &c.without_collapsed[0];
+        assert_eq!((without.n_a, without.n_b), (5, 4));
+        let md = markdown(&runs);
+        assert!(
+            md.contains("- b seed 3: 0.0000 over the last 10000 steps"),
+            "{md}"
+        );
+        assert!(
+            md.contains("The same comparisons without the collapsed runs"),
+            "{md}"
+        );
+        assert!(
+            md.contains("4: abc (release), kernel gemm avx512f, fingerprint 01; 1: def+dirty"),
             "{md}"
         );
     }

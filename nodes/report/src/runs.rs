@@ -55,6 +55,154 @@ pub struct RunData {
     /// (step, predicted reward of a green item, of a red item) per rollout, from the reward
     /// model's columns of `curiosity.csv`; empty without them.
     pub predictions: Vec<(u64, f64, f64)>,
+    /// Which of the reference's quirks could apply to the run and which were on.
+    pub design: Design,
+    /// What made the run's bytes, from `run.json`: one segment per launch (a resumed run has
+    /// more than one); empty for runs made before provenance was recorded.
+    pub provenance: Vec<Segment>,
+}
+
+/// A run's place in a design of agents and reference quirks (docs/fidelity.md): the label
+/// without its fidelity suffix, the quirks that apply to it, and those that were on.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Design {
+    /// The label without `_ref`, `_scaled255` or `_refpairs`: the agent.
+    pub agent: String,
+    /// Quirks that can change this run: the input scaling on JellyBean, the ICM pairs with
+    /// curiosity.
+    pub applicable: Vec<String>,
+    /// Quirks on in `config.resolved.json`, whether or not they apply.
+    pub on: Vec<String>,
+}
+
+impl Design {
+    /// The quirks that were on and apply: what the run's bytes depend on.
+    pub fn effective(&self) -> Vec<String> {
+        self.on_of(&self.on)
+    }
+
+    /// `quirks` as they would act on this agent: those that apply to it.
+    pub fn on_of(&self, quirks: &[String]) -> Vec<String> {
+        let mut v: Vec<String> = quirks
+            .iter()
+            .filter(|q| self.applicable.contains(q))
+            .cloned()
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// The fidelity in words: "corrected" or the quirks on, with "(every quirk: reference)"
+    /// when all that apply are on.
+    pub fn describe(&self) -> String {
+        let on = self.effective();
+        match (on.is_empty(), on.len() == self.applicable.len()) {
+            (true, _) => "corrected (no quirk of the reference)".into(),
+            (false, true) => format!("reference: {}", on.join(" + ")),
+            (false, false) => on.join(" + "),
+        }
+    }
+}
+
+/// One launch of a run, from `run.json`'s `provenance` list: the build and the machine.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Segment {
+    /// The step this launch started at (0, or the step a resume continued from).
+    pub from_step: u64,
+    /// The binary's git commit, with `+dirty` when its tree had changes (`unknown` when the
+    /// build saw no repository); `None` when this segment was not recorded (the launcher was
+    /// killed before it could write run.json).
+    pub build: Option<String>,
+    /// The build profile (`release`, `debug`, ...).
+    pub profile: String,
+    /// The CPU model.
+    pub cpu: String,
+    /// The matrix-product kernel and its blocking, and the fingerprint of a fixed product: equal
+    /// fingerprints give equal bits.
+    pub kernel: String,
+}
+
+impl Segment {
+    /// What the bytes of this segment depend on beyond the config: build and kernel.
+    pub fn key(&self) -> String {
+        match &self.build {
+            Some(b) => format!("{b} ({}), kernel {}", self.profile, self.kernel),
+            None => "not recorded".into(),
+        }
+    }
+}
+
+/// The `provenance` list of a `run.json` value (absent in runs made before it was recorded).
+fn provenance(run_json: &serde_json::Value) -> Vec<Segment> {
+    let text = |v: &serde_json::Value, k: &str| v[k].as_str().unwrap_or("").to_string();
+    run_json["provenance"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|v| Segment {
+            from_step: v["from_step"].as_u64().unwrap_or(0),
+            build: v["commit"].as_str().map(|c| match v["dirty"].as_bool() {
+                Some(true) => format!("{c}+dirty"),
+                _ => c.to_string(),
+            }),
+            profile: text(v, "profile"),
+            cpu: text(v, "cpu"),
+            kernel: text(v, "kernel"),
+        })
+        .collect()
+}
+
+/// The fidelity suffixes a label may carry (docs/fidelity.md).
+const FIDELITY_SUFFIXES: [&str; 3] = ["_ref", "_scaled255", "_refpairs"];
+
+/// A run's [`Design`] from its resolved config.
+fn design(config: &serde_json::Value, label: &str) -> Design {
+    let mut applicable = Vec::new();
+    if config["world"]["kind"].as_str() == Some("jellybean") {
+        applicable.push("vision_scaled_by_255".to_string());
+    }
+    if config["algorithm"]["curiosity"].is_object() {
+        applicable.push("icm_reference_pairs".to_string());
+    }
+    let mut on: Vec<String> = config["fidelity"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(_, v)| v.as_bool() == Some(true))
+        .map(|(k, _)| k.clone())
+        .collect();
+    // A dose of the scaling is a fidelity of its own: `vision_divisor=16`.
+    if let Some(d) = config["fidelity"]["vision_divisor"]
+        .as_u64()
+        .filter(|&d| d != 1)
+    {
+        let name = format!("vision_divisor={d}");
+        if applicable.contains(&"vision_scaled_by_255".to_string()) {
+            applicable.push(name.clone());
+        }
+        on.push(name);
+    }
+    applicable.sort();
+    on.sort();
+    let mut design = Design {
+        agent: label.to_string(),
+        applicable,
+        on,
+    };
+    if !design.effective().is_empty() {
+        let mut agent = label;
+        if let Some(base) = FIDELITY_SUFFIXES.iter().find_map(|s| agent.strip_suffix(s)) {
+            agent = base;
+        }
+        if let Some((base, digits)) = agent.rsplit_once("_div")
+            && !digits.is_empty()
+            && digits.bytes().all(|b| b.is_ascii_digit())
+        {
+            agent = base;
+        }
+        design.agent = agent.to_string();
+    }
+    design
 }
 
 /// One detector evaluation (a row of `detector_signals.csv`).
@@ -142,13 +290,11 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let seed = config["run"]["seed"]
         .as_u64()
         .ok_or_else(|| format_error(&config_path, "no run.seed".into()))?;
-    let status = match std::fs::read_to_string(dir.join(files::RUN_JSON)) {
-        Ok(t) => serde_json::from_str::<serde_json::Value>(&t)
-            .ok()
-            .and_then(|v| v["status"].as_str().map(str::to_string))
-            .unwrap_or_else(|| "unknown".into()),
-        Err(_) => "unknown".into(),
-    };
+    let run_json = std::fs::read_to_string(dir.join(files::RUN_JSON))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .unwrap_or_default();
+    let status = run_json["status"].as_str().unwrap_or("unknown").to_string();
     let (status, files) = match load_data(dir) {
         Ok(files) => (status, files),
         // A run still going (or killed) may have a file that has no header yet: it is listed,
@@ -159,6 +305,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         ),
         Err(e) => return Err(e),
     };
+    let design = design(&config, &label);
     Ok(RunData {
         dir: dir.to_path_buf(),
         experiment,
@@ -172,6 +319,8 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         signals: files.signals,
         changepoints: files.changepoints,
         predictions: files.predictions,
+        design,
+        provenance: provenance(&run_json),
     })
 }
 
@@ -337,6 +486,8 @@ impl RunData {
             signals: Vec::new(),
             changepoints: Vec::new(),
             predictions: Vec::new(),
+            design: Design::default(),
+            provenance: Vec::new(),
         }
     }
 
@@ -360,6 +511,11 @@ impl RunData {
             signals: Vec::new(),
             changepoints: Vec::new(),
             predictions: Vec::new(),
+            design: Design {
+                agent: label.into(),
+                ..Design::default()
+            },
+            provenance: Vec::new(),
         }
     }
 
@@ -423,6 +579,44 @@ impl RunData {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_runs_design_names_its_agent_and_the_quirks_that_act_on_it() {
+        let config = |label: &str, curiosity: bool, fidelity: &str| {
+            let curiosity = if curiosity {
+                r#"{"method": "icm"}"#
+            } else {
+                "null"
+            };
+            serde_json::from_str::<serde_json::Value>(&format!(
+                r#"{{"world": {{"kind": "jellybean"}}, "algorithm": {{"label": "{label}", "curiosity": {curiosity}}}, "fidelity": {fidelity}}}"#
+            ))
+            .unwrap()
+        };
+        let both = r#"{"vision_scaled_by_255": true, "icm_reference_pairs": true}"#;
+        let d = design(&config("ppo_icm_ref", true, both), "ppo_icm_ref");
+        assert_eq!(d.agent, "ppo_icm");
+        assert_eq!(
+            d.describe(),
+            "reference: icm_reference_pairs + vision_scaled_by_255"
+        );
+        // Without curiosity the pairs do nothing: PPO's reference run is the scaling alone.
+        let d = design(&config("ppo_ref", false, both), "ppo_ref");
+        assert_eq!(
+            (d.agent.as_str(), d.effective()),
+            ("ppo", vec!["vision_scaled_by_255".to_string()])
+        );
+        let dose = r#"{"vision_scaled_by_255": false, "icm_reference_pairs": false, "vision_divisor": 16}"#;
+        let d = design(&config("ppo_div16", false, dose), "ppo_div16");
+        assert_eq!(
+            (d.agent.as_str(), d.describe().as_str()),
+            ("ppo", "vision_divisor=16")
+        );
+        let corrected = r#"{"vision_scaled_by_255": false, "icm_reference_pairs": false}"#;
+        let d = design(&config("ppo_div", false, corrected), "ppo_div");
+        assert_eq!(d.agent, "ppo_div", "a label of the user's own is kept");
+        assert!(d.effective().is_empty());
+    }
 
     #[test]
     fn a_run_cut_at_a_step_keeps_what_came_before_it() {
