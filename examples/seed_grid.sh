@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The science issue's grid at the paper's scale (2e6 steps, shifts every 5e5), seed by seed, every
+# cell from one binary: {corrected inputs, inputs divided by 255} x {PPO, PPO+ICM} on Colour-Swap
+# and on Rotation, and on Colour-Swap PPO+ICM with the reference's ICM pairs under the scaling
+# too (docs/fidelity.md). Nine runs a seed; about 80 minutes a seed on 2 cores with nothing beside.
+#
+#   LIFELONG=/path/to/frozen/lifelong examples/seed_grid.sh run OUT [SEEDS]     # default 1..10
+#   examples/seed_grid.sh collect OUT DEST                                        # copy CSVs
+#
+# `run` goes seed by seed (all nine cells of seed 1, then seed 2, ...), so an interrupted campaign
+# leaves whole seeds; run it again and `lifelong sweep` skips finished runs and resumes the
+# interrupted one from its checkpoint. LIFELONG must be a copy of a release binary that no build
+# replaces (each run.json records its commit, profile and kernel; `lifelong report` warns when a
+# comparison mixes them). `collect` copies each finished run's small files (no action log, no
+# checkpoints, no detector signals) into DEST/<part>/runs/, for committing seed by seed.
+set -euo pipefail
+cmd=${1:?usage: seed_grid.sh run OUT [SEEDS] | collect OUT DEST}
+out=${2:?OUT: the folder of the run directories}
+case $cmd in
+  run)
+    bin=${LIFELONG:?LIFELONG: a frozen copy of the release binary}
+    seeds=${3:-1 2 3 4 5 6 7 8 9 10}
+    sweep() { nice -n 19 "$bin" sweep "$@" --no-ros || echo "seed_grid: a run failed; run again to resume it" >&2; }
+    for seed in $seeds; do
+      case $seed in ''|*[!0-9]*) echo "SEEDS: '$seed' is not a seed" >&2; exit 2 ;; esac
+      sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/colour_swap"
+      sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/colour_swap"
+      sweep jbw_colour_swap --algos ppo_icm --fidelity reference --seeds "$seed" --out "$out/colour_swap"
+      sweep jbw_rotation --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/rotation"
+      sweep jbw_rotation --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/rotation"
+      echo "seed_grid: seed $seed done"
+    done
+    ;;
+  collect)
+    dest=${3:?DEST: the folder for the CSV files, e.g. docs/results/grid}
+    for part in colour_swap rotation; do
+      for run in "$out/$part"/*/; do
+        [ -f "$run/run.json" ] && grep -q '"status": "finished"' "$run/run.json" || continue
+        to="$dest/$part/runs/$(basename "$run")"
+        mkdir -p "$to"
+        for f in config.resolved.json run.json metrics.csv train.csv shifts.csv changepoints.csv \
+                 detection.csv commands.csv curiosity.csv params.csv; do
+          [ -f "$run/$f" ] && cp "$run/$f" "$to/"
+        done
+      done
+    done
+    ;;
+  *) echo "unknown command $cmd: expected run or collect" >&2; exit 2 ;;
+esac
