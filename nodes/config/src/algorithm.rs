@@ -29,6 +29,13 @@ impl AlgorithmConfig {
     }
 }
 
+/// The largest `first_layer_divisor`, as `fidelity.vision_divisor`'s.
+pub const MAX_FIRST_LAYER_DIVISOR: u64 = 65_535;
+
+fn is_one(v: &u64) -> bool {
+    *v == 1
+}
+
 /// PPO. Defaults: `stable_baselines3/ppo/ppo.py` (SB3 0.10), Adam eps from
 /// `common/policies.py` (`optimizer_kwargs` eps 1e-5 for PPO).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -57,6 +64,12 @@ pub struct PpoConfig {
     pub max_grad_norm: f64,
     /// Adam epsilon. SB3's PPO: 1e-5.
     pub adam_eps: f64,
+    /// Trains the CNN's first layer as the reference's inputs divided by N would train it, with
+    /// the inputs left as they are: its initial weights and learning rate divided by N, its Adam
+    /// epsilon multiplied by N, and its gradient counted divided by N in the global-norm clip
+    /// (the algebra of `W (x / N) = (W / N) x`, docs/fidelity.md). 1: off. JellyBean's CNN only.
+    #[serde(skip_serializing_if = "is_one")]
+    pub first_layer_divisor: u64,
     /// An LSTM after the feature extractor (PPO-LSTM), if set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lstm: Option<LstmConfig>,
@@ -80,6 +93,7 @@ impl Default for PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             adam_eps: 1e-5,
+            first_layer_divisor: 1,
             lstm: None,
             curiosity: None,
         }
@@ -338,6 +352,17 @@ fn apply_ppo(c: &mut PpoConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     m.f64_into(ctx, "vf_coef", &mut c.vf_coef, Range::NonNegative);
     m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, Range::Positive);
     m.f64_into(ctx, "adam_eps", &mut c.adam_eps, Range::Positive);
+    if let Some(node) = m.take("first_layer_divisor")
+        && let Some(d) = node.u64(ctx)
+    {
+        match d {
+            1..=MAX_FIRST_LAYER_DIVISOR => c.first_layer_divisor = d,
+            _ => ctx.problem(
+                &node,
+                format!("found {d}: expected a whole number from 1 to {MAX_FIRST_LAYER_DIVISOR}"),
+            ),
+        }
+    }
     if let Some(node) = m.take("lstm") {
         c.lstm = optional_section(&node, ctx, c.lstm.take(), |l, m, ctx| {
             m.u64_into(ctx, "hidden_size", &mut l.hidden_size, 1);

@@ -782,11 +782,9 @@ fn read_experiment(
         }) => Some(c),
         _ => None,
     };
+    let jellybean = matches!(world, WorldConfig::JellyBean(_));
     if !label_given {
-        let suffix = fidelity.label_suffix(
-            matches!(world, WorldConfig::JellyBean(_)),
-            curiosity.is_some(),
-        );
+        let suffix = fidelity.label_suffix(jellybean, curiosity.is_some());
         algorithm.label.push_str(&suffix);
     }
     match curiosity {
@@ -797,6 +795,18 @@ fn read_experiment(
             fidelity.icm_reference_pairs = c.minibatches == Minibatches::ReferencePairs;
         }
         None => fidelity.icm_reference_pairs = false,
+    }
+    if let AlgorithmConfig::Ppo(PpoConfig {
+        first_layer_divisor: d @ 2..,
+        ..
+    }) = &algorithm.config
+    {
+        if !jellybean {
+            let at = algorithm_node.clone().unwrap_or_else(|| node.clone());
+            ctx.problem(&at, format!("first_layer_divisor is {d}, which reparametrises JellyBean's CNN: expected 1 for this world"));
+        } else if !label_given {
+            algorithm.label.push_str(&format!("_reparam{d}"));
+        }
     }
     if let AlgorithmConfig::Dqn(DqnConfig {
         exploration: Exploration::Informed,

@@ -644,6 +644,57 @@ fn a_bad_fidelity_names_the_field_and_the_choices() {
     );
     let p = one_problem(&format!("{BASE}fidelity: {{vision_scaled_by_255: 3}}\n"));
     assert!(p.contains("fidelity.vision_scaled_by_255"), "{p}");
+    let p = one_problem(&format!("{BASE}fidelity: {{vision_divisor: 0}}\n"));
+    assert!(
+        p.contains("fidelity.vision_divisor: found 0: expected a whole number from 1 to 65535"),
+        "{p}"
+    );
+    let p = one_problem(&format!(
+        "{BASE}fidelity: {{vision_scaled_by_255: true, vision_divisor: 16}}\n"
+    ));
+    assert!(p.contains("found 16 with vision_scaled_by_255 on"), "{p}");
+}
+
+#[test]
+fn doses_of_the_scaling_and_the_reparametrised_first_layer_name_their_runs() {
+    let load = |text: &str| load_str(text, "t.yaml", "t", &Overrides::default()).unwrap();
+    let dose = load("world: {kind: jellybean}\nalgorithm: ppo\nfidelity: {vision_divisor: 16}\n");
+    assert_eq!(dose.algorithm.label, "ppo_div16");
+    assert_eq!(dose.fidelity.effective_vision_divisor(), 16);
+    // 255 is the quirk itself: its label and config.
+    let quirk = load("world: {kind: jellybean}\nalgorithm: ppo\nfidelity: {vision_divisor: 255}\n");
+    let named =
+        load("world: {kind: jellybean}\nalgorithm: ppo\nfidelity: {vision_scaled_by_255: true}\n");
+    assert_eq!(quirk, named);
+    assert_eq!(quirk.algorithm.label, "ppo_ref");
+    let reparam =
+        load("world: {kind: jellybean}\nalgorithm: {preset: ppo, first_layer_divisor: 255}\n");
+    assert_eq!(reparam.algorithm.label, "ppo_reparam255");
+    match &reparam.algorithm.config {
+        AlgorithmConfig::Ppo(p) => assert_eq!(p.first_layer_divisor, 255),
+        other => panic!("{other:?}"),
+    }
+    // Off, it leaves the resolved config as it was.
+    let plain = load("world: {kind: jellybean}\nalgorithm: ppo\n");
+    assert!(!plain.to_json().to_string().contains("first_layer_divisor"));
+    assert!(
+        reparam
+            .to_json()
+            .to_string()
+            .contains("\"first_layer_divisor\":255")
+    );
+    let p =
+        one_problem("world: {kind: cartpole}\nalgorithm: {preset: ppo, first_layer_divisor: 4}\n");
+    assert!(
+        p.contains("first_layer_divisor is 4, which reparametrises JellyBean's CNN"),
+        "{p}"
+    );
+    let p =
+        one_problem("world: {kind: jellybean}\nalgorithm: {preset: ppo, first_layer_divisor: 0}\n");
+    assert!(
+        p.contains("found 0: expected a whole number from 1 to 65535"),
+        "{p}"
+    );
 }
 
 #[test]

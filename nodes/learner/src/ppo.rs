@@ -7,7 +7,7 @@ use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::PpoConfig;
 use lifelong_env::rng::Xoshiro256PlusPlus;
-use lifelong_nn::adam::{Adam, clip_global_norm};
+use lifelong_nn::adam::{Adam, PrefixScale, clip_global_norm, clip_global_norm_rescaled};
 use lifelong_nn::math::{explained_variance, log_softmax_at, shuffle};
 use lifelong_nn::params::{Params, flat_grads, to_vec};
 
@@ -213,7 +213,12 @@ impl Ppo {
     /// A fresh learner: parameters initialised from `seed`, SB3's Adam.
     pub fn new(config: PpoConfig, net: NetSpec, seed: u64) -> Self {
         let mut init_rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        let params = net.init(&mut init_rng);
+        let mut params = net.init(&mut init_rng);
+        // The same draws, the first layer divided: W' = W / N (see `first_layer_scale`).
+        if config.first_layer_divisor > 1 {
+            let d = config.first_layer_divisor as f32;
+            params.slice_mut(0).iter_mut().for_each(|w| *w /= d);
+        }
         let adam = Adam::new(params.len(), config.learning_rate, config.adam_eps);
         Self::from_state(
             config,
@@ -236,6 +241,8 @@ impl Ppo {
     ) -> Self {
         let infer = Device::flex();
         let train = infer.clone().autodiff();
+        let mut adam = adam;
+        adam.prefix = first_layer_scale(&config, &params);
         Ppo {
             config,
             net,
@@ -338,7 +345,15 @@ impl Ppo {
                 let grads = l.total.backward();
                 let mut g = flat_grads(&p, &self.params.layout, &grads);
                 first_grad += crate::plasticity::norm(&g[..first_layer]);
-                stats.grad_norm += clip_global_norm(&mut g, self.config.max_grad_norm);
+                stats.grad_norm += match self.adam.prefix {
+                    None => clip_global_norm(&mut g, self.config.max_grad_norm),
+                    Some(p) => clip_global_norm_rescaled(
+                        &mut g,
+                        self.config.max_grad_norm,
+                        p.len,
+                        1.0 / p.lr_scale,
+                    ),
+                };
                 self.adam.step(&mut self.params.values, &g);
                 stats.gradient_steps += 1;
                 stats.policy_loss += scalar(l.policy);
@@ -394,6 +409,23 @@ impl Ppo {
             .map(|s| s.name.clone())
             .collect()
     }
+}
+
+/// Adam's step for the first layer under `first_layer_divisor: N`. With inputs divided by N the
+/// first layer computes `W (x / N)`; `W' = W / N` on the raw inputs computes the same. Its
+/// gradient is then N times `W`'s, so Adam's first and second moments are N and N^2 times
+/// theirs, and `W`'s step `lr m / (sqrt v + eps)` is `W'`'s `lr m' / (sqrt v' + N eps)`: for `W'`
+/// that is `N` times smaller, so `lr / N` and `eps * N`; the global-norm clip counts `W'`'s
+/// gradient divided by N (`clip_global_norm_rescaled`). What is not matched is the rounding: `x /
+/// N` in f32 and `W / N` round differently, so the runs agree to float precision at first and
+/// part in the bits later.
+fn first_layer_scale(config: &PpoConfig, params: &Params) -> Option<PrefixScale> {
+    let d = config.first_layer_divisor as f64;
+    (config.first_layer_divisor > 1).then(|| PrefixScale {
+        len: params.layout.first().map_or(0, |p| p.len()),
+        lr_scale: 1.0 / d,
+        eps_scale: d,
+    })
 }
 
 /// Dormant units per hidden layer and the rank of the features, from a forward pass's
@@ -488,6 +520,87 @@ mod tests {
             dones: &vec![0; n],
         };
         assert!(!small.diagnoses() && small.learn(&r).plasticity.is_none());
+    }
+
+    #[test]
+    fn a_reparametrised_first_layer_learns_as_the_divided_inputs_do() {
+        use crate::nets::{Body, Head, InputScaling};
+        // PPO on inputs divided by 255 against PPO on the raw inputs with the first layer
+        // reparametrised (W' = W / 255, lr / 255, eps * 255, its gradient / 255 in the clip):
+        // the same function and, to float precision, the same updates.
+        let net = |input_scaling| NetSpec {
+            body: Body::Cnn { side: 11 },
+            head: Head::ActorCritic,
+            n_actions: 3,
+            input_scaling,
+        };
+        let config = PpoConfig {
+            n_steps: 128,
+            n_epochs: 2,
+            ..PpoConfig::default()
+        };
+        let mut scaled = Ppo::new(config.clone(), net(InputScaling::DividedBy(255)), 5);
+        let reparam_config = PpoConfig {
+            first_layer_divisor: 255,
+            ..config.clone()
+        };
+        let mut reparam = Ppo::new(reparam_config, net(InputScaling::AsIs), 5);
+        let mut plain = Ppo::new(config, net(InputScaling::AsIs), 5);
+        let n = 128;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let obs: Vec<f32> = (0..(n + 1) * 363)
+            .map(|_| (rng.below(8) == 0) as u8 as f32)
+            .collect();
+        let actions: Vec<u32> = (0..n).map(|_| rng.below(3) as u32).collect();
+        let rewards: Vec<f32> = (0..n)
+            .map(|i| ((i % 5 == 0) as i8 - (i % 7 == 0) as i8) as f32)
+            .collect();
+        let dones = vec![0u8; n];
+        let r = Rollout {
+            obs: &obs,
+            actions: &actions,
+            rewards: &rewards,
+            dones: &dones,
+        };
+        let close = |a: &[f32], b: &[f32], tol: f64| {
+            let (num, den) = a.iter().zip(b).fold((0.0f64, 0.0f64), |(n, d), (x, y)| {
+                (n + ((x - y) as f64).powi(2), d + (*y as f64).powi(2))
+            });
+            (num / den.max(1e-30)).sqrt() < tol
+        };
+        let first = scaled.params.layout[0].len();
+        let as_scaled = |p: &Params| -> Vec<f32> {
+            let mut v = p.values.clone();
+            v[..first].iter_mut().for_each(|w| *w *= 255.0);
+            v
+        };
+        assert!(close(
+            &as_scaled(&reparam.params),
+            &scaled.params.values,
+            1e-6
+        ));
+        for _ in 0..3 {
+            let a = scaled.learn(&r);
+            let b = reparam.learn(&r);
+            assert!((a.policy_loss - b.policy_loss).abs() < 1e-4, "{a:?} {b:?}");
+            assert!((a.value_loss - b.value_loss).abs() < 1e-4 * a.value_loss.abs().max(1.0));
+            plain.learn(&r);
+        }
+        // After 3 updates (60 gradient steps) the two agree to float precision, and the
+        // unscaled PPO, from the same draws, is far from both.
+        assert!(close(
+            &as_scaled(&reparam.params),
+            &scaled.params.values,
+            1e-3
+        ));
+        let (v1, l1) = scaled.evaluate(&obs, &actions);
+        let (v2, l2) = reparam.evaluate(&obs, &actions);
+        assert!(close(&v2, &v1, 1e-3) && close(&l2, &l1, 1e-3));
+        let (v3, _) = plain.evaluate(&obs, &actions);
+        assert!(
+            !close(&v3, &v1, 1e-2),
+            "the scaling must change learning for this test to mean anything"
+        );
     }
 
     #[test]

@@ -17,6 +17,38 @@ pub fn clip_global_norm(grads: &mut [f32], max_norm: f64) -> f64 {
     norm
 }
 
+/// [`clip_global_norm`] with the first `prefix` gradients counted divided by `divisor` in the
+/// norm (and scaled by the same coefficient as the rest): the clip a network whose first layer is
+/// reparametrised as `W' = W / divisor` must apply to match the clip of the original network,
+/// whose first-layer gradient is `divisor` times smaller. Returns the norm so counted.
+pub fn clip_global_norm_rescaled(
+    grads: &mut [f32],
+    max_norm: f64,
+    prefix: usize,
+    divisor: f64,
+) -> f64 {
+    let (head, tail) = grads.split_at(prefix.min(grads.len()));
+    let sum = |g: &[f32], d: f64| g.iter().map(|&x| (x as f64 / d).powi(2)).sum::<f64>();
+    let norm = (sum(head, divisor) + sum(tail, 1.0)).sqrt();
+    let coef = max_norm / (norm + 1e-6);
+    if coef < 1.0 {
+        let c = coef as f32;
+        grads.iter_mut().for_each(|g| *g *= c);
+    }
+    norm
+}
+
+/// Other step sizes for the first `len` parameters: `lr * lr_scale` and `eps * eps_scale`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrefixScale {
+    /// Parameters it covers, from the start of the vector.
+    pub len: usize,
+    /// Multiplies `lr` for them.
+    pub lr_scale: f64,
+    /// Multiplies `eps` for them.
+    pub eps_scale: f64,
+}
+
 /// Adam's state for one flat parameter vector.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Adam {
@@ -34,6 +66,9 @@ pub struct Adam {
     pub m: Vec<f32>,
     /// Second moments.
     pub v: Vec<f32>,
+    /// Another step size and epsilon for a prefix of the parameters (not state: set from the
+    /// config by the learner that owns the optimiser).
+    pub prefix: Option<PrefixScale>,
 }
 
 impl Adam {
@@ -47,6 +82,7 @@ impl Adam {
             steps: 0,
             m: vec![0.0; n],
             v: vec![0.0; n],
+            prefix: None,
         }
     }
 
@@ -57,18 +93,30 @@ impl Adam {
         assert_eq!(grads.len(), self.m.len(), "gradient count differs");
         self.steps += 1;
         let t = self.steps as i32;
-        let step_size = (self.lr / (1.0 - self.beta1.powi(t))) as f32;
+        let bias1 = 1.0 - self.beta1.powi(t);
         let bias2_sqrt = (1.0 - self.beta2.powi(t)).sqrt() as f32;
-        let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
+        let (b1, b2) = (self.beta1 as f32, self.beta2 as f32);
+        let split = self.prefix.map_or(0, |p| p.len.min(params.len()));
+        let (lr_scale, eps_scale) = self
+            .prefix
+            .map_or((1.0, 1.0), |p| (p.lr_scale, p.eps_scale));
+        let parts = [
+            (0..split, self.lr * lr_scale, self.eps * eps_scale),
+            (split..params.len(), self.lr, self.eps),
+        ];
+        for (range, lr, eps) in parts {
+            let step_size = (lr / bias1) as f32;
+            let eps = eps as f32;
+            for (((p, &g), m), v) in params[range.clone()]
+                .iter_mut()
+                .zip(&grads[range.clone()])
+                .zip(self.m[range.clone()].iter_mut())
+                .zip(self.v[range].iter_mut())
+            {
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * g * g;
+                *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
+            }
         }
     }
 }
@@ -91,6 +139,37 @@ mod tests {
         let mut small = vec![0.3, 0.4];
         clip_global_norm(&mut small, 0.5 + 1e-3);
         assert_eq!(small, vec![0.3, 0.4]);
+    }
+
+    #[test]
+    fn a_rescaled_prefix_steps_as_the_unscaled_parameters_would() {
+        // W = (0.5, -0.3) with gradients g, against W' = W / 100 with gradients 100 g and the
+        // prefix's lr / 100, eps * 100: W' stays W / 100 step after step.
+        let d = 100.0f32;
+        let mut w = vec![0.5f32, -0.3, 2.0];
+        let mut w2 = vec![0.5 / d, -0.3 / d, 2.0];
+        let mut a = Adam::new(3, 1e-2, 1e-5);
+        let mut b = Adam::new(3, 1e-2, 1e-5);
+        b.prefix = Some(PrefixScale {
+            len: 2,
+            lr_scale: 1.0 / d as f64,
+            eps_scale: d as f64,
+        });
+        for g in [[0.1f32, -0.2, 0.3], [0.05, 0.0, -0.1], [1e-4, 0.3, 0.2]] {
+            a.step(&mut w, &g);
+            b.step(&mut w2, &[g[0] * d, g[1] * d, g[2]]);
+        }
+        for i in 0..2 {
+            assert!(((w2[i] * d - w[i]) / w[i]).abs() < 1e-5, "{w:?} {w2:?}");
+        }
+        assert_eq!(w2[2], w[2]);
+        // The clip counts the prefix's gradient divided by d: the same norm and coefficient.
+        let mut g = vec![3.0f32, 4.0, 12.0];
+        let mut g2 = vec![300.0f32, 400.0, 12.0];
+        let n = clip_global_norm(&mut g, 6.5);
+        let n2 = clip_global_norm_rescaled(&mut g2, 6.5, 2, 100.0);
+        assert!((n - n2).abs() < 1e-9, "{n} {n2}");
+        assert!((g2[0] / 100.0 - g[0]).abs() < 1e-6 && (g2[2] - g[2]).abs() < 1e-6);
     }
 
     #[test]
