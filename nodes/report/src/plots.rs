@@ -403,6 +403,74 @@ pub fn predictions(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), Str
     png_and_svg!(stem, size, |root| draw_predictions(root, run))
 }
 
+fn draw_plasticity<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    run: &RunData,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let x_max = run.rewards.last().map_or(1, |r| r.0).max(1) as f64;
+    let srank_max = run.plasticity.iter().map(|p| p.2).fold(1.0, f64::max);
+    let panels = root.split_evenly((2, 1));
+    let captions = [
+        "dormant units (ReDo score <= 0.025) per update: conv1 (red), conv2 (green), features (blue); true shifts (grey)",
+        "srank of the 128 features over a minibatch (99% of the singular values' sum)",
+    ];
+    for (k, panel) in panels.iter().enumerate() {
+        let y_max = if k == 0 { 1.0 } else { srank_max * 1.05 };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(captions[k], ("sans-serif", 13))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..x_max, 0f64..y_max)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_label_formatter(&|x| format!("{:.1e}", x))
+            .max_light_lines(0)
+            .draw()
+            .map_err(err)?;
+        for &s in &run.shifts {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(s as f64, 0.0), (s as f64, y_max)],
+                    RGBColor(150, 150, 150).stroke_width(1),
+                )))
+                .map_err(err)?;
+        }
+        let series: Vec<Vec<(f64, f64)>> = if k == 0 {
+            (0..3)
+                .map(|l| {
+                    run.plasticity
+                        .iter()
+                        .map(|p| (p.0 as f64, p.1[l]))
+                        .collect()
+                })
+                .collect()
+        } else {
+            vec![run.plasticity.iter().map(|p| (p.0 as f64, p.2)).collect()]
+        };
+        for (i, points) in series.into_iter().enumerate() {
+            chart
+                .draw_series(LineSeries::new(points, colour(i).stroke_width(1)))
+                .map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Draws one run's plasticity diagnostics (dormant units per hidden layer and the features'
+/// srank, per update) to `<stem>.png` and `<stem>.svg`: whether a collapse is dead units or not.
+pub fn plasticity(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), String> {
+    let size = (SIZE.0, 420);
+    png_and_svg!(stem, size, |root| draw_plasticity(root, run))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -299,6 +299,27 @@ fn first_seed<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Option<&'
     })
 }
 
+/// The plasticity figure's file name for one run.
+pub fn plasticity_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
+    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
+    stem.replace("_rewards.", "_plasticity.")
+}
+
+/// The runs of group `g` whose plasticity figures the report shows: its first seed and every
+/// seed that collapsed before the first shift, those with the diagnostics in train.csv.
+fn plasticity_runs<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Vec<&'r RunData> {
+    runs.iter()
+        .filter(|r| {
+            r.status == "finished"
+                && r.experiment == experiment
+                && r.label == g.label
+                && !r.plasticity.is_empty()
+                && (Some(&r.seed) == g.seeds.first()
+                    || g.collapsed.iter().any(|c| c.seed == r.seed))
+        })
+        .collect()
+}
+
 /// The reward-model figure's file name for one run.
 pub fn predictions_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
     let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
@@ -337,6 +358,13 @@ pub fn write(
             if !run.predictions.is_empty() {
                 let name = predictions_image_name(&c.experiment, &g.label, run.seed, "png");
                 let (png, svg) = crate::plots::predictions(run, &dir.join(name))?;
+                files.extend([png, svg]);
+            }
+        }
+        for g in &c.groups {
+            for run in plasticity_runs(runs, &c.experiment, g) {
+                let name = plasticity_image_name(&c.experiment, &g.label, run.seed, "png");
+                let (png, svg) = crate::plots::plasticity(run, &dir.join(name))?;
                 files.extend([png, svg]);
             }
         }
@@ -518,6 +546,21 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     g.label,
                     run.seed,
                     predictions_image_name(&c.experiment, &g.label, run.seed, "png")
+                );
+            }
+        }
+        for g in &c.groups {
+            for run in plasticity_runs(runs, &c.experiment, g) {
+                let why = match g.collapsed.iter().any(|k| k.seed == run.seed) {
+                    true => ", which collapsed before the first shift",
+                    false => "",
+                };
+                let _ = writeln!(
+                    out,
+                    "\n{} seed {}{why}: dormant units and feature rank per update: ![plasticity]({})",
+                    g.label,
+                    run.seed,
+                    plasticity_image_name(&c.experiment, &g.label, run.seed, "png")
                 );
             }
         }
@@ -1081,6 +1124,41 @@ mod tests {
             md.contains("4: abc (release), kernel gemm avx512f, fingerprint 01; 1: def+dirty"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn plasticity_figures_for_the_first_seed_and_every_collapsed_one() {
+        let mut runs = Vec::new();
+        for seed in 1..=3 {
+            let mut rewards = vec![0.2; 90];
+            // Seed 3 falls to nothing before the shift at 100,000.
+            rewards.extend([if seed == 3 { 0.0 } else { 0.2 }; 10]);
+            rewards.extend([0.1; 20]);
+            let mut r = RunData::for_test("ppo", seed, &rewards, &[100_000]);
+            r.plasticity = vec![(0, [0.0, 0.1, 0.2], 50.0), (2048, [0.0, 0.2, 0.3], 40.0)];
+            runs.push(r);
+        }
+        let md = markdown(&runs);
+        assert!(
+            md.contains("ppo seed 1: dormant units and feature rank per update: ![plasticity](e_ppo_seed1_plasticity.png)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("ppo seed 3, which collapsed before the first shift: dormant units"),
+            "{md}"
+        );
+        assert!(!md.contains("ppo seed 2: dormant"), "{md}");
+        // The figures are drawn.
+        let dir = std::env::temp_dir().join(format!("lifelong-plasticity-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (_, files) = write(&dir, &runs, "").unwrap();
+        assert!(
+            files
+                .iter()
+                .any(|f| f.ends_with("e_ppo_seed3_plasticity.png")),
+            "{files:?}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

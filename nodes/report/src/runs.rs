@@ -55,6 +55,10 @@ pub struct RunData {
     /// (step, predicted reward of a green item, of a red item) per rollout, from the reward
     /// model's columns of `curiosity.csv`; empty without them.
     pub predictions: Vec<(u64, f64, f64)>,
+    /// Per PPO update of the CNN, from `train.csv`'s plasticity columns: (first step of the
+    /// rollout, dormant fraction at tau 0.025 of conv1, conv2 and the features, srank of the
+    /// features); empty for runs without them.
+    pub plasticity: Vec<(u64, [f64; 3], f64)>,
     /// Which of the reference's quirks could apply to the run and which were on.
     pub design: Design,
     /// What made the run's bytes, from `run.json`: one segment per launch (a resumed run has
@@ -319,6 +323,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         signals: files.signals,
         changepoints: files.changepoints,
         predictions: files.predictions,
+        plasticity: files.plasticity,
         design,
         provenance: provenance(&run_json),
     })
@@ -334,6 +339,7 @@ struct RunFiles {
     signals: Vec<Signal>,
     changepoints: Vec<u64>,
     predictions: Vec<(u64, f64, f64)>,
+    plasticity: Vec<(u64, [f64; 3], f64)>,
 }
 
 fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
@@ -418,6 +424,29 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
         }
         _ => Vec::new(),
     };
+    let dormant = [
+        "conv1_dormant_0.025",
+        "conv2_dormant_0.025",
+        "features_dormant_0.025",
+    ];
+    let plasticity = match optional(&dir.join(files::TRAIN))? {
+        Some(t) if t.has("features_srank") => {
+            let [step, c1, c2, f, srank] = t.columns([
+                "first_step",
+                dormant[0],
+                dormant[1],
+                dormant[2],
+                "features_srank",
+            ])?;
+            (0..t.len())
+                .map(|r| {
+                    let d = [t.number(r, c1)?, t.number(r, c2)?, t.number(r, f)?];
+                    Ok((t.number(r, step)?, d, t.number(r, srank)?))
+                })
+                .collect::<Result<_, ReportError>>()?
+        }
+        _ => Vec::new(),
+    };
     Ok(RunFiles {
         rewards,
         shifts,
@@ -426,6 +455,7 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
         signals,
         changepoints,
         predictions,
+        plasticity,
     })
 }
 
@@ -486,6 +516,7 @@ impl RunData {
             signals: Vec::new(),
             changepoints: Vec::new(),
             predictions: Vec::new(),
+            plasticity: Vec::new(),
             design: Design::default(),
             provenance: Vec::new(),
         }
@@ -511,6 +542,7 @@ impl RunData {
             signals: Vec::new(),
             changepoints: Vec::new(),
             predictions: Vec::new(),
+            plasticity: Vec::new(),
             design: Design {
                 agent: label.into(),
                 ..Design::default()
