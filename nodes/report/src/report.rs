@@ -6,7 +6,7 @@
 //! shift, every 10th, seeds pooled) with how autocorrelated those samples are, and how each
 //! signal detected the shifts.
 
-use crate::runs::{Design, RunData};
+use crate::runs::{Design, RunData, UNRECORDED};
 use crate::seed_level::{
     Cell, Collapse, Interaction, SeedComparison, collapsed_before_first_shift, compare_seeds,
     draw_seed, interaction,
@@ -153,7 +153,7 @@ fn group(label: String, runs: &[&RunData]) -> Group {
     for r in runs {
         let mut keys: Vec<String> = r.provenance.iter().map(|s| s.key()).collect();
         if keys.is_empty() {
-            keys.push("not recorded".into());
+            keys.push(UNRECORDED.into());
         }
         keys.sort();
         keys.dedup();
@@ -243,14 +243,14 @@ fn warnings(groups: &[Group]) -> Vec<String> {
     let mut keys: Vec<&str> = groups
         .iter()
         .flat_map(|g| g.provenance.iter().map(|(k, _)| k.as_str()))
-        .filter(|k| *k != "not recorded")
+        .filter(|k| *k != UNRECORDED)
         .collect();
     keys.sort_unstable();
     keys.dedup();
     let unrecorded: usize = groups
         .iter()
         .flat_map(|g| &g.provenance)
-        .filter(|(k, _)| k == "not recorded")
+        .filter(|(k, _)| k == UNRECORDED)
         .map(|(_, n)| n)
         .sum();
     if unrecorded > 0 {
@@ -708,7 +708,7 @@ fn provenance(out: &mut String, c: &Comparison) {
             g.design.describe(),
             builds.join("; "),
             if g.cpus.is_empty() {
-                "not recorded".into()
+                UNRECORDED.into()
             } else {
                 g.cpus.join("; ")
             }

@@ -126,12 +126,15 @@ pub struct Segment {
     pub kernel: String,
 }
 
+/// How a launch, or a run, without provenance is shown.
+pub const UNRECORDED: &str = "not recorded";
+
 impl Segment {
     /// What the bytes of this segment depend on beyond the config: build and kernel.
     pub fn key(&self) -> String {
         match &self.build {
             Some(b) => format!("{b} ({}), kernel {}", self.profile, self.kernel),
-            None => "not recorded".into(),
+            None => UNRECORDED.into(),
         }
     }
 }
