@@ -32,7 +32,7 @@ pub mod wire;
 pub use params::{ParameterClient, ParameterDescription, split_node_name};
 pub use ros::{
     BusError, DeclaredParameter, LiveParameters, RosContext, RosNode, RosPublisher,
-    RosSubscription, WriterId, domain_id,
+    RosSubscription, WriterId, domain_id, domain_id_from,
 };
 /// A ROS 2 parameter's value (ros2-client's).
 pub use ros2_client::ParameterValue;

@@ -61,10 +61,17 @@ pub enum BusError {
 
 /// The domain id to use: the configured one, else `ROS_DOMAIN_ID`, else 0 (as ROS 2 does).
 pub fn domain_id(configured: Option<u32>) -> Result<u16, BusError> {
-    let (text, source) = match (configured, std::env::var("ROS_DOMAIN_ID")) {
-        (Some(d), _) => (d.to_string(), "from the config"),
-        (None, Ok(v)) if !v.trim().is_empty() => (v.trim().to_string(), "from ROS_DOMAIN_ID"),
-        (None, _) => return Ok(0),
+    domain_id_from(None, configured)
+}
+
+/// As [`domain_id`], with the command line's `--domain` first: an error says which of the
+/// flag, the config and `ROS_DOMAIN_ID` gave the bad value.
+pub fn domain_id_from(flag: Option<u32>, configured: Option<u32>) -> Result<u16, BusError> {
+    let (text, source) = match (flag, configured, std::env::var("ROS_DOMAIN_ID")) {
+        (Some(d), _, _) => (d.to_string(), "from --domain"),
+        (None, Some(d), _) => (d.to_string(), "from the config"),
+        (None, None, Ok(v)) if !v.trim().is_empty() => (v.trim().to_string(), "from ROS_DOMAIN_ID"),
+        (None, None, _) => return Ok(0),
     };
     match text.parse::<u16>() {
         Ok(d) if d <= 232 => Ok(d),
@@ -386,7 +393,11 @@ impl<M: RosMessage> RosPublisher<M> {
 
     /// How many subscriptions are matched (needs the node's spinner for remote ones).
     pub fn subscription_count(&self, node: &RosNode) -> usize {
-        self.inner.get_subscription_count(&node.node)
+        // ros2-client logs an ERROR for a publisher that has matched nothing yet ("not known to
+        // node"), which is every poll of a writer waiting for its first reader (`lifelong
+        // inject` printed it on every command): 0 is the answer, and no error happened.
+        let silent = tracing::subscriber::NoSubscriber::default();
+        tracing::subscriber::with_default(silent, || self.inner.get_subscription_count(&node.node))
     }
 }
 

@@ -81,4 +81,12 @@ fn bad_names_and_domains_are_errors() {
             .to_string()
             .contains("\"300\" (from the config)")
     );
+    // The flag is named as the flag, not as the config.
+    assert!(
+        lifelong_bus::domain_id_from(Some(300), Some(5))
+            .unwrap_err()
+            .to_string()
+            .contains("\"300\" (from --domain)")
+    );
+    assert_eq!(lifelong_bus::domain_id_from(None, Some(5)).unwrap(), 5);
 }

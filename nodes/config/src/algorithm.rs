@@ -334,6 +334,16 @@ pub(crate) fn apply(config: &mut AlgorithmConfig, map: &mut Map<'_>, ctx: &mut C
     }
 }
 
+/// A loss coefficient (PPO's ent_coef and vf_coef): SB3's defaults are 0 and 0.5; above 10 one
+/// term drowns the others, and 1e308 made the losses NaN from the first update.
+pub const COEFFICIENT: Range = Range::Between(0.0, 10.0);
+/// The global gradient-norm clip: SB3's 0.5 and 10; beyond 1e6 it clips nothing.
+const GRAD_NORM: Range = Range::Between(1e-6, 1e6);
+/// Adam's epsilon: 1e-8 (PyTorch) and 1e-5 (SB3's PPO); at 1 Adam is no longer Adam.
+const ADAM_EPS: Range = Range::Between(1e-12, 1.0);
+/// A scale or temperature of the curiosity rewards and soft Q-learning.
+const SCALE: Range = Range::Between(1e-6, 1e6);
+
 fn apply_ppo(c: &mut PpoConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     m.f64_into(
         ctx,
@@ -346,12 +356,17 @@ fn apply_ppo(c: &mut PpoConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     m.u64_into(ctx, "n_epochs", &mut c.n_epochs, 1);
     m.f64_into(ctx, "gamma", &mut c.gamma, Range::UnitOpenClosed);
     m.f64_into(ctx, "gae_lambda", &mut c.gae_lambda, Range::Probability);
-    m.f64_into(ctx, "clip_range", &mut c.clip_range, Range::Positive);
     m.bool_into(ctx, "normalize_advantage", &mut c.normalize_advantage);
-    m.f64_into(ctx, "ent_coef", &mut c.ent_coef, Range::NonNegative);
-    m.f64_into(ctx, "vf_coef", &mut c.vf_coef, Range::NonNegative);
-    m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, Range::Positive);
-    m.f64_into(ctx, "adam_eps", &mut c.adam_eps, Range::Positive);
+    m.f64_into(
+        ctx,
+        "clip_range",
+        &mut c.clip_range,
+        Range::Between(1e-6, 10.0),
+    );
+    m.f64_into(ctx, "ent_coef", &mut c.ent_coef, COEFFICIENT);
+    m.f64_into(ctx, "vf_coef", &mut c.vf_coef, COEFFICIENT);
+    m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, GRAD_NORM);
+    m.f64_into(ctx, "adam_eps", &mut c.adam_eps, ADAM_EPS);
     if let Some(node) = m.take("first_layer_divisor")
         && let Some(d) = node.u64(ctx)
     {
@@ -389,8 +404,8 @@ fn apply_curiosity(c: &mut CuriosityConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     );
     m.f64_into(ctx, "alpha", &mut c.alpha, Range::Probability);
     m.f64_into(ctx, "beta", &mut c.beta, Range::Probability);
-    m.f64_into(ctx, "scale_s", &mut c.scale_s, Range::Positive);
-    m.f64_into(ctx, "scale_r", &mut c.scale_r, Range::Positive);
+    m.f64_into(ctx, "scale_s", &mut c.scale_s, SCALE);
+    m.f64_into(ctx, "scale_r", &mut c.scale_r, SCALE);
     m.f64_into(
         ctx,
         "forward_loss_weight",
@@ -457,8 +472,8 @@ fn apply_dqn(c: &mut DqnConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
         &mut c.exploration_final_eps,
         Range::Probability,
     );
-    m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, Range::Positive);
-    m.f64_into(ctx, "adam_eps", &mut c.adam_eps, Range::Positive);
+    m.f64_into(ctx, "max_grad_norm", &mut c.max_grad_norm, GRAD_NORM);
+    m.f64_into(ctx, "adam_eps", &mut c.adam_eps, ADAM_EPS);
     m.choice_into(
         ctx,
         "exploration",
@@ -480,13 +495,13 @@ fn apply_dqn(c: &mut DqnConfig, m: &mut Map<'_>, ctx: &mut Ctx) {
     if let Some(node) = m.take("prioritized_replay") {
         c.prioritized_replay =
             optional_section(&node, ctx, c.prioritized_replay.take(), |p, m, ctx| {
-                m.f64_into(ctx, "alpha", &mut p.alpha, Range::NonNegative);
+                m.f64_into(ctx, "alpha", &mut p.alpha, Range::Between(0.0, 10.0));
                 m.f64_into(ctx, "beta", &mut p.beta, Range::Probability);
             });
     }
     if let Some(node) = m.take("soft_q") {
         c.soft_q = optional_section(&node, ctx, c.soft_q.take(), |s, m, ctx| {
-            m.f64_into(ctx, "temperature", &mut s.temperature, Range::Positive);
+            m.f64_into(ctx, "temperature", &mut s.temperature, SCALE);
         });
     }
 }

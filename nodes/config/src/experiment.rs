@@ -880,18 +880,17 @@ fn read_world(node: &Node<'_>, ctx: &mut Ctx) -> Option<WorldConfig> {
         }
         Some("cartpole") => {
             let mut p = CartPoleParams::default();
-            m.f64_into(ctx, "gravity", &mut p.gravity, Range::Any);
-            m.f64_into(ctx, "cart_mass", &mut p.cart_mass, Range::Positive);
-            m.f64_into(ctx, "pole_mass", &mut p.pole_mass, Range::Positive);
-            m.f64_into(
-                ctx,
-                "pole_half_length",
-                &mut p.pole_half_length,
-                Range::Positive,
-            );
-            m.f64_into(ctx, "force_mag", &mut p.force_mag, Range::Any);
-            m.f64_into(ctx, "tau", &mut p.tau, Range::Positive);
-            m.f64_into(ctx, "x_limit", &mut p.x_limit, Range::Positive);
+            for (key, value) in [
+                ("gravity", &mut p.gravity),
+                ("cart_mass", &mut p.cart_mass),
+                ("pole_mass", &mut p.pole_mass),
+                ("pole_half_length", &mut p.pole_half_length),
+                ("force_mag", &mut p.force_mag),
+                ("tau", &mut p.tau),
+                ("x_limit", &mut p.x_limit),
+            ] {
+                m.f64_into(ctx, key, value, cartpole_range(key));
+            }
             Some(WorldConfig::CartPole(p))
         }
         _ => {
@@ -974,7 +973,7 @@ fn read_shift(node: &Node<'_>, ctx: &mut Ctx, world: WorldKind) -> Option<Schedu
             let mut targets = CartPoleTargets::default();
             let read = |key: &'static str, m: &mut Map<'_>, ctx: &mut Ctx| {
                 let mut v = f64::NAN;
-                m.f64_into(ctx, key, &mut v, Range::Any);
+                m.f64_into(ctx, key, &mut v, cartpole_range(key));
                 (!v.is_nan()).then_some(v)
             };
             targets.cart_mass = read("cart_mass", &mut m, ctx);
@@ -1257,4 +1256,13 @@ fn preset_layer(name: &str, at: &Node<'_>, ctx: &mut Ctx) -> Option<Algorithm> {
     });
     ctx.absorb(preset_ctx);
     algorithm
+}
+
+/// The range a CartPole quantity is read in: the world's plausible one
+/// ([`lifelong_env::cartpole::PLAUSIBLE`]).
+fn cartpole_range(key: &str) -> Range {
+    match lifelong_env::cartpole::plausible(key) {
+        Some((lo, hi)) => Range::Between(lo, hi),
+        None => Range::Any,
+    }
 }

@@ -25,7 +25,7 @@
 //! assert!(learner.set("algorithm.curiosity.alpha", 0.5).is_ok());
 //! assert_eq!(
 //!     learner.set("algorithm.ent_coef", -1.0).unwrap_err(),
-//!     "algorithm.ent_coef: found -1: expected a number >= 0"
+//!     "algorithm.ent_coef: found -1: expected a number in [0, 10]"
 //! );
 //! ```
 
@@ -63,7 +63,7 @@ impl LiveSetting {
                 "{}, with algorithm.curiosity.alpha + algorithm.curiosity.beta at most 1",
                 self.range.expected()
             ),
-            _ => self.range.expected().to_string(),
+            _ => self.range.expected(),
         }
     }
 }
@@ -105,7 +105,7 @@ impl LiveSettings {
                 if let AlgorithmConfig::Ppo(p) = &config.algorithm.config {
                     add(
                         ENT_COEF,
-                        Range::NonNegative,
+                        crate::algorithm::COEFFICIENT,
                         p.ent_coef,
                         "PPO's entropy coefficient (SB3 ent_coef); a change applies from the next rollout",
                     );
@@ -199,7 +199,8 @@ impl LiveSettings {
         };
         if !setting.range.contains(value) {
             return Err(format!(
-                "{name}: found {value}: expected {}",
+                "{name}: found {}: expected {}",
+                crate::yaml::compact(value),
                 setting.range.expected()
             ));
         }

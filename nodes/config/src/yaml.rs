@@ -394,6 +394,9 @@ impl<'a> Map<'a> {
     }
 }
 
+/// A number as a person reads it in a message: `1e308`, not three hundred digits.
+pub use lifelong_env::cartpole::compact;
+
 /// The range a number must lie in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
@@ -409,6 +412,10 @@ pub enum Range {
     UnitOpenClosed,
     /// In (0, 1).
     UnitOpen,
+    /// In [lo, hi]: a quantity that has a plausible size (a coefficient, a physical quantity
+    /// within orders of magnitude of the reference's), so that a finite but absurd value such as
+    /// 1e308 is refused before it turns a run's losses into NaN.
+    Between(f64, f64),
 }
 
 impl Range {
@@ -424,18 +431,20 @@ impl Range {
             Range::Probability => (0.0..=1.0).contains(&v),
             Range::UnitOpenClosed => v > 0.0 && v <= 1.0,
             Range::UnitOpen => v > 0.0 && v < 1.0,
+            Range::Between(lo, hi) => (lo..=hi).contains(&v),
         }
     }
 
     /// What the range expects, for an error message.
-    pub fn expected(self) -> &'static str {
+    pub fn expected(self) -> String {
         match self {
-            Range::Any => "a finite number",
-            Range::Positive => "a number > 0",
-            Range::NonNegative => "a number >= 0",
-            Range::Probability => "a number in [0, 1]",
-            Range::UnitOpenClosed => "a number in (0, 1]",
-            Range::UnitOpen => "a number in (0, 1)",
+            Range::Any => "a finite number".into(),
+            Range::Positive => "a number > 0".into(),
+            Range::NonNegative => "a number >= 0".into(),
+            Range::Probability => "a number in [0, 1]".into(),
+            Range::UnitOpenClosed => "a number in (0, 1]".into(),
+            Range::UnitOpen => "a number in (0, 1)".into(),
+            Range::Between(lo, hi) => format!("a number in [{}, {}]", compact(lo), compact(hi)),
         }
     }
 }
@@ -467,7 +476,10 @@ impl Map<'_> {
             if range.contains(v) {
                 *target = v;
             } else {
-                ctx.problem(&node, format!("found {v}: expected {}", range.expected()));
+                ctx.problem(
+                    &node,
+                    format!("found {}: expected {}", compact(v), range.expected()),
+                );
             }
         }
     }

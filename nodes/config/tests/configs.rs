@@ -381,7 +381,7 @@ fn each_kind_of_broken_config_has_its_own_message() {
         ),
         (
             "world: {kind: cartpole, cart_mass: -1}\nalgorithm: ppo\n",
-            "world.cart_mass: found -1: expected a number > 0",
+            "world.cart_mass: found -1: expected a number in [0.001, 1000]",
         ),
         (
             "algorithm: ppo\n",
@@ -534,7 +534,7 @@ seeds: []
         "t.yaml:4:14: shifts[0].degrees: rotation of 45 degrees",
         "t.yaml:7:22: shifts[1].schedule.kind: found \"sometimes\": expected one of toggle, once, window, gradual, sawtooth",
         "t.yaml:8:33: algorithm.n_steps: found the number 1.5: expected a whole number >= 0",
-        "t.yaml:8:50: algorithm.clip_range: found -0.2: expected a number > 0",
+        "t.yaml:8:50: algorithm.clip_range: found -0.2: expected a number in [1e-6, 10]",
         "t.yaml:9:8: seeds: found an empty list: expected at least one seed",
     ];
     assert_eq!(got.len(), expected.len(), "{got:#?}");

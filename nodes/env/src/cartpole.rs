@@ -51,35 +51,90 @@ pub enum CartPoleParamError {
         /// Its value.
         value: f64,
     },
-    /// Zero or negative where only positive values make physical sense.
-    #[error("{field} is {value}: expected a value greater than 0")]
-    NotPositive {
+    /// Outside the plausible range ([`PLAUSIBLE`]).
+    #[error(
+        "{field} is {}: expected a value in [{}, {}] (within a factor of 1000 of the reference's)",
+        compact(*value),
+        compact(*lowest),
+        compact(*highest)
+    )]
+    OutOfRange {
         /// The parameter.
         field: &'static str,
         /// Its value.
         value: f64,
+        /// The lowest value taken.
+        lowest: f64,
+        /// The highest value taken.
+        highest: f64,
     },
 }
 
+/// The values each parameter may take: within a factor of 1000 of Gym's (gravity 9.8, cart
+/// mass 1.0, pole mass 0.1, pole half-length 0.5, force 10, time step 0.02, track half-width
+/// 2.4), gravity and force of either sign (an inverted push is one of the paper's shifts). A
+/// cart of 1e-300 kg or a force of 1e300 N integrate to infinities within a step, then NaN
+/// rewards, while the run goes on.
+pub const PLAUSIBLE: [(&str, f64, f64); 7] = [
+    ("gravity", -9800.0, 9800.0),
+    ("cart_mass", 1e-3, 1e3),
+    ("pole_mass", 1e-4, 1e2),
+    ("pole_half_length", 5e-4, 5e2),
+    ("force_mag", -1e4, 1e4),
+    ("tau", 2e-5, 20.0),
+    ("x_limit", 2.4e-3, 2.4e3),
+];
+
+/// A number as a person reads it in a message: plain in [1e-4, 1e6), else with an exponent
+/// (`1e300`, not three hundred digits).
+pub fn compact(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// The plausible range `(lowest, highest)` of parameter `field` ([`PLAUSIBLE`]).
+pub fn plausible(field: &str) -> Option<(f64, f64)> {
+    PLAUSIBLE
+        .iter()
+        .find(|(f, _, _)| *f == field)
+        .map(|&(_, lo, hi)| (lo, hi))
+}
+
+/// Checks one parameter's value against [`PLAUSIBLE`].
+pub fn check_param(field: &'static str, value: f64) -> Result<(), CartPoleParamError> {
+    if !value.is_finite() {
+        return Err(CartPoleParamError::NotFinite { field, value });
+    }
+    match plausible(field) {
+        Some((lowest, highest)) if !(lowest..=highest).contains(&value) => {
+            Err(CartPoleParamError::OutOfRange {
+                field,
+                value,
+                lowest,
+                highest,
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 impl CartPoleParams {
-    /// Checks that every parameter is finite and masses, length, step and walls are positive.
+    /// Checks that every parameter is finite and within its plausible range ([`PLAUSIBLE`]).
     pub fn validate(&self) -> Result<(), CartPoleParamError> {
         let all = [
-            ("gravity", self.gravity, false),
-            ("cart_mass", self.cart_mass, true),
-            ("pole_mass", self.pole_mass, true),
-            ("pole_half_length", self.pole_half_length, true),
-            ("force_mag", self.force_mag, false),
-            ("tau", self.tau, true),
-            ("x_limit", self.x_limit, true),
+            ("gravity", self.gravity),
+            ("cart_mass", self.cart_mass),
+            ("pole_mass", self.pole_mass),
+            ("pole_half_length", self.pole_half_length),
+            ("force_mag", self.force_mag),
+            ("tau", self.tau),
+            ("x_limit", self.x_limit),
         ];
-        for (field, value, positive) in all {
-            if !value.is_finite() {
-                return Err(CartPoleParamError::NotFinite { field, value });
-            }
-            if positive && value <= 0.0 {
-                return Err(CartPoleParamError::NotPositive { field, value });
-            }
+        for (field, value) in all {
+            check_param(field, value)?;
         }
         Ok(())
     }
@@ -335,11 +390,29 @@ mod tests {
         };
         assert_eq!(
             CartPole::new(bad, 0).unwrap_err(),
-            CartPoleParamError::NotPositive {
+            CartPoleParamError::OutOfRange {
                 field: "cart_mass",
-                value: 0.0
+                value: 0.0,
+                lowest: 1e-3,
+                highest: 1e3,
             }
         );
+        // Finite but absurd: what integrated to infinities within a step.
+        for (field, value) in [("cart_mass", 1e-300), ("force_mag", 1e300)] {
+            let e = check_param(field, value).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("{field} is {value:e}: expected a value in [")),
+                "{e}"
+            );
+        }
+        // The paper's shifts are inside: double mass, an inverted push, forces 5 and 20.
+        for (field, value) in [
+            ("cart_mass", 2.0),
+            ("force_mag", -10.0),
+            ("force_mag", 20.0),
+        ] {
+            check_param(field, value).unwrap();
+        }
         let bad = CartPoleParams {
             force_mag: f64::NAN,
             ..Default::default()

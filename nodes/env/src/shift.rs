@@ -46,16 +46,9 @@ pub enum ShiftError {
     /// A rotation that is not a multiple of 90 degrees.
     #[error("rotation of {0} degrees: expected a multiple of 90 (..., -90, 0, 90, 180, 270, ...)")]
     RotationNotQuarterTurn(i64),
-    /// A CartPole target that is not finite, or not positive where it must be.
-    #[error("{field} target is {value}: expected {expected}")]
-    BadTarget {
-        /// The parameter.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What would have been accepted.
-        expected: &'static str,
-    },
+    /// A CartPole target that is not finite, or outside its parameter's plausible range.
+    #[error("target: {0}")]
+    BadTarget(crate::cartpole::CartPoleParamError),
     /// A CartPole parameter shift that changes nothing.
     #[error(
         "cartpole_params names no parameter: expected at least one of cart_mass, pole_half_length, force_mag"
@@ -103,29 +96,14 @@ impl ShiftKind {
         if cart_mass.is_none() && pole_half_length.is_none() && force_mag.is_none() {
             return Err(ShiftError::NoTarget);
         }
-        let positive = [
+        for (field, value) in [
             ("cart_mass", cart_mass),
             ("pole_half_length", pole_half_length),
-        ];
-        for (field, value) in positive {
-            if let Some(value) = value
-                && !(value.is_finite() && value > 0.0)
-            {
-                return Err(ShiftError::BadTarget {
-                    field,
-                    value,
-                    expected: "a finite value > 0",
-                });
+            ("force_mag", force_mag),
+        ] {
+            if let Some(value) = value {
+                crate::cartpole::check_param(field, value).map_err(ShiftError::BadTarget)?;
             }
-        }
-        if let Some(value) = force_mag
-            && !value.is_finite()
-        {
-            return Err(ShiftError::BadTarget {
-                field: "force_mag",
-                value,
-                expected: "a finite value",
-            });
         }
         Ok(ShiftKind::CartPoleParams(targets))
     }
@@ -563,10 +541,12 @@ mod tests {
         };
         assert!(matches!(
             ShiftKind::cartpole_params(neg),
-            Err(ShiftError::BadTarget {
-                field: "pole_half_length",
-                ..
-            })
+            Err(ShiftError::BadTarget(
+                crate::cartpole::CartPoleParamError::OutOfRange {
+                    field: "pole_half_length",
+                    ..
+                }
+            ))
         ));
         assert!(
             ShiftKind::ColourSwap

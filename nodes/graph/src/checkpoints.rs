@@ -4,6 +4,7 @@
 use crate::run::NodeError;
 use lifelong_learner::checkpoint;
 use lifelong_rundir::files;
+use lifelong_rundir::seal::Seal;
 use std::path::{Path, PathBuf};
 
 /// The checkpoint of the learner at `step`: `<run>/checkpoints/learner-<step>.ckpt`.
@@ -24,7 +25,8 @@ pub fn checkpoint_steps(run_dir: &Path) -> Vec<u64> {
     steps
 }
 
-/// The newest checkpoint at or before `last` whose file is whole (magic bytes and checksum): what
+/// The newest checkpoint at or before `last` whose file is whole (its seal, if it has one, and the
+/// learner's magic bytes and checksum): what
 /// a resumed run can start from. A damaged one is renamed `learner-<step>.ckpt.damaged` (kept,
 /// and no longer a candidate) and named in the returned notes, and the one before it is tried.
 pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<String>) {
@@ -35,9 +37,12 @@ pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<
         }
         let path = checkpoint_path(run_dir, step);
         let problem = match std::fs::read(&path) {
-            Ok(bytes) => match checkpoint::verify(&bytes) {
-                Ok(()) => return (Some(step), notes),
-                Err(e) => e.to_string(),
+            Ok(bytes) => match Seal::open(&bytes) {
+                Ok((_, inner)) => match checkpoint::verify(inner) {
+                    Ok(()) => return (Some(step), notes),
+                    Err(e) => e.to_string(),
+                },
+                Err(e) => e,
             },
             Err(e) => format!("cannot read it: {e}"),
         };
@@ -61,7 +66,12 @@ pub fn save(run_dir: &Path, bytes: &[u8], step: u64) -> Result<(), NodeError> {
         let path = path.to_path_buf();
         move |source| NodeError::Io { path, source }
     };
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    // Not create_dir_all: a run directory removed while the run goes on is not made again
+    // (the learner fails, and the launcher says the directory vanished).
+    match std::fs::create_dir(&dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => return Err(io(&dir)(e)),
+        _ => {}
+    }
     let tmp = dir.join(files::CHECKPOINT_PARTIAL);
     std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
     let path = checkpoint_path(run_dir, step);

@@ -179,6 +179,7 @@ pub struct LiveKnobs {
     ros: Option<SharedRosNode>,
     log: Option<CsvWriter>,
     run_dir: std::path::PathBuf,
+    last: Option<ParamChange>,
 }
 
 impl LiveKnobs {
@@ -197,6 +198,7 @@ impl LiveKnobs {
             ros,
             log: None,
             run_dir: ctx.spec.run_dir.clone(),
+            last: None,
         })
     }
 
@@ -237,7 +239,21 @@ impl LiveKnobs {
                 log.row(&[&c.step, &c.node, &c.name, &c.old, &c.new])?;
             }
         }
+        if let Some(c) = b.changes().last() {
+            self.last = Some(c.clone());
+        }
         Ok(b.changes().map(|c| (c.name.clone(), c.new)).collect())
+    }
+
+    /// The last change applied (logged or replayed), in words: what a diverged run names.
+    pub fn last_change(&self) -> String {
+        match &self.last {
+            Some(c) => format!(
+                "the last live change was {} {} -> {} at step {}",
+                c.name, c.old, c.new, c.step
+            ),
+            None => "no live setting was changed".into(),
+        }
     }
 }
 

@@ -22,6 +22,7 @@ use lifelong_learner::{
     Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Plan, Ppo, PpoAgent, RandomAgent, RolloutRef,
 };
 use lifelong_msgs as msgs;
+use lifelong_rundir::seal::{ActionDigest, Seal};
 use lifelong_rundir::{CsvTable, files};
 use lifelong_shift::{Answer, EnvCore, SchedulerCore, ShiftPlan};
 use std::sync::atomic::Ordering;
@@ -209,6 +210,13 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
             .map_err(log_io)?;
         let stepped = core.step(action.action as usize, &mut obs)?;
         reward = stepped.transition.outcome.reward as f32;
+        // A world's numbers out of range (a CartPole that integrated to infinities) stop the
+        // run at the step, rather than feeding NaN to every node after it.
+        if !reward.is_finite() || obs.iter().any(|v| !v.is_finite()) {
+            return Err(NodeError::Diverged(format!(
+                "the world's reward ({reward}) or observation is not finite after step {t}"
+            )));
+        }
         horizon_end = stepped.transition.horizon_end;
         if core.has_events() {
             log_events(&mut core, &mut shifts)?;
@@ -342,15 +350,25 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
     let spec = &ctx.spec;
     let net = agents::net_for(&spec.config);
     let seed = learner_seed(ctx);
+    let (resume, seal) = match resume_checkpoint(ctx)? {
+        Some((step, bytes, seal)) => (Some((step, bytes)), seal),
+        None => (None, None),
+    };
     let plan = Plan {
         rollout_steps: spec.rollout_steps() as u64,
         checkpoint_interval: spec.config.checkpoint_interval,
-        resume: resume_checkpoint(ctx)?,
+        resume,
     };
+    let kept_rows = seal.map(|s| s.train_rows);
     match &spec.config.algorithm.config {
-        AlgorithmConfig::Random => {
-            serve(ctx, ports, (progress, knobs), RandomAgent::new(seed), &plan)
-        }
+        AlgorithmConfig::Random => serve(
+            ctx,
+            ports,
+            (progress, knobs),
+            RandomAgent::new(seed),
+            &plan,
+            kept_rows,
+        ),
         AlgorithmConfig::Ppo(p) => {
             let mixer = agents::curiosity(&spec.config)
                 .map(|(c, _)| Mixer::new(c.alpha, c.beta, c.auto_balance));
@@ -361,6 +379,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
                 (progress, knobs),
                 PpoAgent::new(ppo, mixer),
                 &plan,
+                kept_rows,
             )
         }
         AlgorithmConfig::Dqn(d) => {
@@ -371,7 +390,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
             };
             let dqn = Dqn::new(d.clone(), net, storage, seed);
             let agent = DqnAgent::new(dqn, selection, spec.config.metrics_interval);
-            serve(ctx, ports, (progress, knobs), agent, &plan)
+            serve(ctx, ports, (progress, knobs), agent, &plan, kept_rows)
         }
     }
 }
@@ -383,14 +402,24 @@ fn serve<A: Agent>(
     (progress, knobs): (MaybePublisher<msgs::Progress>, LiveKnobs),
     mut agent: A,
     plan: &Plan,
+    kept_rows: Option<u64>,
 ) -> Result<u64, NodeError> {
+    let columns = agent.train_columns();
     let mut node = LearnerNode {
         ctx,
         fit: RunShape::of(&ctx.spec),
-        train: train_csv(ctx, &agent.train_columns())?,
+        train: train_csv(ctx, &columns, kept_rows)?,
         ports,
         progress,
         knobs,
+        actions: ActionDigest::default(),
+        config: ctx.spec.config.to_json(),
+        train_step_column: columns
+            .header
+            .iter()
+            .position(|h| h == columns.step_column)
+            .unwrap_or(0),
+        train_header: columns.header.clone(),
     };
     let last = lifelong_learner::learning::run(&mut agent, &mut node, plan)?;
     let_readers_catch_up(&[&node.progress]);
@@ -405,6 +434,14 @@ struct LearnerNode<'a> {
     progress: MaybePublisher<msgs::Progress>,
     train: Csv,
     knobs: LiveKnobs,
+    /// The actions of every rollout taken in, as the env's action log holds them: what each
+    /// checkpoint's seal vouches for.
+    actions: ActionDigest,
+    /// The config the run learns under, for the seals.
+    config: serde_json::Value,
+    /// train.csv's columns, and which holds the step, for naming a quantity that diverged.
+    train_header: Vec<String>,
+    train_step_column: usize,
 }
 
 impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
@@ -426,6 +463,8 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
                 ),
             ));
         }
+        let bytes: Vec<u8> = r.actions.iter().map(|&a| a.min(255) as u8).collect();
+        self.actions.push(&bytes);
         Ok(r)
     }
 
@@ -462,7 +501,24 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
         Ok(self.ports.policy.send(&PolicyMsg { version, policy })?)
     }
 
+    /// Writes the row, unless a number in it is NaN or infinite: then the learner has diverged,
+    /// and the run stops as failed instead of training on (the row, kept in the error, is not
+    /// written, so train.csv holds finite numbers only).
     fn train_row(&mut self, row: &[&dyn std::fmt::Display]) -> Result<(), NodeError> {
+        for (i, field) in row.iter().enumerate() {
+            let text = field.to_string();
+            if matches!(text.as_str(), "NaN" | "inf" | "-inf") {
+                let header = self.train_header.get(i).map_or("?", String::as_str);
+                let step = row
+                    .get(self.train_step_column)
+                    .map(|s| s.to_string())
+                    .unwrap_or_default();
+                return Err(NodeError::Diverged(format!(
+                    "train.csv's {header} is {text} in the update of the rollout at step {step}; {}",
+                    self.knobs.last_change()
+                )));
+            }
+        }
         Ok(self.train.row(row)?)
     }
 
@@ -472,7 +528,16 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
 
     fn save_checkpoint(&mut self, checkpoint: &[u8], step: u64) -> Result<(), NodeError> {
         self.train.flush()?;
-        checkpoints::save(&self.ctx.spec.run_dir, checkpoint, step)
+        let spec = &self.ctx.spec;
+        let seal = Seal {
+            step,
+            seed: spec.seed,
+            total_steps: spec.total_steps,
+            config: self.config.clone(),
+            actions: self.actions,
+            train_rows: self.train.rows(),
+        };
+        checkpoints::save(&spec.run_dir, &seal.wrap(checkpoint), step)
     }
 
     fn unloadable_checkpoint(&self, step: u64, e: checkpoint::CheckpointError) -> NodeError {
@@ -508,23 +573,40 @@ fn publish_progress(
     });
 }
 
-/// The checkpoint a resumed run starts from.
-fn resume_checkpoint(ctx: &NodeContext) -> Result<Option<(u64, Vec<u8>)>, NodeError> {
+/// A resumed run's checkpoint: its step, the learner's bytes, and its seal (if it has one).
+type ResumeFrom = (u64, Vec<u8>, Option<Seal>);
+
+/// The checkpoint a resumed run starts from: the learner's bytes, and the seal around them (the
+/// launcher checked it against the run directory before the nodes started).
+fn resume_checkpoint(ctx: &NodeContext) -> Result<Option<ResumeFrom>, NodeError> {
     let Some(step) = ctx.spec.resume_step else {
         return Ok(None);
     };
     let path = checkpoints::checkpoint_path(&ctx.spec.run_dir, step);
-    let bytes = std::fs::read(&path).map_err(|source| NodeError::Io { path, source })?;
-    Ok(Some((step, bytes)))
+    let bytes = std::fs::read(&path).map_err(|source| NodeError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let (seal, inner) = Seal::open(&bytes)
+        .map_err(|reason| NodeError::Unsupported(format!("{}: {reason}", path.display())))?;
+    Ok(Some((step, inner.to_vec(), seal)))
 }
 
-/// `train.csv`: fresh, or on resume the rows the checkpoint already covers (those whose step
-/// column is before the resume step, or at it where the agent keeps that row) and then new rows.
-fn train_csv(ctx: &NodeContext, columns: &TrainColumns) -> Result<Csv, NodeError> {
+/// `train.csv`: fresh, or on resume the rows the checkpoint already covers, then new rows. A
+/// sealed checkpoint says how many rows it covers; an older one is taken to cover the rows whose
+/// step column is before the resume step (or at it, where the agent keeps that row).
+fn train_csv(
+    ctx: &NodeContext,
+    columns: &TrainColumns,
+    sealed_rows: Option<u64>,
+) -> Result<Csv, NodeError> {
     let Some(t) = ctx.spec.resume_step else {
         return ctx.csv(files::TRAIN, &columns.header);
     };
     let covered = |old: &CsvTable, row: usize| {
+        if let Some(rows) = sealed_rows {
+            return Ok((row as u64) < rows);
+        }
         let [step] = old.columns([columns.step_column])?;
         let s: u64 = old.number(row, step)?;
         Ok(s < t || (columns.keeps_row_at_resume_step && s == t))

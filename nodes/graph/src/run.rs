@@ -117,6 +117,10 @@ pub enum NodeError {
     /// Told to stop (Ctrl-C, or another node failed).
     #[error("stopped")]
     Stopped,
+    /// A loss, gradient or reward became NaN or infinite: the run stops as failed rather than
+    /// going on with it.
+    #[error("diverged: {0}")]
+    Diverged(String),
     /// The config asks for something this version cannot do.
     #[error("{0}")]
     Unsupported(String),

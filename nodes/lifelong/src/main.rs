@@ -95,7 +95,37 @@ fn report(dir: &std::path::Path, until: Option<u64>) -> Result<ExitCode> {
     let mut runs = lifelong_report::find_runs(dir)?;
     let mut note = String::new();
     if let Some(steps) = until {
+        // The numbers are of the steps after each experiment's first shift: a cut at or before
+        // it would leave nothing after it (and a cut run without its shift would pass for a
+        // stationary one), so it is refused.
+        for r in runs.iter().filter(|r| r.status == "finished") {
+            if let Some(&first) = r.shifts.first()
+                && steps <= first
+            {
+                anyhow::bail!(
+                    "--until {steps}: experiment {} has its first shift at step {first}, and the numbers are of the steps after it; give a step past {first}",
+                    r.experiment
+                );
+            }
+            if r.rewards.first().is_none_or(|(end, _)| steps < *end) {
+                anyhow::bail!(
+                    "--until {steps}: no metrics row of {} ends by then; give a step of at least its first row",
+                    r.dir.display()
+                );
+            }
+        }
         runs = runs.into_iter().map(|r| r.until(steps)).collect();
+        if let Some(r) = runs.iter().find(|r| {
+            r.status == "finished"
+                && !r.shifts.is_empty()
+                && r.samples_after_first_shift(1).is_empty()
+        }) {
+            anyhow::bail!(
+                "--until {steps}: {} has no metrics row after its first shift (step {}) by then; give a later step",
+                r.dir.display(),
+                r.shifts[0]
+            );
+        }
         note = format!("Every run up to step {steps} only (`--until {steps}`).\n\n");
     }
     if runs.is_empty() {

@@ -26,7 +26,7 @@ impl Target {
     fn context(&self) -> Result<RosContext> {
         lifelong_msgs::check_namespace(&self.ns).map_err(|e| anyhow::anyhow!("--ns: {e}"))?;
         Ok(RosContext::new(
-            lifelong_bus::domain_id(self.domain)?,
+            lifelong_bus::domain_id_from(self.domain, None)?,
             &self.networks,
         )?)
     }
@@ -427,8 +427,9 @@ pub enum ParamAction {
         node: String,
         /// The parameter.
         name: String,
-        /// The value (a negative number is taken as a value, not an option).
-        #[arg(allow_negative_numbers = true)]
+        /// The value (a negative number, `-inf` included, is taken as a value, not an option,
+        /// and judged as one: `-inf` is refused as not finite, by this command).
+        #[arg(allow_hyphen_values = true)]
         value: String,
     },
 }
@@ -475,7 +476,10 @@ pub fn param(args: &ParamArgs) -> Result<bool> {
         );
     };
     lifelong_msgs::check_namespace(namespace).map_err(|e| anyhow::anyhow!("node {target}: {e}"))?;
-    let ros = RosContext::new(lifelong_bus::domain_id(args.domain)?, &args.networks)?;
+    let ros = RosContext::new(
+        lifelong_bus::domain_id_from(args.domain, None)?,
+        &args.networks,
+    )?;
     let mut node = ros.node(namespace, &format!("lifelong_param_{}", std::process::id()))?;
     let client = node.parameter_client(target)?;
     node.spin_in_background()?;

@@ -111,8 +111,9 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     let domain = if args.no_ros {
         None
     } else {
-        Some(lifelong_bus::domain_id(
-            args.domain.or(config.ros.domain_id),
+        Some(lifelong_bus::domain_id_from(
+            args.domain,
+            config.ros.domain_id,
         )?)
     };
     if run_dir.exists() && !args.force {
@@ -249,6 +250,7 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             }
         );
     };
+    verify_seal(dir, &spec, step)?;
     // Injected shifts are not replayed yet: a resumed run would miss them. Either file tells:
     // the scheduler's accepted commands, or the env's shifts that took effect (so a scheduler
     // killed before it logged its answer does not hide one).
@@ -285,17 +287,35 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
         Wiring::MultiProcess(t) if !args.in_process => Some(t.media),
         _ => None,
     };
-    let domain = if args.no_ros {
-        if links.is_some_and(|l| l.uses(LinkMedium::Dds)) {
-            bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
+    // The run goes on as it was launched: ROS on its domain, or off if it ran with --no-ros.
+    // Turning ROS off for the rest is allowed (the files are the same; only the topics and the
+    // recording are not there); another domain, or ROS for a run that had none, is refused.
+    let domain = match (launch.ros_domain_id, args.no_ros) {
+        (_, true) => {
+            if links.is_some_and(|l| l.uses(LinkMedium::Dds)) {
+                bail!("this run's links travel over ROS 2 topics: it cannot resume with --no-ros");
+            }
+            None
         }
-        None
-    } else {
-        match launch.ros_domain_id {
-            Some(d) => Some(d),
-            None => Some(lifelong_bus::domain_id(
-                args.domain.or(spec.config.ros.domain_id),
-            )?),
+        (Some(d), false) => {
+            if let Some(asked) = args.domain
+                && asked != u32::from(d)
+            {
+                bail!(
+                    "--domain {asked}: this run ran on ROS domain {d} ({}), and resumes there; its namespace's topics would split across two domains",
+                    dir.join(files::CONFIG_RESOLVED).display()
+                );
+            }
+            Some(d)
+        }
+        (None, false) => {
+            if let Some(asked) = args.domain {
+                bail!(
+                    "--domain {asked}: this run ran with ROS off (--no-ros, {}), and resumes so",
+                    dir.join(files::CONFIG_RESOLVED).display()
+                );
+            }
+            None
         }
     };
     if let Some(d) = domain {
@@ -309,13 +329,39 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     execute(spec, links, domain, lock)
 }
 
+/// Checks the run directory against the seal of the checkpoint a resume starts from (see
+/// [`lifelong_rundir::seal`]): refused, naming the file and the field, before anything is
+/// touched. A checkpoint of a build that did not seal them resumes with a warning.
+fn verify_seal(dir: &Path, spec: &RunSpec, step: u64) -> Result<()> {
+    let path = lifelong_graph::checkpoints::checkpoint_path(dir, step);
+    let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let (seal, _) = lifelong_rundir::seal::Seal::open(&bytes)
+        .map_err(|reason| anyhow::anyhow!("{}: {reason}", path.display()))?;
+    let Some(seal) = seal else {
+        eprintln!(
+            "warning: {} was written by a build that did not seal its checkpoints: that the action log, train.csv and config.resolved.json belong to it is not checked",
+            path.display()
+        );
+        return Ok(());
+    };
+    let config = spec.config.to_json();
+    let now = lifelong_rundir::seal::RunIdentity {
+        config: &config,
+        seed: spec.seed,
+        total_steps: spec.total_steps,
+    };
+    seal.verify(dir, &path, step, now)
+        .context("refusing to resume: the run directory's files do not belong together")?;
+    Ok(())
+}
+
 /// Launches a prepared run, waits for it and writes `run.json`.
 /// `links` is `None` for an in-process run (every link in memory). `lock` is held to the end.
 fn execute(
     spec: RunSpec,
     links: Option<LinkMedia>,
     domain: Option<u16>,
-    _lock: RunLock,
+    lock: RunLock,
 ) -> Result<PathBuf> {
     let config = spec.config.clone();
     let (total_steps, run_dir) = (spec.total_steps, spec.run_dir.clone());
@@ -387,6 +433,15 @@ fn execute(
     let elapsed = started.elapsed().as_secs_f64();
     // A recording that fails loses the recording, never the run.
     let recorded = recorder.map(|r| r.finish());
+    // A directory removed (or replaced) while the run went on holds none of its files: the run
+    // failed, whatever its nodes said, and nothing is written at that path.
+    if let Err(e) = lock.still_in_place() {
+        eprintln!("error: {e}");
+        for (node, error) in &outcome.failures {
+            eprintln!("node {node}: {error}");
+        }
+        bail!("run failed: {e}");
+    }
     record_outcome(&run_dir, &launch, &outcome, &live, elapsed, provenance)?;
     let detection =
         lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)

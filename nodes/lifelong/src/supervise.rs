@@ -23,6 +23,56 @@ struct Running {
     name: String,
     child: Child,
     exit: Option<ExitStatus>,
+    log: NodeLog,
+}
+
+/// A node process's output on its way to `logs/<node>.log`, through the launcher: each line is
+/// written to the file as it comes, and the last one is kept in memory, so the reason a node
+/// gives as it fails is shown even when the file cannot take it (a full disk left every log
+/// empty and printed "exited with status 1: " and nothing after it).
+struct NodeLog {
+    last: std::sync::Arc<std::sync::Mutex<String>>,
+    tee: Option<std::thread::JoinHandle<()>>,
+}
+
+impl NodeLog {
+    /// Starts copying `output` to the file at `path` (created now).
+    fn start(output: std::io::PipeReader, path: &Path) -> Result<Self> {
+        use std::io::{BufRead, Write};
+        let mut file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let last = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let keep = last.clone();
+        let tee = std::thread::spawn(move || {
+            let mut reader = std::io::BufReader::new(output);
+            let mut line = Vec::new();
+            let mut writable = true;
+            // Until the node's end closes the pipe; reading on after the file failed, so the
+            // node never blocks on a full pipe.
+            while matches!(reader.read_until(b'\n', &mut line), Ok(n) if n > 0) {
+                if writable && file.write_all(&line).is_err() {
+                    writable = false;
+                }
+                let text = String::from_utf8_lossy(&line);
+                if !text.trim().is_empty() {
+                    *keep.lock().unwrap_or_else(|e| e.into_inner()) = text.trim_end().to_string();
+                }
+                line.clear();
+            }
+        });
+        Ok(NodeLog {
+            last,
+            tee: Some(tee),
+        })
+    }
+
+    /// The node's last line, once its output has ended (the process exited).
+    fn last_line(&mut self) -> String {
+        if let Some(tee) = self.tee.take() {
+            let _ = tee.join();
+        }
+        self.last.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
 }
 
 /// Whether process `pid` is stopped (state `T`, by a signal, or `t`, by a debugger).
@@ -40,19 +90,10 @@ fn is_stopped(pid: u32) -> bool {
         .unwrap_or(false)
 }
 
-fn describe(status: ExitStatus, log: &Path) -> String {
+fn describe(status: ExitStatus, last: &str) -> String {
     if status.code() == Some(EXIT_STOPPED) {
         return "stopped".into();
     }
-    let last = std::fs::read_to_string(log)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .map(str::to_string)
-        })
-        .unwrap_or_default();
     match (status.code(), status.signal()) {
         (Some(code), _) => format!("exited with status {code}: {last}"),
         (None, Some(sig)) => {
@@ -69,10 +110,10 @@ fn describe(status: ExitStatus, log: &Path) -> String {
     }
 }
 
-/// Makes the node started by `command` get SIGTERM when the launcher dies, however it dies
-/// (SIGKILL included): a node left running without its launcher would go on writing the run's
-/// files with nobody supervising. A node started by hand has no such tie.
-fn stop_with_this_process(command: &mut Command) {
+/// Makes the node (or a sweep's run) started by `command` get SIGTERM when this process dies,
+/// however it dies (SIGKILL included): a node left running without its launcher would go on
+/// writing the run's files with nobody supervising. A node started by hand has no such tie.
+pub(crate) fn stop_with_this_process(command: &mut Command) {
     use std::os::unix::process::CommandExt;
     let launcher = std::process::id();
     // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid) run, and the
@@ -132,23 +173,26 @@ pub fn run_processes(
         .iter()
         .map(|nodes| lifelong_graph::process_name(nodes))
     {
-        let log_path = logs.join(files::log(&name));
-        let log = std::fs::File::create(&log_path)
-            .with_context(|| format!("cannot create {}", log_path.display()))?;
+        let (output, writer) = std::io::pipe().context("cannot make a pipe for a node's log")?;
+        let log = NodeLog::start(output, &logs.join(files::log(&name)))?;
         let mut command = Command::new(&exe);
         stop_with_this_process(&mut command);
         let child = command
             .args(["node", name.as_str(), "--run-dir"])
             .arg(run_dir)
             .stdin(Stdio::null())
-            .stdout(log.try_clone()?)
-            .stderr(log)
+            .stdout(writer.try_clone()?)
+            .stderr(writer)
             .spawn()
             .with_context(|| format!("cannot start node {name}"))?;
+        // The launcher's copies of the pipe's writing end go with the command, so the log's
+        // copy ends when the node does.
+        drop(command);
         children.push(Running {
             name,
             child,
             exit: None,
+            log,
         });
     }
     let mut first_failure: Option<String> = None;
@@ -187,7 +231,12 @@ pub fn run_processes(
             }
         }
         if let Some((name, status)) = failed_now {
-            let why = describe(status, &logs.join(files::log(&name)));
+            let last = children
+                .iter_mut()
+                .find(|c| c.name == name)
+                .map(|c| c.log.last_line())
+                .unwrap_or_default();
+            let why = describe(status, &last);
             // A node that waited out its patience fails first, but the culprit is the one it
             // waited for: a node stopped by SIGSTOP (or a debugger) is named instead.
             let stopped = children
@@ -232,11 +281,11 @@ pub fn run_processes(
         }
     }
     let mut failures: Vec<(String, String)> = children
-        .iter()
+        .iter_mut()
         .filter_map(|c| {
             let status = c.exit.expect("all exited");
             (!status.success()).then(|| {
-                let why = describe(status, &logs.join(files::log(&c.name)));
+                let why = describe(status, &c.log.last_line());
                 let why = match &stopped_culprit {
                     Some(n) if *n == c.name => {
                         format!("was stopped (SIGSTOP) past the patience, then {why}")

@@ -273,6 +273,9 @@ fn run_job(args: &SweepArgs, job: &Job, slot: usize, logs: &Path, bar: &Progress
         let log = std::fs::File::create(&log_path)
             .with_context(|| format!("cannot create {}", log_path.display()))?;
         let mut c = Command::new(&exe);
+        // A sweep killed (even with kill -9) stops its runs: they end interrupted, and the next
+        // sweep resumes them instead of finding them running orphaned.
+        crate::supervise::stop_with_this_process(&mut c);
         c.arg("run");
         if resume {
             c.arg("--resume").arg(&job.dir);

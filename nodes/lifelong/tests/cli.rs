@@ -115,6 +115,33 @@ fn bad_arguments_are_refused_with_reasons() {
         .output()
         .unwrap();
     assert!(!out.status.success());
+    // A value that is no finite number is refused by `param set` itself (exit 1, before any
+    // DDS), not taken for an option (clap's exit 2, the code of a node's refusal).
+    let out = lifelong()
+        .args([
+            "param",
+            "set",
+            "/e/seed1/learner",
+            "algorithm.ent_coef",
+            "-inf",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("value: found \"-inf\": expected a finite number, true or false"),
+        "{stderr}"
+    );
+    // A bad --domain is named as the flag's, not the config's.
+    let out = lifelong()
+        .args(["run", "jbw_colour_swap", "--domain", "300", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("\"300\" (from --domain)"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -503,5 +530,32 @@ fn validate_refuses_what_run_would_refuse() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Finite but absurd numbers, which made NaN losses or rewards with exit 0: each refused,
+    // naming the field and its range.
+    for (yaml, said) in [
+        (
+            "world: {kind: cartpole}\nalgorithm: {preset: ppo, ent_coef: 1e308}\n",
+            "algorithm.ent_coef: found 1e308: expected a number in [0, 10]",
+        ),
+        (
+            "world: {kind: cartpole}\nalgorithm: {preset: ppo, vf_coef: 1e300}\n",
+            "algorithm.vf_coef: found 1e300: expected a number in [0, 10]",
+        ),
+        (
+            "world: {kind: cartpole, force_mag: 1e300}\nalgorithm: ppo\n",
+            "world.force_mag: found 1e300: expected a number in [-10000, 10000]",
+        ),
+        (
+            "world: {kind: cartpole, cart_mass: 1e-300}\nalgorithm: ppo\n",
+            "world.cart_mass: found 1e-300: expected a number in [0.001, 1000]",
+        ),
+    ] {
+        let path = dir.join("absurd.yaml");
+        std::fs::write(&path, yaml).unwrap();
+        let out = lifelong().arg("validate").arg(&path).output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(1), "{yaml}: {stdout}");
+        assert!(stdout.contains(said), "{yaml}: {stdout}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

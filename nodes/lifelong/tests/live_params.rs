@@ -134,7 +134,7 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
     assert!(described.status.success(), "{described_stdout}");
     assert!(
         described_stdout.starts_with("Parameter name: algorithm.ent_coef\n  Type: double\n  Description: PPO's entropy coefficient")
-            && described_stdout.ends_with("  Constraints:\n    Additional constraints: a number >= 0\n"),
+            && described_stdout.ends_with("  Constraints:\n    Additional constraints: a number in [0, 10]\n"),
         "{described_stdout}"
     );
     let refused = param("learner", "algorithm.ent_coef", "-1");
@@ -142,9 +142,17 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
     assert_eq!(refused.status.code(), Some(2), "{refused_stdout}");
     assert!(
         refused_stdout.contains(
-            "Setting parameter failed: algorithm.ent_coef: found -1: expected a number >= 0"
+            "Setting parameter failed: algorithm.ent_coef: found -1: expected a number in [0, 10]"
         ),
         "{refused_stdout}"
+    );
+    // Finite but absurd: accepted once, it made every loss NaN from the next update on.
+    let absurd = param("learner", "algorithm.ent_coef", "1e308");
+    let absurd_stdout = String::from_utf8_lossy(&absurd.stdout);
+    assert_eq!(absurd.status.code(), Some(2), "{absurd_stdout}");
+    assert!(
+        absurd_stdout.contains("found 1e308: expected a number in [0, 10]"),
+        "{absurd_stdout}"
     );
     assert!(
         param("curiosity", "changepoint.threshold", "3")

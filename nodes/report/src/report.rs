@@ -335,6 +335,7 @@ pub fn write(
     note: &str,
 ) -> Result<(String, Vec<std::path::PathBuf>), String> {
     let mut files = Vec::new();
+    let runs = &crate::runs::pool(runs.to_vec());
     let comparisons = compare(runs);
     for c in &comparisons {
         let of: Vec<&RunData> = runs
@@ -428,9 +429,11 @@ struct Tally {
     false_alarms: Vec<f64>,
 }
 
-/// `report.md`: the tables of [`compare`] and the detection summary.
+/// `report.md`: the tables of [`compare`] and the detection summary, of the runs that pool
+/// ([`crate::runs::pool`]; the others listed with why).
 pub fn markdown(runs: &[RunData]) -> String {
-    render(runs, &compare(runs), "")
+    let runs = crate::runs::pool(runs.to_vec());
+    render(&runs, &compare(&runs), "")
 }
 
 /// `report.md` from the runs and their [`compare`] result, `preamble` below the title.
@@ -445,6 +448,10 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         runs.len()
     );
     for r in runs.iter().filter(|r| r.status != "finished") {
+        if r.status.starts_with(crate::runs::LEFT_OUT) {
+            let _ = writeln!(out, "- {}: `{}`", r.status, r.dir.display());
+            continue;
+        }
         let what = if r.is_damaged() {
             "left out"
         } else {
@@ -1098,6 +1105,9 @@ mod tests {
         collapsed.extend([0.0; 30]);
         let mut c3 = RunData::for_test("b", 3, &collapsed, &[100_000]);
         c3.provenance = vec![segment("abc")];
+        // Its length as the others' say (their rows stand for longer windows), so that it pools
+        // with them (runs::pool leaves out runs of other lengths; tested there).
+        c3.total_steps = 30_000;
         runs.retain(|r| !(r.label == "b" && r.seed == 3));
         runs.push(c3);
         let c = &compare(&runs)[0];

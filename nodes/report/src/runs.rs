@@ -36,6 +36,8 @@ pub struct RunData {
     pub label: String,
     /// Seed.
     pub seed: u64,
+    /// The run's length in steps (`run.total_steps`; cut by [`RunData::until`]).
+    pub total_steps: u64,
     /// Status in `run.json` (`finished`, `failed`, ...; `unknown` without the file).
     pub status: String,
     /// (end step, mean reward per step) per metrics row.
@@ -266,10 +268,12 @@ impl From<RunDirError> for ReportError {
                 source: reason,
             },
             RunDirError::Format { path, reason } => ReportError::Format { path, reason },
-            other @ RunDirError::Locked { .. } => ReportError::Format {
-                path: PathBuf::new(),
-                reason: other.to_string(),
-            },
+            other @ (RunDirError::Locked { .. } | RunDirError::Vanished { .. }) => {
+                ReportError::Format {
+                    path: PathBuf::new(),
+                    reason: other.to_string(),
+                }
+            }
         }
     }
 }
@@ -297,6 +301,9 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let seed = config["run"]["seed"]
         .as_u64()
         .ok_or_else(|| format_error(&config_path, "no run.seed".into()))?;
+    let total_steps = config["run"]["total_steps"]
+        .as_u64()
+        .ok_or_else(|| format_error(&config_path, "no run.total_steps".into()))?;
     let run_json = std::fs::read_to_string(dir.join(files::RUN_JSON))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -318,6 +325,7 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
         experiment,
         label,
         seed,
+        total_steps,
         status,
         rewards: files.rewards,
         shifts: files.shifts,
@@ -465,8 +473,10 @@ fn load_data(dir: &Path) -> Result<RunFiles, ReportError> {
 /// Every run directory at or below `root` (two levels deep), in path order.
 pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
     let mut dirs = Vec::new();
+    // A directory with a run's data but no config.resolved.json is a run that cannot be
+    // placed: listed as damaged, never silently passed over.
     let mut visit = |d: &Path| {
-        if d.join(files::CONFIG_RESOLVED).is_file() && d.join(files::METRICS).is_file() {
+        if d.join(files::METRICS).is_file() || d.join(files::RUN_JSON).is_file() {
             dirs.push(d.to_path_buf());
         }
     };
@@ -495,6 +505,64 @@ pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
         .collect())
 }
 
+/// How the status of a finished run that does not pool with its group begins.
+pub const LEFT_OUT: &str = "left out";
+
+/// Leaves out of the tables the finished runs that do not belong with the others of their
+/// experiment and algorithm, each with why (its status says it, and the report lists it):
+/// a second run of a seed already there (a copied directory, a rerun: one seed is one sample,
+/// the first in path order is kept), and runs of another length than the group's most common
+/// one (cut them to a common prefix with `--until`). Runs of different builds stay pooled and
+/// the comparison warns of them.
+pub fn pool(mut runs: Vec<RunData>) -> Vec<RunData> {
+    use std::collections::BTreeMap;
+    let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+    for (i, r) in runs.iter().enumerate() {
+        if r.status == "finished" {
+            groups
+                .entry((r.experiment.clone(), r.label.clone()))
+                .or_default()
+                .push(i);
+        }
+    }
+    for members in groups.values() {
+        let mut lengths: BTreeMap<u64, usize> = BTreeMap::new();
+        for &i in members {
+            *lengths.entry(runs[i].total_steps).or_default() += 1;
+        }
+        // The most common length; of two as common, the longer.
+        let common = lengths
+            .iter()
+            .max_by_key(|(len, n)| (**n, **len))
+            .map(|(len, _)| *len)
+            .unwrap_or(0);
+        let mut kept: BTreeMap<u64, usize> = BTreeMap::new();
+        for &i in members {
+            let r = &runs[i];
+            let reason = if r.total_steps != common {
+                Some(format!(
+                    "{} steps, where the other runs of {} have {common} (compare a common prefix with --until)",
+                    r.total_steps, r.label
+                ))
+            } else if let Some(&first) = kept.get(&r.seed) {
+                Some(format!(
+                    "seed {} of {} again, after {} (one seed is one sample: the first is kept)",
+                    r.seed,
+                    r.label,
+                    runs[first].dir.display()
+                ))
+            } else {
+                kept.insert(r.seed, i);
+                None
+            };
+            if let Some(reason) = reason {
+                runs[i].status = format!("{LEFT_OUT}: {reason}");
+            }
+        }
+    }
+    runs
+}
+
 /// How the status of a run directory that could not be read begins.
 pub const DAMAGED: &str = "damaged, left out";
 
@@ -511,6 +579,7 @@ impl RunData {
             experiment: String::new(),
             label: String::new(),
             seed: 0,
+            total_steps: 0,
             status: format!("{DAMAGED}: {e}"),
             rewards: Vec::new(),
             shifts: Vec::new(),
@@ -533,6 +602,7 @@ impl RunData {
             experiment: "e".into(),
             label: label.into(),
             seed,
+            total_steps: rewards.len() as u64 * 1000,
             status: "finished".into(),
             rewards: rewards
                 .iter()
@@ -594,6 +664,7 @@ impl RunData {
     /// lengths over a common prefix. The detection summary (`detection.csv`, over the whole
     /// run) is dropped.
     pub fn until(mut self, steps: u64) -> RunData {
+        self.total_steps = self.total_steps.min(steps);
         self.rewards.retain(|(step, _)| *step <= steps);
         self.shifts.retain(|&step| step < steps);
         self.shift_events.retain(|(step, _, _)| *step < steps);
@@ -654,6 +725,49 @@ mod tests {
     }
 
     #[test]
+    fn a_copied_run_and_a_run_of_another_length_are_left_out_with_why() {
+        let mut copy = RunData::for_test("ppo", 1, &[1.0, 2.0, 3.0], &[1000]);
+        copy.dir = "/r/copy-of-ppo-1".into();
+        let short = RunData::for_test("ppo", 3, &[1.0, 2.0], &[1000]);
+        let runs = pool(vec![
+            RunData::for_test("ppo", 1, &[1.0, 2.0, 3.0], &[1000]),
+            RunData::for_test("ppo", 2, &[1.0, 2.0, 3.0], &[1000]),
+            copy,
+            short,
+            // Another algorithm's seed 1 is its own sample.
+            RunData::for_test("dqn", 1, &[1.0, 2.0], &[1000]),
+        ]);
+        let status: Vec<&str> = runs.iter().map(|r| r.status.as_str()).collect();
+        assert_eq!(status[..2], ["finished", "finished"]);
+        assert_eq!(
+            status[2],
+            "left out: seed 1 of ppo again, after /r/ppo-1 (one seed is one sample: the first is kept)"
+        );
+        assert_eq!(
+            status[3],
+            "left out: 2000 steps, where the other runs of ppo have 3000 (compare a common prefix with --until)"
+        );
+        assert_eq!(status[4], "finished");
+        // Cut to a common prefix, every run pools.
+        let cut: Vec<RunData> = runs
+            .iter()
+            .map(|r| {
+                RunData {
+                    status: "finished".into(),
+                    ..r.clone()
+                }
+                .until(2000)
+            })
+            .filter(|r| r.dir != Path::new("/r/copy-of-ppo-1"))
+            .collect();
+        assert!(pool(cut).iter().all(|r| r.status == "finished"));
+        // The report lists them and leaves them out of the tables.
+        let md = crate::report::markdown(&runs);
+        assert!(md.contains("- left out: seed 1 of ppo again"), "{md}");
+        assert!(md.contains("| ppo | 2 |"), "{md}");
+    }
+
+    #[test]
     fn a_run_cut_at_a_step_keeps_what_came_before_it() {
         let run = RunData::for_test("ppo", 1, &[1.0, 2.0, 3.0, 4.0, 5.0], &[2000, 4500]);
         let cut = run.clone().until(3000);
@@ -670,7 +784,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(
             dir.join("config.resolved.json"),
-            r#"{"name": "e", "algorithm": {"label": "ppo"}, "run": {"seed": 3}}"#,
+            r#"{"name": "e", "algorithm": {"label": "ppo"}, "run": {"seed": 3, "total_steps": 2000}}"#,
         )
         .unwrap();
         std::fs::write(
@@ -716,8 +830,22 @@ mod tests {
             std::fs::copy(root.join("good").join(f), bad.join(f)).unwrap();
         }
         std::fs::write(bad.join("metrics.csv"), "step,reward_mean\n1000,0.5\n2000").unwrap();
+        // A run's data without its config.resolved.json: listed, not passed over.
+        let unplaced = root.join("unplaced");
+        std::fs::create_dir_all(&unplaced).unwrap();
+        std::fs::copy(
+            root.join("good").join("metrics.csv"),
+            unplaced.join("metrics.csv"),
+        )
+        .unwrap();
         let runs = find_runs(&root).unwrap();
-        assert_eq!(runs.len(), 2);
+        assert_eq!(runs.len(), 3);
+        assert!(
+            runs[2].status.starts_with("damaged, left out: ")
+                && runs[2].status.contains("config.resolved.json"),
+            "{}",
+            runs[2].status
+        );
         assert_eq!(runs[0].status, "finished");
         assert!(
             runs[1].status.starts_with("damaged, left out: ")

@@ -31,6 +31,7 @@ use std::path::{Path, PathBuf};
 
 pub mod files;
 mod lock;
+pub mod seal;
 
 pub use lock::RunLock;
 
@@ -54,6 +55,15 @@ pub enum RunDirError {
         /// What was found and what was expected.
         reason: String,
     },
+    /// The run directory was removed (or another put in its place) while its run went on.
+    #[error(
+        "{} was removed or replaced while the run went on: its files are gone, the run failed",
+        dir.display()
+    )]
+    Vanished {
+        /// The run directory.
+        dir: PathBuf,
+    },
     /// Another launcher holds the run directory.
     #[error(
         "{} is in use by a run that is still going ({holder}): wait for it to end, or stop it, before replacing or resuming it",
@@ -67,7 +77,7 @@ pub enum RunDirError {
     },
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
+pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
     move |reason| RunDirError::Io {
         path: path.to_path_buf(),
         reason,
@@ -80,6 +90,7 @@ pub struct CsvWriter {
     out: csv::Writer<File>,
     columns: usize,
     per_row: bool,
+    rows: u64,
 }
 
 impl CsvWriter {
@@ -91,6 +102,7 @@ impl CsvWriter {
             out: csv::WriterBuilder::new().flexible(false).from_writer(file),
             columns: header.len(),
             per_row: false,
+            rows: 0,
         };
         csv.out
             .write_record(header.iter().map(|h| h.as_ref()))
@@ -101,8 +113,10 @@ impl CsvWriter {
 
     /// The file of a resumed run: the old file's rows that `keep` takes (those the checkpoint
     /// already covers), then the new rows as the run writes them, so the file has every row
-    /// once. The old file is read whole before it is rewritten; a missing one starts fresh, and
-    /// one with other columns is refused before anything is written.
+    /// once. The old file is read whole first; the kept rows go to a file beside it, which is
+    /// synced and renamed over it before any new row is written, so a kill at any moment leaves
+    /// the old file or the kept rows, never fewer. A missing file starts fresh, and one with
+    /// other columns is refused before anything is written.
     pub fn resume<S: AsRef<str>>(
         path: &Path,
         header: &[S],
@@ -119,18 +133,38 @@ impl CsvWriter {
                 reason: format!("columns {:?}, but this run writes {wanted:?}", old.header()),
             });
         }
-        let mut kept = Vec::new();
+        let mut kept = csv::WriterBuilder::new().from_writer(Vec::new());
+        let format = |e: csv::Error| RunDirError::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        kept.write_record(&wanted).map_err(format)?;
+        let mut rows = 0;
         for row in 0..old.len() {
             if keep(&old, row)? {
-                kept.push(row);
+                kept.write_record(&old.rows[row]).map_err(format)?;
+                rows += 1;
             }
         }
-        let mut csv = Self::create(path, header)?;
-        for row in kept {
-            let texts: Vec<&str> = (0..wanted.len()).map(|c| old.text(row, c)).collect();
-            csv.text_row(&texts)?;
-        }
-        Ok(csv)
+        let bytes = kept.into_inner().map_err(|e| RunDirError::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        write_atomic(path, &bytes)?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io(path))?;
+        Ok(CsvWriter {
+            path: path.to_path_buf(),
+            out: csv::WriterBuilder::new()
+                .flexible(false)
+                .has_headers(false)
+                .from_writer(file),
+            columns: header.len(),
+            per_row: false,
+            rows,
+        })
     }
 
     /// A file a user tails while the run goes on (shifts, commands, changepoints): each row
@@ -207,6 +241,7 @@ impl CsvWriter {
                 .from_writer(file),
             columns: header.len(),
             per_row: true,
+            rows: old.len() as u64,
         })
     }
 
@@ -251,6 +286,7 @@ impl CsvWriter {
         self.out
             .write_record(None::<&[u8]>)
             .map_err(|e| self.error(e))?;
+        self.rows += 1;
         if self.per_row {
             self.flush()?;
         }
@@ -260,6 +296,11 @@ impl CsvWriter {
     /// Writes out what is buffered.
     pub fn flush(&mut self) -> Result<(), RunDirError> {
         self.out.flush().map_err(io(&self.path))
+    }
+
+    /// The rows the file has (kept from before and written since), the header not counted.
+    pub fn rows(&self) -> u64 {
+        self.rows
     }
 
     /// The file written.
@@ -530,6 +571,38 @@ mod tests {
         let fresh = dir.join("none.csv");
         drop(CsvWriter::resume(&fresh, &["step"], |_, _| Ok(true)).unwrap());
         assert_eq!(std::fs::read_to_string(&fresh).unwrap(), "step\n");
+    }
+
+    #[test]
+    fn a_resume_killed_before_its_first_flush_leaves_every_kept_row_on_disk() {
+        // What an OOM kill of the learner right after a resume started did: the kept rows sat
+        // in a buffer, the file held its header alone, and the next resume kept nothing.
+        let dir = scratch("resume-kill");
+        let path = dir.join("train.csv");
+        let rows: String = (0..500).map(|i| format!("{},{i}.5\n", i * 2048)).collect();
+        std::fs::write(&path, format!("step,loss\n{rows}")).unwrap();
+        let keep = |t: &CsvTable, row: usize| {
+            let [step] = t.columns(["step"])?;
+            Ok(t.number::<u64>(row, step)? < 400 * 2048)
+        };
+        let csv = CsvWriter::resume(&path, &["step", "loss"], keep).unwrap();
+        assert_eq!(csv.rows(), 400);
+        // Killed: no drop, no flush.
+        std::mem::forget(csv);
+        let table = CsvTable::read(&path).unwrap();
+        assert_eq!(table.len(), 400);
+        assert_eq!(table.text(399, 1), "399.5");
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["train.csv"], "nothing left beside it");
+        // The next resume continues from those rows and counts the new ones.
+        let mut csv = CsvWriter::resume(&path, &["step", "loss"], keep).unwrap();
+        csv.row(&[&(400 * 2048), &0.25]).unwrap();
+        assert_eq!(csv.rows(), 401);
+        drop(csv);
+        assert_eq!(CsvTable::read(&path).unwrap().len(), 401);
     }
 
     #[test]

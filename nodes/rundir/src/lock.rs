@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug)]
 pub struct RunLock {
     dir: PathBuf,
-    _file: File,
+    file: File,
 }
 
 impl RunLock {
@@ -49,7 +49,7 @@ impl RunLock {
         file.flush().map_err(io(&path))?;
         Ok(RunLock {
             dir: dir.to_path_buf(),
-            _file: file,
+            file,
         })
     }
 
@@ -70,6 +70,24 @@ impl RunLock {
                 Ok(Some(text.trim().to_string()))
             }
             Err(TryLockError::Error(reason)) => Err(RunDirError::Io { path, reason }),
+        }
+    }
+
+    /// Whether the directory locked is still where it was: its lock file is the file this lock
+    /// holds. A directory removed (`rm -rf`) or replaced by another while the run went on is
+    /// [`RunDirError::Vanished`]: the run's files are gone, and nothing may be written into
+    /// whatever is at that path now as if they were not.
+    pub fn still_in_place(&self) -> Result<(), RunDirError> {
+        use std::os::unix::fs::MetadataExt;
+        let held = self.file.metadata().ok();
+        let at_path = std::fs::metadata(self.dir.join(files::LOCK)).ok();
+        match (held, at_path) {
+            (Some(h), Some(p)) if h.nlink() > 0 && (h.dev(), h.ino()) == (p.dev(), p.ino()) => {
+                Ok(())
+            }
+            _ => Err(RunDirError::Vanished {
+                dir: self.dir.clone(),
+            }),
         }
     }
 
@@ -103,6 +121,7 @@ mod tests {
             RunLock::holder(&dir).unwrap().as_deref(),
             Some("lifelong run, pid 1")
         );
+        first.still_in_place().unwrap();
         drop(first);
         assert_eq!(RunLock::holder(&dir).unwrap(), None);
         let second = RunLock::acquire(&dir, "pid 2").unwrap();
@@ -111,5 +130,21 @@ mod tests {
             std::fs::read_to_string(dir.join(files::LOCK)).unwrap(),
             "pid 2"
         );
+    }
+
+    #[test]
+    fn a_directory_removed_or_replaced_under_its_lock_is_said_to_have_vanished() {
+        let dir = crate::tests::scratch("vanish");
+        let lock = RunLock::acquire(&dir, "pid 1").unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let e = lock.still_in_place().unwrap_err().to_string();
+        assert!(
+            e.contains("was removed or replaced while the run went on"),
+            "{e}"
+        );
+        // A new directory of the same name, even with a lock file, is not the run's.
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(files::LOCK), "pid 1").unwrap();
+        assert!(lock.still_in_place().is_err());
     }
 }

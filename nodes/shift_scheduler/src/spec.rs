@@ -92,7 +92,14 @@ mod tests {
             kind_from_spec(&inf)
                 .unwrap_err()
                 .to_string()
-                .contains("cart_mass target is inf")
+                .contains("target: cart_mass is inf: expected a finite number")
+        );
+        let absurd = ShiftSpec::cartpole_params(None, None, Some(1e300));
+        assert!(
+            kind_from_spec(&absurd)
+                .unwrap_err()
+                .to_string()
+                .contains("target: force_mag is 1e300: expected a value in [-10000, 10000]")
         );
         let nothing = ShiftSpec::cartpole_params(None, None, None);
         assert_eq!(
