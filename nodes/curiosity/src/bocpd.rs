@@ -14,6 +14,7 @@
 //! the Student-t's heavy tails. Page-Hinkley, the default, accumulates such spikes.
 
 use crate::detector::Detection;
+use lifelong_env::special::ln_gamma;
 
 /// Settings of a [`Bocpd`] detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,32 +81,6 @@ impl NormalGamma {
             beta: self.beta + self.kappa * (x - self.mu).powi(2) / (2.0 * (self.kappa + 1.0)),
         }
     }
-}
-
-/// ln Gamma(x) for x > 0 (Lanczos, g = 7, 9 terms: about 15 digits).
-fn ln_gamma(x: f64) -> f64 {
-    const G: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let mut a = G[0];
-    for (i, g) in G.iter().enumerate().skip(1) {
-        a += g / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
 }
 
 fn log_sum_exp(v: &[f64]) -> f64 {
@@ -239,15 +214,6 @@ impl Bocpd {
 mod tests {
     use super::*;
     use lifelong_env::rng::Xoshiro256PlusPlus;
-
-    #[test]
-    fn ln_gamma_at_known_points() {
-        // Gamma(1) = Gamma(2) = 1, Gamma(0.5) = sqrt(pi), Gamma(5) = 24.
-        assert!(ln_gamma(1.0).abs() < 1e-12);
-        assert!(ln_gamma(2.0).abs() < 1e-12);
-        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
-        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
-    }
 
     #[test]
     fn student_t_with_two_degrees_of_freedom_by_hand() {

@@ -151,20 +151,7 @@ impl CsvWriter {
             reason: e.to_string(),
         })?;
         write_atomic(path, &bytes)?;
-        let file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(path)
-            .map_err(io(path))?;
-        Ok(CsvWriter {
-            path: path.to_path_buf(),
-            out: csv::WriterBuilder::new()
-                .flexible(false)
-                .has_headers(false)
-                .from_writer(file),
-            columns: header.len(),
-            per_row: false,
-            rows,
-        })
+        Self::appending(path, header.len(), rows, false)
     }
 
     /// A file a user tails while the run goes on (shifts, commands, changepoints): each row
@@ -229,6 +216,16 @@ impl CsvWriter {
                 reason: format!("columns {:?}, but this run writes {wanted:?}", old.header()),
             });
         }
+        Self::appending(path, header.len(), old.len() as u64, true)
+    }
+
+    /// A writer that adds rows to the end of `path`, which has its header and `rows` rows.
+    fn appending(
+        path: &Path,
+        columns: usize,
+        rows: u64,
+        per_row: bool,
+    ) -> Result<Self, RunDirError> {
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(path)
@@ -239,9 +236,9 @@ impl CsvWriter {
                 .flexible(false)
                 .has_headers(false)
                 .from_writer(file),
-            columns: header.len(),
-            per_row: true,
-            rows: old.len() as u64,
+            columns,
+            per_row,
+            rows,
         })
     }
 
