@@ -122,9 +122,10 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
             run_dir.display()
         );
     }
-    if let Some(d) = domain {
-        check_namespace_free(d, &config.ros.networks, &namespace)?;
-    }
+    let claim = match domain {
+        Some(d) => Some(claim_namespace(d, &config.ros.networks, &namespace)?),
+        None => None,
+    };
     if run_dir.exists() {
         // Not even --force deletes the files of a run that is still going.
         if let Some(holder) = RunLock::holder(&run_dir)? {
@@ -158,7 +159,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         patience: Duration::from_secs(args.patience),
         resume_step: None,
     };
-    execute(spec, links, domain, lock)
+    execute(spec, links, domain, lock, claim)
 }
 
 /// Takes the lock a launcher holds on its run directory while it runs (a second launcher on it,
@@ -179,22 +180,61 @@ fn lock_run_dir(dir: &std::path::Path) -> Result<RunLock> {
 /// time DDS discovery takes on loopback, with room to spare.
 const NAMESPACE_PROBE: Duration = Duration::from_millis(1500);
 
-/// Refuses to start a run in a namespace where another live run already is, on the same domain:
-/// both would take every injected command, and their topics would mix. Another run's shift
-/// scheduler holds its plan on `shift/schedule` (transient-local), so a reader that joins gets
-/// it within discovery time; a run that ended has no writer left and is not seen. Best effort:
-/// a peer slower to discover than [`NAMESPACE_PROBE`] is missed.
-fn check_namespace_free(
+/// The topic (relative to the run's namespace) on which each launcher claims its namespace
+/// before it starts: `lifelong_msgs/Progress` with the launcher's wall-clock start in `stamp`
+/// and a random number in `step`, kept (transient-local) for as long as the launcher runs.
+const CLAIM_TOPIC: &str = "launcher/claim";
+
+/// A launcher's claim on its namespace, held for the whole run: later launchers see it even
+/// before the run's own topics are up.
+pub struct NamespaceClaim {
+    _publisher: lifelong_bus::RosPublisher<lifelong_msgs::Progress>,
+    _ros: RosContext,
+}
+
+/// Claims `namespace` on `domain`, or refuses to start a run there because another live run
+/// already is: both would take every injected command, and their topics would mix.
+///
+/// Two signs of another run: its shift scheduler's plan on `shift/schedule` (transient-local, so
+/// a reader that joins gets it within discovery time; a run that ended has no writer left), and
+/// another launcher's claim on [`CLAIM_TOPIC`]. Two launchers that start at the same instant
+/// both see both claims, and the one whose claim is earlier (start time, then the random
+/// number) goes on while the other refuses: never both. Best effort against a peer slower to
+/// discover than [`NAMESPACE_PROBE`].
+fn claim_namespace(
     domain: u16,
     networks: &[std::net::Ipv4Addr],
     namespace: &str,
-) -> Result<()> {
+) -> Result<NamespaceClaim> {
     let ros = RosContext::new(domain, networks)?;
     let mut node = ros.node(namespace, "launcher")?;
     let schedules = node.subscription::<lifelong_msgs::ShiftSchedule>(
         lifelong_graph::topics::SHIFT_SCHEDULE,
         lifelong_bus::qos::state(),
     )?;
+    let claims =
+        node.subscription::<lifelong_msgs::Progress>(CLAIM_TOPIC, lifelong_bus::qos::state())?;
+    let publisher =
+        node.publisher::<lifelong_msgs::Progress>(CLAIM_TOPIC, lifelong_bus::qos::state())?;
+    let started = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let nonce = lifelong_env::rng::mix64(started.as_nanos() as u64 ^ u64::from(std::process::id()));
+    let mine = lifelong_msgs::Progress {
+        stamp: lifelong_msgs::Time {
+            sec: started.as_secs() as i32,
+            nanosec: started.subsec_nanos(),
+        },
+        run: namespace.to_string(),
+        node: "launcher".into(),
+        step: nonce,
+        metrics: vec![lifelong_msgs::Metric {
+            name: "pid".into(),
+            value: f64::from(std::process::id()),
+        }],
+    };
+    let key = |c: &lifelong_msgs::Progress| (c.stamp.sec, c.stamp.nanosec, c.step);
+    publisher.publish(mine.clone())?;
     let deadline = Instant::now() + NAMESPACE_PROBE;
     while Instant::now() < deadline {
         if let Some(plan) = schedules.try_take() {
@@ -206,9 +246,28 @@ fn check_namespace_free(
                 plan.shifts.len()
             );
         }
+        while let Some(other) = claims.try_take() {
+            if key(&other) < key(&mine) {
+                let pid = other
+                    .metrics
+                    .iter()
+                    .find(|m| m.name == "pid")
+                    .map_or("?".to_string(), |m| m.value.to_string());
+                bail!(
+                    "another launcher (pid {pid}) claimed namespace {namespace} on ROS domain {domain} first, as this one started: \
+                     two runs there would both take every injected shift; give this one another namespace (--ns) or domain (--domain)"
+                );
+            }
+        }
         std::thread::sleep(Duration::from_millis(50));
     }
-    Ok(())
+    // The probe's node leaves the ROS graph (the run's launcher node comes next); its writer
+    // and the participant stay, holding the claim.
+    drop((schedules, claims, node));
+    Ok(NamespaceClaim {
+        _publisher: publisher,
+        _ros: ros,
+    })
 }
 
 /// The steps a run directory's action log holds (a byte per step).
@@ -318,15 +377,20 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             None
         }
     };
-    if let Some(d) = domain {
-        check_namespace_free(d, &spec.config.ros.networks, &spec.namespace)?;
-    }
+    let claim = match domain {
+        Some(d) => Some(claim_namespace(
+            d,
+            &spec.config.ros.networks,
+            &spec.namespace,
+        )?),
+        None => None,
+    };
     println!(
         "resuming {} at step {step} of {} (replaying the logged actions up to it)",
         dir.display(),
         spec.total_steps
     );
-    execute(spec, links, domain, lock)
+    execute(spec, links, domain, lock, claim)
 }
 
 /// Checks the run directory against the seal of the checkpoint a resume starts from (see
@@ -362,6 +426,7 @@ fn execute(
     links: Option<LinkMedia>,
     domain: Option<u16>,
     lock: RunLock,
+    _claim: Option<NamespaceClaim>,
 ) -> Result<PathBuf> {
     let config = spec.config.clone();
     let (total_steps, run_dir) = (spec.total_steps, spec.run_dir.clone());

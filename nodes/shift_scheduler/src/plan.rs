@@ -219,6 +219,11 @@ pub enum InjectError {
         /// Duration.
         duration: u64,
     },
+    /// The request id is empty: the answer could not be told apart from another's.
+    #[error(
+        "request_id is empty: expected an id of at most 128 bytes that names this command (its answer carries it back)"
+    )]
+    EmptyRequestId,
     /// The request id was used by an earlier command (a retry would apply the shift twice).
     #[error("request_id {0:?} was already used by an accepted command: expected a new id")]
     DuplicateRequest(String),
@@ -380,7 +385,10 @@ impl ShiftPlan {
         if id.len() > 128 || id.chars().any(|c| c.is_control() || c == ',' || c == '"') {
             return Err(InjectError::BadRequestId(id.chars().take(64).collect()));
         }
-        if !id.is_empty() && self.injected.iter().any(|(used, _)| used == id) {
+        if id.is_empty() {
+            return Err(InjectError::EmptyRequestId);
+        }
+        if self.injected.iter().any(|(used, _)| used == id) {
             return Err(InjectError::DuplicateRequest(id.clone()));
         }
         if self.injected.len() >= MAX_INJECTED {
@@ -388,11 +396,7 @@ impl ShiftPlan {
                 limit: MAX_INJECTED,
             });
         }
-        let name = if id.is_empty() {
-            format!("injected/#{}", self.injected.len() + 1)
-        } else {
-            format!("injected/{id}")
-        };
+        let name = format!("injected/{id}");
         self.injected.push((
             id.clone(),
             ScheduledShift {

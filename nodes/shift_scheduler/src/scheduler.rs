@@ -127,6 +127,17 @@ impl SchedulerCore {
 
     fn answer(&mut self, command: msgs::ShiftCommand, result: Result<u64, String>) -> Answer {
         self.answered += 1;
+        // What a stranger sent is kept only bounded and printable: a 5 MB request id or kind
+        // went whole into commands.csv (which users tail) and back out on the result topic,
+        // control characters and all. A valid command's id and kind are unchanged by this.
+        let command = msgs::ShiftCommand {
+            request_id: bounded(&command.request_id, MAX_REQUEST_ID),
+            shift: msgs::ShiftSpec {
+                kind: bounded(&command.shift.kind, MAX_KIND),
+                ..command.shift
+            },
+            ..command
+        };
         let (accepted, effective_step, reason) = match result {
             Ok(step) => (true, step, String::new()),
             Err(reason) => (false, 0, reason),
@@ -150,6 +161,29 @@ impl SchedulerCore {
             schedule,
         }
     }
+}
+
+/// The longest request id a command may have (what [`crate::ShiftPlan::inject`] accepts).
+pub const MAX_REQUEST_ID: usize = 128;
+/// Longer than any shift kind's name.
+const MAX_KIND: usize = 32;
+
+/// `text` as it may be logged and echoed: control characters escaped (`\u{1b}`), and cut to
+/// `max` bytes with how long it was, when it is longer.
+pub fn bounded(text: &str, max: usize) -> String {
+    let mut out = String::new();
+    for c in text.chars() {
+        let piece: String = if c.is_control() {
+            c.escape_unicode().collect()
+        } else {
+            c.into()
+        };
+        if out.len() + piece.len() > max {
+            return format!("{out}...[{} bytes]", text.len());
+        }
+        out.push_str(&piece);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -243,5 +277,26 @@ mod tests {
             "{}",
             a.result.reason
         );
+    }
+
+    #[test]
+    fn a_strangers_huge_or_control_laden_id_is_logged_bounded_and_escaped() {
+        let mut s = core();
+        let huge = "x".repeat(5_000_000);
+        let mut answers = Vec::new();
+        for id in [huge.as_str(), "\u{7}\u{1b}[31mred"] {
+            assert!(s.submit(rotation(id)).is_none());
+            let c = s.next_to_send().unwrap();
+            answers.push(s.reply(&c.request_id, Err("refused".into())).unwrap());
+        }
+        let id = &answers[0].result.request_id;
+        assert!(
+            id.len() < 160 && id.ends_with("...[5000000 bytes]"),
+            "{id:.200}"
+        );
+        assert_eq!(answers[0].command.request_id, *id);
+        assert_eq!(answers[1].result.request_id, "\\u{7}\\u{1b}[31mred");
+        // A valid id is left as it is.
+        assert_eq!(bounded("exp-1_try.2", MAX_REQUEST_ID), "exp-1_try.2");
     }
 }

@@ -192,10 +192,18 @@ fn bad_commands_are_rejected_and_change_nothing() {
     let mut plan = ShiftPlan::new(WorldKind::JellyBean, vec![]).unwrap();
     let before = plan.clone();
     let good = msgs::ShiftCommand {
+        request_id: "good-1".into(),
         shift: msgs::ShiftSpec::rotation(90),
         ..Default::default()
     };
     let cases: Vec<(msgs::ShiftCommand, &str)> = vec![
+        (
+            msgs::ShiftCommand {
+                request_id: String::new(),
+                ..good.clone()
+            },
+            "request_id is empty",
+        ),
         (
             msgs::ShiftCommand {
                 shift: msgs::ShiftSpec::rotation(45),
