@@ -22,7 +22,8 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
 fi
 
 # The builtin_interfaces wheel's CMake exports name include folders of the machine that built
-# the wheel; colcon fails on "non-existent path" unless they exist (shared/DEPENDENCIES.md).
+# the wheel; colcon fails on "non-existent path" unless they exist (seen building lifelong_msgs
+# against the Jazzy wheels from PyPI).
 py_include=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
 np_include=$("$venv/bin/python" -c 'import numpy; print(numpy.get_include())')
 for pair in "/opt/python/cp311-cp311/include/python3.11=$py_include" \
