@@ -502,22 +502,14 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
     }
 
     /// Writes the row, unless a number in it is NaN or infinite: then the learner has diverged,
-    /// and the run stops as failed instead of training on (the row, kept in the error, is not
-    /// written, so train.csv holds finite numbers only).
+    /// and the run stops as failed instead of training on (the row is not written, so train.csv
+    /// holds finite numbers only).
     fn train_row(&mut self, row: &[&dyn std::fmt::Display]) -> Result<(), NodeError> {
-        for (i, field) in row.iter().enumerate() {
-            let text = field.to_string();
-            if matches!(text.as_str(), "NaN" | "inf" | "-inf") {
-                let header = self.train_header.get(i).map_or("?", String::as_str);
-                let step = row
-                    .get(self.train_step_column)
-                    .map(|s| s.to_string())
-                    .unwrap_or_default();
-                return Err(NodeError::Diverged(format!(
-                    "train.csv's {header} is {text} in the update of the rollout at step {step}; {}",
-                    self.knobs.last_change()
-                )));
-            }
+        if let Some(what) = non_finite(row, &self.train_header, self.train_step_column) {
+            return Err(NodeError::Diverged(format!(
+                "{what}; {}",
+                self.knobs.last_change()
+            )));
         }
         Ok(self.train.row(row)?)
     }
@@ -550,6 +542,26 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
     fn live_changes(&mut self, step: u64) -> Result<Vec<(String, f64)>, NodeError> {
         self.knobs.at(step)
     }
+}
+
+/// The first field of a train.csv row that is NaN or infinite, in words (its column and the
+/// row's step); `None` when every field is finite (or no number).
+fn non_finite(
+    row: &[&dyn std::fmt::Display],
+    header: &[String],
+    step_column: usize,
+) -> Option<String> {
+    row.iter().enumerate().find_map(|(i, field)| {
+        let text = field.to_string();
+        matches!(text.as_str(), "NaN" | "inf" | "-inf").then(|| {
+            let column = header.get(i).map_or("?", String::as_str);
+            let step = row
+                .get(step_column)
+                .map(|s| s.to_string())
+                .unwrap_or_default();
+            format!("train.csv's {column} is {text} in the update of the rollout at step {step}")
+        })
+    })
 }
 
 fn publish_progress(
@@ -868,5 +880,27 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
             }
             Some(ControlMsg::Inject(_)) | None => {}
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_nan_or_infinite_train_number_is_named_by_column_and_step() {
+        let header: Vec<String> = ["policy_version", "first_step", "loss", "entropy"]
+            .map(String::from)
+            .to_vec();
+        let fine: [&dyn std::fmt::Display; 4] = [&3, &6144, &0.25, &-1.1];
+        assert_eq!(super::non_finite(&fine, &header, 1), None);
+        let nan: [&dyn std::fmt::Display; 4] = [&3, &6144, &f64::NAN, &f64::INFINITY];
+        assert_eq!(
+            super::non_finite(&nan, &header, 1).as_deref(),
+            Some("train.csv's loss is NaN in the update of the rollout at step 6144")
+        );
+        let inf: [&dyn std::fmt::Display; 4] = [&3, &6144, &0.25, &f32::NEG_INFINITY];
+        assert_eq!(
+            super::non_finite(&inf, &header, 1).as_deref(),
+            Some("train.csv's entropy is -inf in the update of the rollout at step 6144")
+        );
     }
 }
