@@ -26,10 +26,14 @@ pub fn checkpoint_steps(run_dir: &Path) -> Vec<u64> {
 }
 
 /// The newest checkpoint at or before `last` whose file is whole (its seal, if it has one, and the
-/// learner's magic bytes and checksum): what
-/// a resumed run can start from. A damaged one is renamed `learner-<step>.ckpt.damaged` (kept,
-/// and no longer a candidate) and named in the returned notes, and the one before it is tried.
-pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<String>) {
+/// learner's magic bytes and checksum): what a resumed run can start from, with its seal (`None`
+/// for a checkpoint of a build that did not seal them). A damaged one is renamed
+/// `learner-<step>.ckpt.damaged` (kept, and no longer a candidate) and named in the returned
+/// notes, and the one before it is tried.
+pub fn newest_intact_checkpoint(
+    run_dir: &Path,
+    last: u64,
+) -> (Option<(u64, Option<Seal>)>, Vec<String>) {
     let mut notes = Vec::new();
     for step in checkpoint_steps(run_dir).into_iter().rev() {
         if step > last {
@@ -38,8 +42,8 @@ pub fn newest_intact_checkpoint(run_dir: &Path, last: u64) -> (Option<u64>, Vec<
         let path = checkpoint_path(run_dir, step);
         let problem = match std::fs::read(&path) {
             Ok(bytes) => match Seal::open(&bytes) {
-                Ok((_, inner)) => match checkpoint::verify(inner) {
-                    Ok(()) => return (Some(step), notes),
+                Ok((seal, inner)) => match checkpoint::verify(inner) {
+                    Ok(()) => return (Some((step, seal)), notes),
                     Err(e) => e.to_string(),
                 },
                 Err(e) => e,

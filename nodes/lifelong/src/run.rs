@@ -293,11 +293,11 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     // Checked before any node starts (and so before the env rewrites the action log): a damaged
     // newest checkpoint is set aside and the one before it taken.
     let last = logged.min(spec.total_steps.saturating_sub(1));
-    let (step, notes) = lifelong_graph::checkpoints::newest_intact_checkpoint(dir, last);
+    let (found, notes) = lifelong_graph::checkpoints::newest_intact_checkpoint(dir, last);
     for note in &notes {
         eprintln!("warning: {note}");
     }
-    let Some(step) = step else {
+    let Some((step, seal)) = found else {
         bail!(
             "{} has no intact checkpoint to resume from (checkpoints at {steps:?}, {logged} actions logged in {}){}",
             dir.display(),
@@ -309,7 +309,7 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
             }
         );
     };
-    verify_seal(dir, &spec, step)?;
+    verify_seal(dir, &spec, step, seal)?;
     // Injected shifts are not replayed yet: a resumed run would miss them. Either file tells:
     // the scheduler's accepted commands, or the env's shifts that took effect (so a scheduler
     // killed before it logged its answer does not hide one).
@@ -393,14 +393,16 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     execute(spec, links, domain, lock, claim)
 }
 
-/// Checks the run directory against the seal of the checkpoint a resume starts from (see
-/// [`lifelong_rundir::seal`]): refused, naming the file and the field, before anything is
-/// touched. A checkpoint of a build that did not seal them resumes with a warning.
-fn verify_seal(dir: &Path, spec: &RunSpec, step: u64) -> Result<()> {
+/// Checks the run directory against `seal`, the seal of the checkpoint at `step` that a resume
+/// starts from (see [`lifelong_rundir::seal`]): refused, naming the file and the field, before
+/// anything is touched. A checkpoint of a build that did not seal them resumes with a warning.
+fn verify_seal(
+    dir: &Path,
+    spec: &RunSpec,
+    step: u64,
+    seal: Option<lifelong_rundir::seal::Seal>,
+) -> Result<()> {
     let path = lifelong_graph::checkpoints::checkpoint_path(dir, step);
-    let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (seal, _) = lifelong_rundir::seal::Seal::open(&bytes)
-        .map_err(|reason| anyhow::anyhow!("{}: {reason}", path.display()))?;
     let Some(seal) = seal else {
         eprintln!(
             "warning: {} was written by a build that did not seal its checkpoints: that the action log, train.csv and config.resolved.json belong to it is not checked",

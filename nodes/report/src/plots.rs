@@ -348,6 +348,38 @@ pub fn changepoints(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), St
     png_and_svg!(stem, size, |root| draw_changepoints(root, run, &names))
 }
 
+/// A per-run figure's axes over environment steps (x in scientific notation, no light lines)
+/// and a grey line from `lo` to `hi` at each true shift.
+fn step_axes_and_shifts<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    shifts: &[u64],
+    (lo, hi): (f64, f64),
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    chart
+        .configure_mesh()
+        .x_label_formatter(&|x| format!("{:.1e}", x))
+        .max_light_lines(0)
+        .draw()
+        .map_err(err)?;
+    for &s in shifts {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(s as f64, lo), (s as f64, hi)],
+                RGBColor(150, 150, 150).stroke_width(1),
+            )))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
 fn draw_predictions<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     run: &RunData,
@@ -368,20 +400,7 @@ where
         .y_label_area_size(50)
         .build_cartesian_2d(0f64..x_max, -1.5f64..1.5)
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_label_formatter(&|x| format!("{:.1e}", x))
-        .max_light_lines(0)
-        .draw()
-        .map_err(err)?;
-    for &s in &run.shifts {
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(s as f64, -1.5), (s as f64, 1.5)],
-                RGBColor(150, 150, 150).stroke_width(1),
-            )))
-            .map_err(err)?;
-    }
+    step_axes_and_shifts(&mut chart, &run.shifts, (-1.5, 1.5))?;
     for (colour, pick) in [(RGBColor(0, 150, 0), 0usize), (RGBColor(200, 0, 0), 1usize)] {
         // A rollout without a step onto that colour has no prediction: the line skips it.
         let points = run.predictions.iter().filter_map(|&(step, g, r)| {
@@ -428,20 +447,7 @@ where
             .y_label_area_size(50)
             .build_cartesian_2d(0f64..x_max, 0f64..y_max)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_label_formatter(&|x| format!("{:.1e}", x))
-            .max_light_lines(0)
-            .draw()
-            .map_err(err)?;
-        for &s in &run.shifts {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(s as f64, 0.0), (s as f64, y_max)],
-                    RGBColor(150, 150, 150).stroke_width(1),
-                )))
-                .map_err(err)?;
-        }
+        step_axes_and_shifts(&mut chart, &run.shifts, (0.0, y_max))?;
         let series: Vec<Vec<(f64, f64)>> = if k == 0 {
             (0..3)
                 .map(|l| {

@@ -283,10 +283,10 @@ pub fn image_name(experiment: &str, extension: &str) -> String {
     format!("{safe}_rewards.{extension}")
 }
 
-/// File name of a run's changepoint figure.
-pub fn changepoint_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
-    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
-    stem.replace("_rewards.", "_changepoints.")
+/// The file name of one run's `figure` (`changepoints`, `reward_model`, `plasticity`), PNG.
+pub fn run_image_name(experiment: &str, label: &str, seed: u64, figure: &str) -> String {
+    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), "png");
+    stem.replace("_rewards.", &format!("_{figure}."))
 }
 
 /// The finished run whose figures stand for algorithm `g` in `experiment`: its first seed.
@@ -297,12 +297,6 @@ fn first_seed<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Option<&'
             && r.label == g.label
             && Some(&r.seed) == g.seeds.first()
     })
-}
-
-/// The plasticity figure's file name for one run.
-pub fn plasticity_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
-    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
-    stem.replace("_rewards.", "_plasticity.")
 }
 
 /// The runs of group `g` whose plasticity figures the report shows: its first seed and every
@@ -318,12 +312,6 @@ fn plasticity_runs<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Vec<
                     || g.collapsed.iter().any(|c| c.seed == r.seed))
         })
         .collect()
-}
-
-/// The reward-model figure's file name for one run.
-pub fn predictions_image_name(experiment: &str, label: &str, seed: u64, extension: &str) -> String {
-    let stem = image_name(&format!("{experiment}_{label}_seed{seed}"), extension);
-    stem.replace("_rewards.", "_reward_model.")
 }
 
 /// Writes `report.md`, `report.html` and each experiment's learning curves (PNG and SVG) into `dir`,
@@ -352,19 +340,19 @@ pub fn write(
                 continue;
             };
             if !run.signals.is_empty() {
-                let name = changepoint_image_name(&c.experiment, &g.label, run.seed, "png");
+                let name = run_image_name(&c.experiment, &g.label, run.seed, "changepoints");
                 let (png, svg) = crate::plots::changepoints(run, &dir.join(name))?;
                 files.extend([png, svg]);
             }
             if !run.predictions.is_empty() {
-                let name = predictions_image_name(&c.experiment, &g.label, run.seed, "png");
+                let name = run_image_name(&c.experiment, &g.label, run.seed, "reward_model");
                 let (png, svg) = crate::plots::predictions(run, &dir.join(name))?;
                 files.extend([png, svg]);
             }
         }
         for g in &c.groups {
             for run in plasticity_runs(runs, &c.experiment, g) {
-                let name = plasticity_image_name(&c.experiment, &g.label, run.seed, "png");
+                let name = run_image_name(&c.experiment, &g.label, run.seed, "plasticity");
                 let (png, svg) = crate::plots::plasticity(run, &dir.join(name))?;
                 files.extend([png, svg]);
             }
@@ -543,7 +531,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     "\n{} seed {}: ![changepoints]({})",
                     g.label,
                     run.seed,
-                    changepoint_image_name(&c.experiment, &g.label, run.seed, "png")
+                    run_image_name(&c.experiment, &g.label, run.seed, "changepoints")
                 );
             }
             if !run.predictions.is_empty() {
@@ -552,7 +540,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     "\n{} seed {}: what the reward model predicts a green and a red item pay, per rollout: ![reward model]({})",
                     g.label,
                     run.seed,
-                    predictions_image_name(&c.experiment, &g.label, run.seed, "png")
+                    run_image_name(&c.experiment, &g.label, run.seed, "reward_model")
                 );
             }
         }
@@ -567,7 +555,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     "\n{} seed {}{why}: dormant units and feature rank per update: ![plasticity]({})",
                     g.label,
                     run.seed,
-                    plasticity_image_name(&c.experiment, &g.label, run.seed, "png")
+                    run_image_name(&c.experiment, &g.label, run.seed, "plasticity")
                 );
             }
         }

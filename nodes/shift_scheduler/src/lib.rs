@@ -40,7 +40,8 @@ mod spec;
 pub use driver::{SOFT_HORIZON, ShiftedEnv, Transition, WorldMismatch};
 pub use env_core::{EnvCore, MetricsRow, Stepped, WorldMetrics};
 pub use plan::{
-    InjectError, MAX_INJECTED, PlanError, ScheduledShift, ShiftEvent, ShiftPlan, Source,
+    InjectError, MAX_INJECTED, MAX_REQUEST_ID, PlanError, ScheduledShift, ShiftEvent, ShiftPlan,
+    Source,
 };
 pub use schedule::{Schedule, ScheduleError};
 pub use scheduler::{Answer, IN_FLIGHT, MAX_QUEUED, SchedulerCore};

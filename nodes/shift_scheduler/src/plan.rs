@@ -168,6 +168,9 @@ impl ScheduledShift {
 /// hundreds of them slowed the environment fivefold (106,000 -> 19,000 steps/s with 300).
 pub const MAX_INJECTED: usize = 64;
 
+/// The longest request id a command may have, in bytes.
+pub const MAX_REQUEST_ID: usize = 128;
+
 /// Why a ShiftCommand was refused. The message names the field, the value and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -382,7 +385,7 @@ impl ShiftPlan {
         };
         let id = &command.request_id;
         // The id names the shift in shifts.csv, commands.csv and the plan: plain text only.
-        if id.len() > 128 || id.chars().any(|c| c.is_control() || c == ',' || c == '"') {
+        if id.len() > MAX_REQUEST_ID || id.chars().any(|c| c.is_control() || c == ',' || c == '"') {
             return Err(InjectError::BadRequestId(id.chars().take(64).collect()));
         }
         if id.is_empty() {

@@ -163,8 +163,8 @@ impl SchedulerCore {
     }
 }
 
-/// The longest request id a command may have (what [`crate::ShiftPlan::inject`] accepts).
-pub const MAX_REQUEST_ID: usize = 128;
+use crate::plan::MAX_REQUEST_ID;
+
 /// Longer than any shift kind's name.
 const MAX_KIND: usize = 32;
 
