@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The paper's headline (SPEC section 6, claim 4): on Colour-Swap, PPO collapses after the first
+# The paper's headline (docs/paper_setup.md section 6, claim 4): on Colour-Swap, PPO collapses after the first
 # swap and PPO+ICM recovers, significantly (Wilcoxon rank-sum, p < 0.05, 5 seeds).
 #
 #   examples/colour_swap_headline.sh [paper|quick] [OUT]

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Does the paper's PPO+ICM result depend on how its code pairs the ICM's training data? The
 # reference trains the ICM on each state with the *next transition in the shuffled minibatch*'s
-# state (SPEC section 4: a bug); this crate trains on true successors. This runs PPO+ICM with the
+# state (docs/paper_setup.md section 7: a bug); this crate trains on true successors. This runs PPO+ICM with the
 # reference's pairs (preset ppo_icm_reference_pairs) on the paper's Colour-Swap for the first
 # interval after the first swap (1e6 steps, the swap at 5e5), seeds 1-3, and reports it beside
 # the PPO and PPO+ICM runs of examples/colour_swap_headline.sh paper over the same 1e6 steps.

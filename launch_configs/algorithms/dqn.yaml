@@ -1,2 +1,2 @@
-# DQN with Stable-Baselines3 0.10's defaults (SPEC section 3).
+# DQN with Stable-Baselines3 0.10's defaults (docs/paper_setup.md section 3.2).
 kind: dqn

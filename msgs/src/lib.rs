@@ -233,7 +233,7 @@ ros_message! {
             KIND_REWARD_INVERSION: &'static str = "reward_inversion";
             /// The egocentric image is rotated by `rotation_degrees`.
             KIND_ROTATION: &'static str = "rotation";
-            /// Colours are remapped by quadrant of the image (SPEC section 2).
+            /// Colours are remapped by quadrant of the image (docs/paper_setup.md section 2.5).
             KIND_COLOUR_SWAP: &'static str = "colour_swap";
             /// Empty and green cells swap colours.
             KIND_GW_SWAP: &'static str = "gw_swap";

@@ -1,4 +1,4 @@
-//! The QoS profiles of the house (ARCHITECTURE.md): never the crate defaults.
+//! The QoS profiles of the house (docs/design.md section 5): never the crate defaults.
 //!
 //! rclpy and rclcpp default to reliable, volatile, keep-last 10. A reader and a writer match only
 //! when the writer offers at least what the reader requests (reliable >= best-effort,

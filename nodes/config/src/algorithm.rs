@@ -1,4 +1,5 @@
-//! Algorithm configs with Stable-Baselines3's names and defaults (SPEC section 3 and 4).
+//! Algorithm configs with Stable-Baselines3's names and defaults (docs/paper_setup.md
+//! sections 3 and 4).
 //!
 //! Each `Default` holds the values of SB3 0.10 (the reference implementation's version), citing
 //! the SB3 file they come from. Presets in `launch_configs/algorithms/` only state what differs.
@@ -144,9 +145,9 @@ pub enum Minibatches {
     /// each pass): a run of b transitions holds b + 1 observations, so the encoder sees about
     /// half the images of a shuffled minibatch, which holds 2b. Beyond the paper, for speed.
     Consecutive,
-    /// The reference code's pairing (SPEC section 4: a bug there, not what the paper
-    /// describes): in each shuffled minibatch, each transition's state and action paired with
-    /// the *next transition in the shuffled order*'s state as its next state. Kept to test
+    /// The reference code's pairing (docs/paper_setup.md section 4.1: a bug there, not what the
+    /// paper describes): in each shuffled minibatch, each transition's state and action paired
+    /// with the *next transition in the shuffled order*'s state as its next state. Kept to test
     /// whether the paper's results depend on it.
     ReferencePairs,
 }
@@ -157,8 +158,8 @@ impl Minibatches {
     }
 }
 
-/// Reactive Exploration: `r = alpha * r_s + beta * r_r + (1 - alpha - beta) * r_e` (SPEC
-/// section 4). Defaults: the paper's JellyBean observation-shift preset.
+/// Reactive Exploration: `r = alpha * r_s + beta * r_r + (1 - alpha - beta) * r_e`
+/// (docs/paper_setup.md section 4). Defaults: the paper's JellyBean observation-shift preset.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CuriosityConfig {
     /// The model behind r_s. Paper: icm.

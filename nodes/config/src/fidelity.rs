@@ -28,8 +28,8 @@ pub struct Fidelity {
     pub vision_scaled_by_255: bool,
     /// The ICM (and every curiosity model trained on pairs) trains on each state with the next
     /// transition *in the shuffled minibatch*'s state as its successor, as the reference's
-    /// minibatch loop builds them (SPEC section 4); `algorithm.curiosity.minibatches:
-    /// reference_pairs`. Only runs with curiosity.
+    /// minibatch loop builds them (docs/paper_setup.md section 4.1);
+    /// `algorithm.curiosity.minibatches: reference_pairs`. Only runs with curiosity.
     pub icm_reference_pairs: bool,
     /// Not a quirk but its dose, to measure what the scaling does: the policy, value and
     /// Q-networks read JellyBean's vision divided by this (1: as the world gives it). 255 is

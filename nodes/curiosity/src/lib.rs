@@ -1,8 +1,8 @@
 //! What the curiosity/changepoint node computes:
 //!
-//! - [`models`] and [`reactive`]: Reactive Exploration (SPEC section 4): the ICM, the reward
-//!   model, RND, RIDE and NovelD, scored and trained once per rollout (the learner mixes their
-//!   rewards into its own: `lifelong_learner::mix`);
+//! - [`models`] and [`reactive`]: Reactive Exploration (docs/paper_setup.md section 4): the ICM,
+//!   the reward model, RND, RIDE and NovelD, scored and trained once per rollout (the learner
+//!   mixes their rewards into its own: `lifelong_learner::mix`);
 //! - [`detector`] and [`bocpd`]: online changepoint detectors (Page-Hinkley by default, BOCPD as
 //!   an option) over the models' prediction errors and over cheap statistics ([`stats`]) that
 //!   reveal every kind of shift even under a random policy;

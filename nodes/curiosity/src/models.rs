@@ -1,5 +1,5 @@
-//! The models of Reactive Exploration (SPEC section 4; the paper's appendix tables): the
-//! Intrinsic Curiosity Module, the reward model and Random Network Distillation.
+//! The models of Reactive Exploration (docs/paper_setup.md section 4; the paper's appendix
+//! tables): the Intrinsic Curiosity Module, the reward model and Random Network Distillation.
 //!
 //! Like the policy networks of `lifelong_learner`, each model is a function of one flat
 //! parameter list ([`Params`]) trained by its own [`Adam`], both from the shared numerics of

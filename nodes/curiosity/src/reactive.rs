@@ -9,14 +9,14 @@
 //! With `minibatches: consecutive` each minibatch is instead a run of consecutive transitions,
 //! whose `b + 1` observations the encoder sees once each (a shuffled minibatch has `2b`).
 //!
-//! State rewards per method (SPEC section 4), each times `scale_s / 2`:
+//! State rewards per method (docs/paper_setup.md sections 4.3 and 4.6), each times `scale_s / 2`:
 //! - ICM: `||phi_hat(s, a) - e(s')||^2`, the forward model's error;
 //! - RND: `||f(s') - f_target(s')||^2`;
 //! - RIDE: `||e(s') - e(s)||^2 / sqrt(count(s))` with the ICM's encoder (trained as ICM);
 //! - NovelD: `max(N(s') - N(s) / 2, 0) * [count(s) == 1]`, `N` the RND error.
 //!
 //! Counts are per rollout, keyed by the exact observation, counting visits so far (the
-//! reference's reading of the originals' per-episode counts, SPEC section 4).
+//! reference's reading of the originals' per-episode counts, docs/paper_setup.md section 4.6).
 //! Reward rewards: `scale_r / 2 * (g(s, a) - r_e)^2`, when the reward model is on (`beta > 0`).
 
 use crate::models::{Icm, Input, RewardModel, Rnd, squared_distances};
@@ -418,8 +418,8 @@ pub enum Minibatch {
 ///   `src/curiosity_ppo.py:131`), and within each chunk `i_1..i_b+1` the `b` pairs
 ///   `(s_i_k, a_i_k, s_i_k+1)` of neighbours in the shuffled order (its `observations[:-1]`
 ///   against `observations[1:]`, `:190-192`), so a pair's "next" observation is almost never
-///   its successor (SPEC section 4 calls it a bug). For 2048 transitions and b = 64: 31 chunks
-///   of 64 pairs and a last one of 32, 2016 pairs a pass.
+///   its successor (docs/paper_setup.md section 4.1 calls it a bug). For 2048 transitions and
+///   b = 64: 31 chunks of 64 pairs and a last one of 32, 2016 pairs a pass.
 pub fn minibatches(
     mode: Minibatches,
     order: &mut [usize],

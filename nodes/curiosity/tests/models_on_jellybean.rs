@@ -1,6 +1,6 @@
 //! The curiosity models on the real JellyBean-Base world under a random policy: the ICM's
 //! forward error jumps when the colours swap, and the reward model learns the item rewards and
-//! flips after a reward inversion (SPEC section 6, claim 7).
+//! flips after a reward inversion (docs/paper_setup.md section 6, claim 7).
 
 use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod, Minibatches};
 use lifelong_curiosity::models::Input;

@@ -1,6 +1,6 @@
-//! Lifelong CartPole (SPEC section 2): gym's CartPole physics with Euler integration, but the
-//! episode never ends. The cart stops at walls at |x| = 2.4, the pole is put upright again when it
-//! falls through the bottom, and the reward is the paper's smooth
+//! Lifelong CartPole (docs/paper_setup.md section 2.8): gym's CartPole physics with Euler
+//! integration, but the episode never ends. The cart stops at walls at |x| = 2.4, the pole is put
+//! upright again when it falls through the bottom, and the reward is the paper's smooth
 //! `r = 1 - x^2 / 11.52 - theta_deg^2 / 288`, which is 0 at gym's old thresholds (2.4 m, 12 deg).
 
 use crate::rng::Xoshiro256PlusPlus;

@@ -1,4 +1,5 @@
-//! JellyBean-Base: the Jelly Bean World configuration of the paper (SPEC section 1).
+//! JellyBean-Base: the Jelly Bean World configuration of the paper (docs/paper_setup.md
+//! section 1).
 //!
 //! An infinite grid of 32 x 32 patches, each created the first time the agent's view touches it
 //! and filled i.i.d. per cell (empty 0.787, banana 0.1065, onion 0.1065): the stationary law of

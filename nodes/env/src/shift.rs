@@ -1,5 +1,6 @@
-//! What shifts do to a world (SPEC section 2). When they happen is the shift scheduler's business:
-//! here a shift is applied with an intensity in [0, 1] that the schedule computed for the step.
+//! What shifts do to a world (docs/paper_setup.md section 2). When they happen is the shift
+//! scheduler's business: here a shift is applied with an intensity in [0, 1] that the schedule
+//! computed for the step.
 //!
 //! A [`ShiftState`] is the composition of every shift at one step, in the order they are listed:
 //! image transforms run in that order, reward inversions multiply, and CartPole parameter shifts
@@ -285,7 +286,7 @@ const MAGENTA: [f32; 3] = [1.0, 0.0, 1.0];
 const BLACK: [f32; 3] = [0.0, 0.0, 0.0];
 
 /// What empty, green and red become in each quadrant: `[axis0 low/high][axis1 low/high]`,
-/// each `[empty, green, red]` (SPEC section 2, read from the reference code).
+/// each `[empty, green, red]` (docs/paper_setup.md section 2.5, read from the reference code).
 const COLOUR_SWAP_TABLE: [[[[f32; 3]; 3]; 2]; 2] = [
     [[GREEN, RED, BLACK], [CYAN, YELLOW, MAGENTA]], // [:5, :5], [:5, 5:]
     [[RED, WHITE, GREEN], [WHITE, RED, CYAN]],      // [5:, :5], [5:, 5:]
@@ -395,7 +396,8 @@ mod tests {
     #[test]
     fn colour_swap_table_cell_by_cell() {
         let side = 11;
-        // (a cell of the quadrant, what [empty, green, red] become), straight from SPEC's table.
+        // (a cell of the quadrant, what [empty, green, red] become), straight from the table of
+        // docs/paper_setup.md section 2.5.
         let all = [
             ((0, 0), [GREEN, RED, BLACK]),
             ((4, 4), [GREEN, RED, BLACK]),

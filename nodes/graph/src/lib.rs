@@ -1,4 +1,4 @@
-//! The five nodes of a lifelong RL run and how they are wired (ARCHITECTURE.md):
+//! The five nodes of a lifelong RL run and how they are wired (docs/design.md):
 //!
 //! ```text
 //! shift_scheduler <-ShiftCommand/CommandResult (ROS)-> users, rclpy, `lifelong inject`

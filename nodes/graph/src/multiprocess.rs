@@ -167,7 +167,7 @@ fn short_rollouts(ctx: &NodeContext) -> bool {
 
 /// How the learner's rollout reader and the actor's policy reader wait. Short rollouts put them
 /// on the lock-step path: they must answer within microseconds, not after an event wake-up
-/// (tens of microseconds, DEPENDENCIES.md).
+/// (tens of microseconds, docs/dependencies.md section 3).
 fn handover(ctx: &NodeContext) -> Waiting {
     match short_rollouts(ctx) {
         true => Waiting::Eager,

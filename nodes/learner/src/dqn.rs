@@ -1,5 +1,6 @@
-//! DQN as Stable-Baselines3 0.10 runs it (SPEC section 3), with the paper's ablations that
-//! change the learner: soft Q-learning targets. (Action selection lives in `policy`.)
+//! DQN as Stable-Baselines3 0.10 runs it (docs/paper_setup.md section 3.2), with the paper's
+//! ablations that change the learner: soft Q-learning targets. (Action selection lives in
+//! `policy`.)
 
 use crate::nets::NetSpec;
 use crate::replay::{ObsStorage, Prioritized, Replay};

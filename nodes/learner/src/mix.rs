@@ -1,6 +1,6 @@
 //! The reward the policy learns from: `r = alpha r_s + beta r_r + (1 - alpha - beta) r_e`
-//! (SPEC section 4), optionally with each stream first divided by its running root mean square
-//! (`auto_balance`, beyond the paper).
+//! (docs/paper_setup.md section 4.3), optionally with each stream first divided by its running
+//! root mean square (`auto_balance`, beyond the paper).
 //!
 //! Why RMS and not a standard score: it keeps signs and zeros (an extrinsic reward of 0 stays 0,
 //! intrinsic rewards stay non-negative) and only removes each stream's scale, which is what makes

@@ -1,6 +1,7 @@
-//! PPO as Stable-Baselines3 0.10 runs it (SPEC section 3): GAE with the soft horizon cutting
-//! bootstrapping, shuffled minibatches, per-minibatch advantage normalisation, the clipped
-//! surrogate, an unclipped MSE value loss, the entropy bonus, and Adam after a global-norm clip.
+//! PPO as Stable-Baselines3 0.10 runs it (docs/paper_setup.md section 3.1): GAE with the soft
+//! horizon cutting bootstrapping, shuffled minibatches, per-minibatch advantage normalisation, the
+//! clipped surrogate, an unclipped MSE value loss, the entropy bonus, and Adam after a global-norm
+//! clip.
 
 use crate::nets::NetSpec;
 use burn::tensor::activation::log_softmax;

@@ -21,7 +21,7 @@ pub fn one_thread_per_node() {
 ///
 /// Adam's second moments decay towards subnormal floats after about a thousand updates, and
 /// subnormal arithmetic is many times slower on x86 (measured: Adam 0.17 -> 0.68 ms per step,
-/// DEPENDENCIES.md). Values that small change nothing a float32 network computes.
+/// docs/dependencies.md section 4). Values that small change nothing a float32 network computes.
 pub fn flush_subnormals() {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: reading and writing MXCSR only changes how this thread rounds tiny floats.

@@ -2,10 +2,10 @@
 //!
 //! Weights are stored `[in, out]` (a layer is `x.matmul(w) + b`). The JellyBean convolutions,
 //! Conv(3->32, k3, s2) ReLU and Conv(32->64, k3, s2) ReLU, run as im2col, one matmul per layer
-//! (DEPENDENCIES.md: about 3x faster than burn's `Conv2d` at these sizes, and it never enters
-//! rayon). Kernels are ordered (kh, kw, channel) and the flatten (position, channel), where
-//! PyTorch uses (channel, kh, kw) and (channel, position): fixed permutations of the weights'
-//! rows, so the function class and the initial distribution are PyTorch's.
+//! (docs/dependencies.md section 4: about 3x faster than burn's `Conv2d` at these sizes, and it
+//! never enters rayon). Kernels are ordered (kh, kw, channel) and the flatten (position, channel),
+//! where PyTorch uses (channel, kh, kw) and (channel, position): fixed permutations of the
+//! weights' rows, so the function class and the initial distribution are PyTorch's.
 
 use crate::params::ParamSpec;
 use burn::tensor::activation::relu;

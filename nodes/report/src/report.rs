@@ -17,7 +17,7 @@ use crate::stats::{
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-/// Every 10th per-1000-step reward enters the tests (SPEC section 5).
+/// Every 10th per-1000-step reward enters the tests (docs/paper_setup.md section 5).
 pub const SUBSAMPLE: usize = 10;
 
 /// One algorithm's runs of one experiment.

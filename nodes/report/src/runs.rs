@@ -625,7 +625,8 @@ impl RunData {
     }
 
     /// The per-row mean rewards after the first shift (all rows without shifts), every
-    /// `every`-th one: the samples of the paper's Wilcoxon tests (SPEC section 5, every 10th).
+    /// `every`-th one: the samples of the paper's Wilcoxon tests (docs/paper_setup.md section 5,
+    /// every 10th).
     pub fn samples_after_first_shift(&self, every: usize) -> Vec<f64> {
         let first = self.shifts.first().copied().unwrap_or(0);
         self.rewards

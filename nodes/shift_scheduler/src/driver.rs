@@ -6,7 +6,7 @@ use lifelong_env::shift::ShiftState;
 use lifelong_env::{Env, EnvError, StepOutcome};
 use lifelong_msgs as msgs;
 
-/// SPEC section 1: every 10,000 steps the episode is marked done for learning (GAE
+/// docs/paper_setup.md section 1: every 10,000 steps the episode is marked done for learning (GAE
 /// bootstrapping, DQN targets), and the world goes on.
 pub const SOFT_HORIZON: u64 = 10_000;
 

@@ -168,7 +168,8 @@ mod tests {
 
     #[test]
     fn reward_weight_of_abrupt_inversion_at_boundaries() {
-        // SPEC: [0, n) original, [n, 2n) inverted, [2n, 3n) original again.
+        // docs/paper_setup.md section 2.2: [0, n) original, [n, 2n) inverted, [2n, 3n) original
+        // again.
         let n = 500_000;
         let s = Schedule::Toggle { period: n };
         let weight = |t| 1.0 - 2.0 * s.intensity(t);
@@ -188,7 +189,7 @@ mod tests {
         assert_eq!(weight(n), -1.0);
         assert_eq!(weight(3 * n / 2), 0.0);
         assert_eq!(weight(2 * n), 1.0);
-        // SPEC's formulas, at a few odd steps.
+        // The formulas of docs/paper_setup.md section 2.3, at a few odd steps.
         for t in [1, 12_345, n - 1, n + 1, 2 * n - 1, 5 * n + 777] {
             let tp = t % (2 * n);
             let spec = if tp < n {

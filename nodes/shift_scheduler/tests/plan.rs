@@ -21,7 +21,8 @@ fn jellybean() -> Env {
 
 #[test]
 fn stacked_schedules_compose_in_order() {
-    // SPEC: reward inversion every 1e6 plus GW-Swap + Rotation every 5e5 (scaled down 1e4x).
+    // docs/paper_setup.md section 2.7: reward inversion every 1e6 plus GW-Swap + Rotation every
+    // 5e5 (scaled down 1e4x).
     let plan = ShiftPlan::new(
         WorldKind::JellyBean,
         vec![
