@@ -20,6 +20,8 @@ isolated() {
 
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
+echo "== the vendored ros2-client is 0.12.1 plus patches/ros2-client.diff"
+bash scripts/check_ros2_client_patch.sh
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo build (tests, examples, benches)"

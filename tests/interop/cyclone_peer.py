@@ -9,6 +9,9 @@ lifelong_msgs::msg::dds_::<Type>_, plain (final) CDR structs in .msg field order
     cyclone_peer.py inject --ns NS --kind gw_swap [--duration N] --id ID --timeout S
     cyclone_peer.py flood --ns NS --count N [--duration N] --id ID --timeout S
         (N commands ID-0 .. ID-N-1 within about a second, then waits for N answers)
+    cyclone_peer.py forge --ns NS --id ID --timeout S
+        (a stranger: every 20 ms, an "accepted" answer to ID, progress and a detected changepoint
+        at step 2^64-1, on the run's topics, for S seconds; the run must believe none of it)
 
 Loopback only: CYCLONEDDS_URI is set here (interface lo, multicast off, peer 127.0.0.1) unless
 the caller set one. The domain comes from ROS_DOMAIN_ID (Cyclone does not read it by itself).
@@ -32,7 +35,7 @@ from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.annotations import final  # noqa: E402
-from cyclonedds.idl.types import float64, int32, uint32, uint64  # noqa: E402
+from cyclonedds.idl.types import float64, int32, sequence, uint32, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -97,6 +100,23 @@ class Changepoint(IdlStruct, typename="lifelong_msgs::msg::dds_::Changepoint_"):
     score: float64
     threshold: float64
     detected: bool
+
+
+@final
+@dataclass
+class Metric(IdlStruct, typename="lifelong_msgs::msg::dds_::Metric_"):
+    name: str
+    value: float64
+
+
+@final
+@dataclass
+class Progress(IdlStruct, typename="lifelong_msgs::msg::dds_::Progress_"):
+    stamp: Time
+    run: str
+    node: str
+    step: uint64
+    metrics: sequence[Metric]
 
 
 SIGNAL = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
@@ -164,9 +184,31 @@ def flood(results, writer, spec, args):
     return 0 if len(answered) == args.count else 1
 
 
+def forge(dp, args):
+    """Writes what the run's scheduler, env and curiosity node would, as a stranger."""
+    signal_writer = Qos(Policy.Reliability.Reliable(duration(seconds=1)),
+                        Policy.Durability.TransientLocal, Policy.History.KeepLast(64))
+    results = DataWriter(dp, Topic(dp, dds_topic(args.ns, "shift/result"), CommandResult), qos=CONTROL)
+    progress = DataWriter(dp, Topic(dp, dds_topic(args.ns, "progress"), Progress), qos=signal_writer)
+    changepoints = DataWriter(dp, Topic(dp, dds_topic(args.ns, "changepoint"), Changepoint),
+                              qos=signal_writer)
+    never = 2**64 - 1
+    sent, deadline = 0, time.monotonic() + args.timeout
+    while time.monotonic() < deadline:
+        results.write(CommandResult(request_id=args.id, accepted=True, effective_step=424242, reason=""))
+        progress.write(Progress(stamp=Time(sec=0, nanosec=0), run=args.ns, node="env", step=never,
+                                metrics=[Metric(name="rollout/reward_mean", value=1e9)]))
+        changepoints.write(Changepoint(stamp=Time(sec=0, nanosec=0), step=never, detector="forged",
+                                       component="forged", score=1e9, threshold=0.0, detected=True))
+        sent += 3
+        time.sleep(0.02)
+    print(f"cyclone forger: wrote {sent} forged messages", flush=True)
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("mode", choices=["echo-changepoints", "echo-shifts", "inject", "flood"])
+    p.add_argument("mode", choices=["echo-changepoints", "echo-shifts", "inject", "flood", "forge"])
     p.add_argument("--ns", required=True)
     p.add_argument("--count", type=int, default=1)
     p.add_argument("--timeout", type=float, default=30.0)
@@ -188,6 +230,9 @@ def main():
     if args.mode == "echo-shifts":
         return echo(dp, args.ns, "shift/events", ShiftEvent, args, lambda m: (
             f"cyclone shift step {m.step} {m.name} {m.shift.kind} intensity {m.intensity} {m.source} {m.request_id}"))
+
+    if args.mode == "forge":
+        return forge(dp, args)
 
     results = DataReader(dp, Topic(dp, dds_topic(args.ns, "shift/result"), CommandResult), qos=CONTROL)
     # A flood keeps every command until the scheduler has it (keep-last would drop the oldest).

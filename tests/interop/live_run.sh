@@ -63,6 +63,17 @@ expect 2 rclpy_inject_bad "${py[@]}" "$here/examples/rclpy/inject_shift.py" --ns
 expect 0 cyclone_inject "${py[@]}" "$here/tests/interop/cyclone_peer.py" inject --ns $ns --kind gw_swap --duration 20000 --id cyclone-gw --timeout 60
 # An id used before: the old answer in the results' history is not taken for the new command's.
 expect 2 rust_inject_reused_id "$bin" inject gw_swap --ns $ns --duration 100 --id cyclone-gw --timeout 30
+# A stranger (Cyclone DDS) answers "accepted" to forged-1 every 20 ms and writes progress and
+# changepoints at step 2^64-1: inject reports the scheduler's refusal (a cartpole command for a
+# jellybean run) and warns of the forged answers; the run's recording keeps none of it (below).
+"${py[@]}" "$here/tests/interop/cyclone_peer.py" forge --ns $ns --id forged-1 --timeout 15 > "$work/cyclone_forge.log" 2>&1 &
+forge_cyclone=$!
+sleep 2
+expect 2 rust_inject_forged_answers "$bin" inject gw_swap --world cartpole --ns $ns --id forged-1 --timeout 30
+if grep -q "forged-1: rejected: world is" "$work/rust_inject_forged_answers.log" \
+   && grep -q "answer(s) to forged-1 on $ns/shift/result from participants other than the scheduler's" "$work/rust_inject_forged_answers.log"; then
+  ok "forged answers ignored: $(grep -o 'ignored [0-9]* answer(s)' "$work/rust_inject_forged_answers.log")"
+else fail "forged answers"; cat "$work/rust_inject_forged_answers.log"; fi
 expect 0 rust_echo "$bin" echo shifts --ns $ns --count 1 --timeout 60
 expect 0 rclpy_clock "${py[@]}" "$here/tests/interop/rclpy_clock.py"
 expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.seed1.env "shift reward_inversion"
@@ -73,7 +84,7 @@ expect 1 second_run_same_ns "$bin" run "$work/interop.yaml" --out "$work/second"
 if grep -q "another run is live in namespace $ns on ROS domain 37" "$work/second_run_same_ns.log" && [ ! -e "$work/second" ]; then
   ok "second run refused: $(grep -o 'another run is live[^(]*' "$work/second_run_same_ns.log")"
 else fail "second run on $ns"; cat "$work/second_run_same_ns.log"; fi
-for pair in "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy" "cyclone_flood:$flood_cyclone"; do
+for pair in "cyclone_forge:$forge_cyclone" "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy" "cyclone_flood:$flood_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
 done
@@ -94,6 +105,11 @@ else fail "rclpy-bad"; cat "$dir/commands.csv"; fi
 if [ "$(wc -l < "$dir/params.csv")" = 2 ] && grep -qE '^[0-9]+,curiosity,changepoint.threshold,10,10.5$' "$dir/params.csv"; then
   ok "params.csv: $(tail -n 1 "$dir/params.csv")"
 else fail "params.csv: expected the header and one changepoint.threshold row"; cat "$dir/params.csv" 2>&1; fi
+if grep -q "the recording left out [0-9]* messages from 1 participant outside the run" "$work/run.log" \
+   && grep -q "the progress shown left out [0-9]* messages from 1 participant outside the run" "$work/run.log" \
+   && python3 "$here/tests/interop/read_mcap.py" "$dir" --forged-absent > "$work/mcap_forged.log" 2>&1; then
+  ok "the Cyclone forger's messages left out of the bar and of ros.mcap: $(tail -n 1 "$work/mcap_forged.log")"
+else fail "forged messages"; grep -i "left out" "$work/run.log"; cat "$work/mcap_forged.log"; fi
 flooded=$(grep -c '^flood-' "$dir/commands.csv" || true)
 if [ "$flooded" = 1000 ]; then ok "flood: 1000 commands in commands.csv, $(grep -c '^flood-[0-9]*,rotation,0,0,0,0,' "$dir/commands.csv" || true) refused, as they should be"
 else fail "flood: $flooded of 1000 commands in commands.csv"; fi

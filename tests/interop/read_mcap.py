@@ -3,7 +3,11 @@ readers): ROS 2's profile, a ros2msg schema and cdr messages on every channel, a
 changepoint the curiosity node evaluated, as `detector_signals.csv` and `changepoints.csv` list
 them, decoded from the file.
 
-    usage: read_mcap.py RUN_DIR
+With --forged-absent it checks instead that nothing a stranger forged on the run's topics
+(cyclone_peer.py forge: step 2^64-1, detector "forged", an accepted answer to forged-1) is in
+the recording, and that the run's own progress is.
+
+    usage: read_mcap.py RUN_DIR [--forged-absent]
 """
 
 import csv
@@ -14,8 +18,33 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 
+NEVER = 2**64 - 1
+
+
+def forged_absent(run):
+    forged, topics = [], {}
+    with open(run / "ros.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            topics[channel.topic] = topics.get(channel.topic, 0) + 1
+            if schema.name in ("lifelong_msgs/msg/Progress", "lifelong_msgs/msg/Changepoint"):
+                if decoded.step == NEVER or getattr(decoded, "detector", "") == "forged":
+                    forged.append((channel.topic, decoded.step))
+            if schema.name == "lifelong_msgs/msg/CommandResult" and decoded.request_id == "forged-1":
+                if decoded.accepted:
+                    forged.append((channel.topic, decoded.request_id))
+    progress = sum(n for t, n in topics.items() if t.endswith("/progress"))
+    if forged or progress == 0:
+        print(f"FAIL ros.mcap: {len(forged)} forged messages (e.g. {forged[:3]}), {progress} progress")
+        return 1
+    print(f"ok   ros.mcap: no forged message; {progress} of the run's progress messages")
+    return 0
+
+
 def main():
     run = Path(sys.argv[1])
+    if sys.argv[2:] == ["--forged-absent"]:
+        return forged_absent(run)
     path = run / "ros.mcap"
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

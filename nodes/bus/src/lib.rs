@@ -27,12 +27,13 @@ pub mod qos;
 mod ros;
 pub mod rosout;
 pub mod shm;
+pub mod trust;
 pub mod wire;
 
 pub use params::{ParameterClient, ParameterDescription, split_node_name};
 pub use ros::{
-    BusError, DeclaredParameter, LiveParameters, RosContext, RosNode, RosPublisher,
-    RosSubscription, WriterId, domain_id, domain_id_from,
+    BusError, DeclaredParameter, LiveParameters, PARTICIPANT_LINE, ParticipantId, RosContext,
+    RosNode, RosPublisher, RosSubscription, Sample, WriterId, domain_id, domain_id_from,
 };
 /// A ROS 2 parameter's value (ros2-client's).
 pub use ros2_client::ParameterValue;

@@ -121,6 +121,13 @@ impl RosContext {
         self.domain_id
     }
 
+    /// This participant's id: what readers see as the first 12 bytes of its writers' GUIDs.
+    pub fn participant_id(&self) -> ParticipantId {
+        use ros2_client::dds::rustdds::RTPSEntity;
+        let guid = self.context.domain_participant().guid();
+        WriterId(ros2_client::Gid::from(guid)).participant()
+    }
+
     /// A ROS 2 node `name` in `namespace` (absolute, e.g. `/demo/seed1`). It publishes
     /// `ros_discovery_info`, so ROS tools list it, and logs to `/rosout`.
     pub fn node(&self, namespace: &str, name: &str) -> Result<RosNode, BusError> {
@@ -232,8 +239,88 @@ pub struct RosPublisher<M: RosMessage> {
 }
 
 /// Which writer wrote a sample (its DDS GUID).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct WriterId(ros2_client::Gid);
+
+impl From<[u8; 16]> for WriterId {
+    /// The writer with this GUID (participant prefix, then entity id).
+    fn from(guid: [u8; 16]) -> Self {
+        WriterId(ros2_client::Gid::from(guid))
+    }
+}
+
+impl WriterId {
+    /// The participant the writer belongs to: the first 12 bytes of its GUID (RTPS's GUID
+    /// prefix), the same for every writer of one process here.
+    pub fn participant(&self) -> ParticipantId {
+        let bytes = self.0.as_bytes();
+        ParticipantId(std::array::from_fn(|i| bytes[i]))
+    }
+}
+
+/// A DDS participant: the GUID prefix its writers share. On plain DDS anyone can write on any
+/// topic, so this is how a reader tells the run's own processes from a stranger on the domain
+/// (a forger can claim any name or number in a message, but RustDDS reports the writer's real
+/// GUID as discovery and the RTPS header give it; a participant that spoofs another's GUID
+/// prefix is beyond plain DDS: DDS Security authenticates participants).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ParticipantId([u8; 12]);
+
+impl std::fmt::Display for ParticipantId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.iter().try_for_each(|b| write!(f, "{b:02x}"))
+    }
+}
+
+impl std::str::FromStr for ParticipantId {
+    type Err = String;
+
+    /// 24 hex digits, as [`Display`](std::fmt::Display) writes them.
+    fn from_str(text: &str) -> Result<Self, String> {
+        let bad = || format!("participant id {text:?}: expected 24 hex digits");
+        if text.len() != 24 || !text.is_ascii() {
+            return Err(bad());
+        }
+        let mut bytes = [0u8; 12];
+        for (i, b) in bytes.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&text[2 * i..2 * i + 2], 16).map_err(|_| bad())?;
+        }
+        Ok(ParticipantId(bytes))
+    }
+}
+
+/// The start of the line a node process prints on its output as soon as its participant exists
+/// (`lifelong node participant <24 hex digits>`): the launcher reads it from the node's pipe,
+/// which no one on the domain can write to, and so learns which participants are the run's.
+pub const PARTICIPANT_LINE: &str = "lifelong node participant ";
+
+impl ParticipantId {
+    /// The line announcing this participant ([`PARTICIPANT_LINE`] and the id).
+    pub fn announcement(&self) -> String {
+        format!("{PARTICIPANT_LINE}{self}")
+    }
+
+    /// The participant a line of a node's output announces, if it is such a line.
+    pub fn from_announcement(line: &str) -> Option<Self> {
+        line.trim_end()
+            .strip_prefix(PARTICIPANT_LINE)
+            .and_then(|id| id.parse().ok())
+    }
+}
+
+/// One sample as it was taken: the message, its writer, the writer's sequence number for it
+/// (RTPS numbers each writer's samples 1, 2, 3, ...: a gap is samples this reader never got),
+/// and the writer's source timestamp (nanoseconds since the Unix epoch) when it has one.
+pub struct Sample<M> {
+    /// The message.
+    pub message: M,
+    /// Who wrote it.
+    pub writer: WriterId,
+    /// Its number among its writer's samples.
+    pub sequence: i64,
+    /// When its writer wrote it, on the writer's clock.
+    pub stamp: Option<i64>,
+}
 
 /// A typed ROS 2 subscription.
 pub struct RosSubscription<M: RosMessage> {
@@ -420,6 +507,16 @@ impl<M: RosMessage + 'static> RosSubscription<M> {
     pub fn try_take_from(&self) -> Option<(M, WriterId)> {
         self.try_take_with_info()
             .map(|(message, info)| (message, WriterId(info.publisher_gid())))
+    }
+
+    /// As [`try_take`](Self::try_take), with everything the reader knows of the sample.
+    pub fn try_take_sample(&self) -> Option<Sample<M>> {
+        self.try_take_with_info().map(|(message, info)| Sample {
+            message,
+            writer: WriterId(info.publisher_gid()),
+            sequence: info.sequence_number(),
+            stamp: info.source_timestamp().map(|t| t.to_nanos()),
+        })
     }
 
     fn try_take_with_info(&self) -> Option<(M, ros2_client::MessageInfo)> {

@@ -10,8 +10,14 @@
 //! command is in its answer on `shift/result` and in `commands.csv`. The signal writers keep their last messages for late readers
 //! (`lifelong_bus::qos::signal_writer`), and each node waits for its readers' acknowledgments
 //! before it ends, so the recording holds every message from the first to the last.
+//!
+//! It records only what the run's own participants wrote (`lifelong_bus::trust`: the
+//! launcher's and the recorder's, and each node process's as the launcher reads its
+//! announcement), and says how many messages strangers wrote that it left out, and how many of
+//! the run's it never got (gaps in each writer's sequence numbers).
 
-use lifelong_bus::{RosContext, RosNode, RosSubscription, qos};
+use lifelong_bus::trust::{Gaps, RunParticipants, Skipped, StrangerCount};
+use lifelong_bus::{ParticipantId, RosContext, RosNode, RosSubscription, qos};
 use lifelong_msgs::{self as msgs, RosMessage, RosType};
 use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
@@ -50,12 +56,70 @@ pub struct Recorded {
     pub path: PathBuf,
     /// Messages per topic, by topic name.
     pub messages: BTreeMap<String, u64>,
+    /// Messages of the run's writers that never reached the recorder (gaps in their sequence
+    /// numbers), per topic: its reader fell behind (the launcher stopped or starved) and the
+    /// writers' histories let them go.
+    pub missed: BTreeMap<String, u64>,
+    /// What participants outside the run wrote on the recorded topics, left out of the file.
+    pub strangers: StrangerCount,
 }
 
 impl Recorded {
     /// All messages.
     pub fn total(&self) -> u64 {
         self.messages.values().sum()
+    }
+
+    /// All messages missed.
+    pub fn total_missed(&self) -> u64 {
+        self.missed.values().sum()
+    }
+}
+
+/// A topic whose messages the run also logs one per row of a file, and how many of them the
+/// recording lacks: sequence numbers cannot show samples that never came after the last one
+/// the recorder got, and a RustDDS reliable reader that fell behind a keep-last writer was
+/// seen to get nothing more at all (the recorder of a launcher stopped for 3 s held the first
+/// 2 s of the run and nothing after), so the end of the run compares with the files.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Lack {
+    /// The topic.
+    pub topic: String,
+    /// Its messages in the recording.
+    pub recorded: u64,
+    /// Rows of the file that logs one per message.
+    pub logged: u64,
+    /// That file.
+    pub file: &'static str,
+}
+
+impl Recorded {
+    /// The topics on which the recording holds fewer messages than the run's files log, for
+    /// the run in `run_dir` with namespace `namespace`: each changepoint evaluation is a row of
+    /// detector_signals.csv, each shift event one of shifts.csv, each `/clock` tick one of
+    /// metrics.csv. Files that are absent count nothing.
+    pub fn lacking(&self, run_dir: &Path, namespace: &str) -> Vec<Lack> {
+        use crate::run::topics as t;
+        use lifelong_rundir::files;
+        let ns = namespace.trim_end_matches('/');
+        [
+            (format!("{ns}/{}", t::CHANGEPOINT), files::DETECTOR_SIGNALS),
+            (format!("{ns}/{}", t::SHIFT_EVENTS), files::SHIFTS),
+            (t::CLOCK.to_string(), files::METRICS),
+        ]
+        .into_iter()
+        .filter_map(|(topic, file)| {
+            let text = std::fs::read_to_string(run_dir.join(file)).ok()?;
+            let logged = text.lines().skip(1).filter(|l| !l.is_empty()).count() as u64;
+            let recorded = self.messages.get(&topic).copied().unwrap_or(0);
+            (recorded < logged).then_some(Lack {
+                topic,
+                recorded,
+                logged,
+                file,
+            })
+        })
+        .collect()
     }
 }
 
@@ -67,44 +131,131 @@ pub struct Recorder {
 
 type Out = mcap::Writer<BufWriter<File>>;
 
+/// A message taken, encoded for its channel.
+struct Taken {
+    participant: ParticipantId,
+    writer: lifelong_bus::WriterId,
+    sequence: i64,
+    channel: u16,
+    data: Vec<u8>,
+    log_time: u64,
+    publish_time: u64,
+}
+
+/// How many messages of writers not (yet) known to be the run's the recorder holds back: a
+/// node's first messages can come before the launcher has read its announcement, and a
+/// stranger's flood must not grow memory without bound (beyond this, held messages are
+/// skipped).
+const HELD_AT_MOST: usize = 4096;
+
+/// The recorder's accounts: what it wrote, what it holds back, what it never got.
+struct Books {
+    run: RunParticipants,
+    sequence: u32,
+    held: std::collections::VecDeque<Taken>,
+    skipped: Skipped,
+    gaps: Gaps,
+    per_channel: BTreeMap<u16, u64>,
+    missed_per_channel: BTreeMap<u16, u64>,
+    written: u64,
+}
+
+impl Books {
+    /// Writes `taken` if its writer is the run's, else holds it back.
+    fn take(&mut self, out: &mut Out, taken: Taken) -> Result<(), String> {
+        if self.run.contains(&taken.participant) {
+            return self.write(out, taken);
+        }
+        if self.held.len() == HELD_AT_MOST
+            && let Some(oldest) = self.held.pop_front()
+        {
+            self.skipped.add(oldest.participant);
+        }
+        self.held.push_back(taken);
+        Ok(())
+    }
+
+    /// Writes what was held back from writers the run has admitted since.
+    fn release(&mut self, out: &mut Out) -> Result<(), String> {
+        if self.held.is_empty() {
+            return Ok(());
+        }
+        let (admitted, still): (Vec<Taken>, Vec<Taken>) = std::mem::take(&mut self.held)
+            .into_iter()
+            .partition(|t| self.run.contains(&t.participant));
+        self.held = still.into();
+        for taken in admitted {
+            self.write(out, taken)?;
+        }
+        Ok(())
+    }
+
+    fn write(&mut self, out: &mut Out, taken: Taken) -> Result<(), String> {
+        let missed = self.gaps.note(taken.writer, taken.sequence);
+        if missed > 0 {
+            *self.missed_per_channel.entry(taken.channel).or_default() += missed;
+        }
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: taken.channel,
+            sequence: self.sequence,
+            log_time: taken.log_time,
+            publish_time: taken.publish_time,
+        };
+        out.write_to_known_channel(&header, &taken.data)
+            .map_err(|e| e.to_string())?;
+        *self.per_channel.entry(taken.channel).or_default() += 1;
+        self.written += 1;
+        Ok(())
+    }
+
+    /// At the end: what is still held back was a stranger's.
+    fn close(&mut self) {
+        for taken in std::mem::take(&mut self.held) {
+            self.skipped.add(taken.participant);
+        }
+    }
+}
+
 /// One recorded topic: its subscription and MCAP channel.
 trait Tap: Send {
-    /// Writes what has arrived; how many messages.
-    fn drain(&mut self, out: &mut Out, sequence: &mut u32) -> Result<u64, String>;
+    /// Takes what has arrived into `books`; how many messages.
+    fn drain(&mut self, out: &mut Out, books: &mut Books) -> Result<u64, String>;
     /// The topic, resolved.
     fn topic(&self) -> &str;
-    /// Messages written so far.
-    fn count(&self) -> u64;
+    /// Its MCAP channel.
+    fn channel(&self) -> u16;
 }
 
 struct Typed<M: RosMessage + Send + 'static> {
     subscription: RosSubscription<M>,
     channel: u16,
     keep: Box<dyn Fn(&M) -> bool + Send>,
-    count: u64,
 }
 
 impl<M: RosMessage + Send + 'static> Tap for Typed<M> {
-    fn drain(&mut self, out: &mut Out, sequence: &mut u32) -> Result<u64, String> {
+    fn drain(&mut self, out: &mut Out, books: &mut Books) -> Result<u64, String> {
         let mut n = 0;
-        while let Some((message, stamp)) = self.subscription.try_take_stamped() {
-            if !(self.keep)(&message) {
+        while let Some(sample) = self.subscription.try_take_sample() {
+            n += 1;
+            if !(self.keep)(&sample.message) {
                 continue;
             }
             let now = unix_nanos();
-            let data = msgs::to_cdr(&message).map_err(|e| e.to_string())?;
-            *sequence = sequence.wrapping_add(1);
-            let header = MessageHeader {
-                channel_id: self.channel,
-                sequence: *sequence,
+            let taken = Taken {
+                participant: sample.writer.participant(),
+                writer: sample.writer,
+                sequence: sample.sequence,
+                channel: self.channel,
+                data: msgs::to_cdr(&sample.message).map_err(|e| e.to_string())?,
                 log_time: now,
-                publish_time: stamp.and_then(|t| u64::try_from(t).ok()).unwrap_or(now),
+                publish_time: sample
+                    .stamp
+                    .and_then(|t| u64::try_from(t).ok())
+                    .unwrap_or(now),
             };
-            out.write_to_known_channel(&header, &data)
-                .map_err(|e| e.to_string())?;
-            n += 1;
+            books.take(out, taken)?;
         }
-        self.count += n;
         Ok(n)
     }
 
@@ -112,29 +263,44 @@ impl<M: RosMessage + Send + 'static> Tap for Typed<M> {
         self.subscription.topic()
     }
 
-    fn count(&self) -> u64 {
-        self.count
+    fn channel(&self) -> u16 {
+        self.channel
     }
 }
 
 /// Writes what arrives until told to stop, then until nothing more has come for [`SETTLE`].
-fn record(out: &mut Out, taps: &mut [Box<dyn Tap>], stop: &AtomicBool) -> Result<(), String> {
-    let mut sequence = 0;
+fn record(
+    out: &mut Out,
+    taps: &mut [Box<dyn Tap>],
+    books: &mut Books,
+    stop: &AtomicBool,
+) -> Result<(), String> {
     let mut quiet_since: Option<Instant> = None;
+    let mut stopped_at: Option<Instant> = None;
     loop {
-        let mut n = 0;
+        let written = books.written;
+        // Held messages first, so each writer's samples are noted in their order.
+        books.release(out)?;
+        let mut taken = 0;
         for tap in taps.iter_mut() {
-            n += tap.drain(out, &mut sequence)?;
+            taken += tap.drain(out, books)?;
         }
         if stop.load(Ordering::Relaxed) {
-            if n > 0 {
+            // Only the run's own messages keep the recorder going: a stranger writing on
+            // and on once kept a stopped run's launcher from ever ending.
+            if books.written > written {
                 quiet_since = None;
             }
-            if quiet_since.get_or_insert_with(Instant::now).elapsed() >= SETTLE {
+            let stopped = *stopped_at.get_or_insert_with(Instant::now);
+            if quiet_since.get_or_insert_with(Instant::now).elapsed() >= SETTLE
+                || stopped.elapsed() >= SETTLE_AT_MOST
+            {
+                books.release(out)?;
+                books.close();
                 return Ok(());
             }
         }
-        if n == 0 {
+        if taken == 0 {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
@@ -144,6 +310,9 @@ fn record(out: &mut Out, taps: &mut [Box<dyn Tap>], stop: &AtomicBool) -> Result
 /// nodes have had their last messages acknowledged by then, so this only covers the reader's
 /// own queue.
 const SETTLE: Duration = Duration::from_millis(500);
+
+/// The longest the recorder goes on after the run's end, whatever still arrives.
+const SETTLE_AT_MOST: Duration = Duration::from_secs(10);
 
 fn unix_nanos() -> u64 {
     std::time::SystemTime::now()
@@ -188,7 +357,6 @@ impl Channels<'_> {
             subscription,
             channel,
             keep: Box::new(keep),
-            count: 0,
         }));
         Ok(())
     }
@@ -196,18 +364,22 @@ impl Channels<'_> {
 
 impl Recorder {
     /// Starts recording the run in `namespace` on `domain_id` into `path`, on a participant of
-    /// its own that uses only `networks`.
+    /// its own that uses only `networks`. It records what the participants in `run` write
+    /// (they may be admitted after it starts), and counts the rest.
     pub fn start(
         path: &Path,
         namespace: &str,
         domain_id: u16,
         networks: &[Ipv4Addr],
+        run: RunParticipants,
     ) -> Result<Self, RecordError> {
         let fail = |reason: String| RecordError {
             path: path.to_path_buf(),
             reason,
         };
         let ros = RosContext::new(domain_id, networks).map_err(|e| fail(e.to_string()))?;
+        // Its own node's lines on /rosout are the run's too.
+        run.admit(ros.participant_id());
         let mut node = ros
             .node(namespace, "recorder")
             .map_err(|e| fail(e.to_string()))?;
@@ -242,6 +414,16 @@ impl Recorder {
         };
         add(&mut channels).map_err(fail)?;
         let mut taps = channels.taps;
+        let mut books = Books {
+            run,
+            sequence: 0,
+            held: Default::default(),
+            skipped: Skipped::default(),
+            gaps: Gaps::default(),
+            per_channel: BTreeMap::new(),
+            missed_per_channel: BTreeMap::new(),
+            written: 0,
+        };
         let stop = Arc::new(AtomicBool::new(false));
         let path = path.to_path_buf();
         let thread = {
@@ -252,20 +434,31 @@ impl Recorder {
                     // The node lives as long as its subscriptions are read.
                     let _node = node;
                     let _ros = ros;
-                    record(&mut out, &mut taps, &stop).map_err(|reason| RecordError {
-                        path: path.clone(),
-                        reason,
+                    record(&mut out, &mut taps, &mut books, &stop).map_err(|reason| {
+                        RecordError {
+                            path: path.clone(),
+                            reason,
+                        }
                     })?;
                     out.finish().map_err(|e| RecordError {
                         path: path.clone(),
                         reason: e.to_string(),
                     })?;
+                    let per_topic = |counts: &BTreeMap<u16, u64>, all: bool| {
+                        taps.iter()
+                            .map(|t| (t.topic().to_string(), counts.get(&t.channel()).copied()))
+                            .filter_map(|(topic, n)| match (n, all) {
+                                (Some(n), _) => Some((topic, n)),
+                                (None, true) => Some((topic, 0)),
+                                (None, false) => None,
+                            })
+                            .collect()
+                    };
                     Ok(Recorded {
                         path,
-                        messages: taps
-                            .iter()
-                            .map(|t| (t.topic().to_string(), t.count()))
-                            .collect(),
+                        messages: per_topic(&books.per_channel, true),
+                        missed: per_topic(&books.missed_per_channel, false),
+                        strangers: books.skipped.strangers(&books.run),
                     })
                 })
                 .map_err(|e| fail(e.to_string()))?

@@ -23,6 +23,11 @@ pub fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
         Some(d) => Some(lifelong_bus::RosContext::new(d, &spec.config.ros.networks)?),
         None => None,
     };
+    if let Some(r) = &ros {
+        // Before any of its writers exist: the launcher reads this line from the node's pipe
+        // and takes this participant's messages as the run's (strangers' it leaves out).
+        println!("{}", r.participant_id().announcement());
+    }
     let live = Arc::new(lifelong_graph::Live::default());
     {
         let live = live.clone();

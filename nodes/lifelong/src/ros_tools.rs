@@ -268,7 +268,12 @@ pub struct InjectArgs {
     pub timeout: u64,
 }
 
-/// Sends the command and waits for its CommandResult. Returns whether it was accepted.
+/// How many answers to its id `inject` keeps while it cannot yet tell whether their writer is
+/// the scheduler.
+const UNVOUCHED_AT_MOST: usize = 4096;
+
+/// Sends the command and waits for its CommandResult from the run's scheduler (the participant
+/// that publishes the run's schedule). Returns whether it was accepted.
 pub fn inject(args: &InjectArgs) -> Result<bool> {
     let shift = match args.kind {
         Kind::RewardInversion => msgs::ShiftSpec::reward_inversion(),
@@ -299,6 +304,11 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
         &format!("lifelong_inject_{}", std::process::id()),
     )?;
     let results = node.subscription::<msgs::CommandResult>(topics::SHIFT_RESULT, qos::control())?;
+    // The scheduler's plan, to learn which participant the scheduler is: only its answers are
+    // believed (on plain DDS anyone may write on shift/result; a stranger's "accepted" once
+    // made this command print success for a shift the run had rejected).
+    let schedules =
+        node.subscription::<msgs::ShiftSchedule>(topics::SHIFT_SCHEDULE, qos::state())?;
     let commands = node.publisher::<msgs::ShiftCommand>(topics::SHIFT_INJECT, qos::control())?;
     // The scheduler's reader is volatile (it matches ROS's default publishers too): a command
     // written before the writer has matched it would not be kept for it, so wait for the match.
@@ -326,7 +336,30 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
     // reuse, and that refusal is this command's answer). Should no newer answer come (a writer
     // whose clock runs behind this one's), the older one is reported, marked as such.
     let mut earlier: Option<msgs::CommandResult> = None;
+    let mut schedulers = std::collections::BTreeSet::new();
+    // Answers to this id from participants not (yet) known to be the scheduler: an answer can
+    // come before the plan that names its writer.
+    let mut unvouched: Vec<(
+        msgs::CommandResult,
+        lifelong_bus::ParticipantId,
+        Option<i64>,
+    )> = Vec::new();
     let answer = loop {
+        while let Some((_, writer)) = schedules.try_take_from() {
+            schedulers.insert(writer.participant());
+        }
+        if schedulers.len() > 1 {
+            bail!(
+                "{} participants publish a shift schedule on {} ({}): another run on this namespace and domain, or a program posing as its scheduler; cannot tell whose answer to believe",
+                schedulers.len(),
+                schedules.topic(),
+                schedulers
+                    .iter()
+                    .map(|p| p.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
         if Instant::now() >= deadline {
             match earlier.take() {
                 Some(r) => {
@@ -344,23 +377,39 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
                 ),
             }
         }
-        let mut got = None;
-        while let Some((r, stamp)) = results.try_take_stamped() {
-            if r.request_id != request_id {
-                continue;
+        while let Some(sample) = results.try_take_sample() {
+            // Bounded: a stranger flooding answers to this id cannot grow it without end.
+            if sample.message.request_id == request_id && unvouched.len() < UNVOUCHED_AT_MOST {
+                unvouched.push((sample.message, sample.writer.participant(), sample.stamp));
             }
-            if stamp.is_some_and(|t| t < sent_at) {
-                earlier = Some(r);
-                continue;
-            }
-            got = Some(r);
-            break;
         }
+        let mut got = None;
+        let mut from_others = Vec::new();
+        for (r, participant, stamp) in std::mem::take(&mut unvouched) {
+            if got.is_some() || !schedulers.contains(&participant) {
+                from_others.push((r, participant, stamp));
+            } else if stamp.is_some_and(|t| t < sent_at) {
+                earlier = Some(r);
+            } else {
+                got = Some(r);
+            }
+        }
+        unvouched = from_others;
         match got {
             Some(r) => break r,
             None => std::thread::sleep(Duration::from_millis(10)),
         }
     };
+    let strangers = unvouched
+        .iter()
+        .filter(|(_, p, _)| !schedulers.contains(p))
+        .count();
+    if strangers > 0 {
+        eprintln!(
+            "warning: ignored {strangers} answer(s) to {request_id} on {} from participants other than the scheduler's: another program writes there",
+            results.topic()
+        );
+    }
     if answer.accepted {
         println!(
             "{request_id}: accepted, takes effect at step {}",

@@ -195,9 +195,10 @@ pub struct NamespaceClaim {
 /// Claims `namespace` on `domain`, or refuses to start a run there because another live run
 /// already is: both would take every injected command, and their topics would mix.
 ///
-/// Two signs of another run: its shift scheduler's plan on `shift/schedule` (transient-local, so
-/// a reader that joins gets it within discovery time; a run that ended has no writer left), and
-/// another launcher's claim on [`CLAIM_TOPIC`]. Two launchers that start at the same instant
+/// Two signs of another run: its shift scheduler's plan on `shift/schedule` together with its
+/// env's progress (both transient-local, so a reader that joins gets them within discovery
+/// time; a run that ended has no writer left; a plan alone is not taken for a run), and another
+/// launcher's claim on [`CLAIM_TOPIC`]. Two launchers that start at the same instant
 /// both see both claims, and the one whose claim is earlier (start time, then the random
 /// number) goes on while the other refuses: never both. Best effort against a peer slower to
 /// discover than [`NAMESPACE_PROBE`].
@@ -214,6 +215,13 @@ fn claim_namespace(
     )?;
     let claims =
         node.subscription::<lifelong_msgs::Progress>(CLAIM_TOPIC, lifelong_bus::qos::state())?;
+    // A live run's env keeps its last progress messages for late readers; a schedule alone,
+    // with no progress beside it, is no run (one stranger's fake schedule once kept every new
+    // run off the namespace).
+    let progress = node.subscription::<lifelong_msgs::Progress>(
+        lifelong_graph::topics::PROGRESS,
+        lifelong_bus::qos::record(true),
+    )?;
     let publisher =
         node.publisher::<lifelong_msgs::Progress>(CLAIM_TOPIC, lifelong_bus::qos::state())?;
     let started = std::time::SystemTime::now()
@@ -236,8 +244,14 @@ fn claim_namespace(
     let key = |c: &lifelong_msgs::Progress| (c.stamp.sec, c.stamp.nanosec, c.step);
     publisher.publish(mine.clone())?;
     let deadline = Instant::now() + NAMESPACE_PROBE;
+    let mut plan: Option<(lifelong_msgs::ShiftSchedule, lifelong_bus::ParticipantId)> = None;
+    let mut progress_heard = false;
     while Instant::now() < deadline {
-        if let Some(plan) = schedules.try_take() {
+        if let Some((p, writer)) = schedules.try_take_from() {
+            plan = Some((p, writer.participant()));
+        }
+        progress_heard |= progress.try_take().is_some();
+        if let (Some((plan, _)), true) = (&plan, progress_heard) {
             bail!(
                 "another run is live in namespace {namespace} on ROS domain {domain} (its shift scheduler publishes {namespace}/{} for a {} world with {} shift(s)): \
                  two runs there would both take every injected shift; give this one another namespace (--ns) or domain (--domain)",
@@ -261,9 +275,18 @@ fn claim_namespace(
         }
         std::thread::sleep(Duration::from_millis(50));
     }
+    if let Some((plan, participant)) = plan {
+        eprintln!(
+            "warning: participant {participant} publishes a shift schedule on {namespace}/{} ({} world, {} shift(s)) on ROS domain {domain}, but no run there shows progress: \
+             not a live run (a program posing as one?); this run goes on, and its commands answer only to its own scheduler",
+            lifelong_graph::topics::SHIFT_SCHEDULE,
+            plan.world,
+            plan.shifts.len()
+        );
+    }
     // The probe's node leaves the ROS graph (the run's launcher node comes next); its writer
     // and the participant stay, holding the claim.
-    drop((schedules, claims, node));
+    drop((schedules, claims, progress, node));
     Ok(NamespaceClaim {
         _publisher: publisher,
         _ros: ros,
@@ -432,6 +455,7 @@ fn execute(
 ) -> Result<PathBuf> {
     let config = spec.config.clone();
     let (total_steps, run_dir) = (spec.total_steps, spec.run_dir.clone());
+    let namespace = spec.namespace.clone();
     // Before the nodes write anything: a resume reads the earlier launches' segments from the
     // run.json that the end of this launch replaces.
     let provenance = crate::provenance::segments(&run_dir, spec.resume_step);
@@ -460,13 +484,21 @@ fn execute(
         None => None,
     };
     announce(&spec, &launch, ros.as_ref());
+    // The participants whose messages the bar and the recording take: this process's, and each
+    // node process's as it announces itself on its pipe.
+    let participants = lifelong_bus::trust::RunParticipants::default();
+    if let Some(r) = &ros {
+        participants.admit(r.participant_id());
+    }
     // Before the nodes start, so it hears their first messages (the signal writers also keep
     // their last ones for a reader that matches late).
     let recorder = match domain {
         Some(d) if config.ros.record => {
             let path = run_dir.join(lifelong_graph::record::file_name(spec.resume_step));
             let networks = &config.ros.networks;
-            match lifelong_graph::record::Recorder::start(&path, &spec.namespace, d, networks) {
+            let run = participants.clone();
+            match lifelong_graph::record::Recorder::start(&path, &spec.namespace, d, networks, run)
+            {
                 Ok(r) => Some(r),
                 Err(e) => {
                     eprintln!("warning: {e}; the run goes on unrecorded");
@@ -490,8 +522,11 @@ fn execute(
             &run_dir,
             &config,
             t.shm_prefix.as_deref(),
-            ros.as_ref(),
-            &spec.namespace,
+            ros.as_ref().map(|context| crate::supervise::RunOnRos {
+                context,
+                namespace: &spec.namespace,
+                participants: &participants,
+            }),
             &live,
             &bar,
         )?,
@@ -509,6 +544,17 @@ fn execute(
         }
         bail!("run failed: {e}");
     }
+    // A run that did not finish ends in record_outcome's error: what its recording holds is
+    // said first. One that failed mid-way may have logged what it never sent: only the gaps
+    // and strangers are counted then.
+    let recorded = match recorded {
+        Some(r) if !outcome.failures.is_empty() => {
+            let stopped = live.stopped() && outcome.failures.iter().all(|(_, e)| e == "stopped");
+            report_recording(r, &run_dir, &namespace, domain, stopped);
+            None
+        }
+        other => other,
+    };
     record_outcome(&run_dir, &launch, &outcome, &live, elapsed, provenance)?;
     let detection =
         lifelong_graph::detection::write(&run_dir, total_steps, config.changepoint.max_delay)
@@ -541,17 +587,62 @@ fn execute(
             best.score.false_alarms
         );
     }
-    match recorded {
-        Some(Ok(r)) => println!(
-            "recording: {} ({} messages; ros2 bag info, Foxglove, or the mcap Python package read it)",
-            r.path.display(),
-            r.total()
-        ),
-        Some(Err(e)) => eprintln!("warning: {e}"),
-        None => {}
+    if let Some(recorded) = recorded {
+        report_recording(recorded, &run_dir, &namespace, domain, true);
     }
     println!("results: {}", run_dir.display());
     Ok(run_dir)
+}
+
+/// Says where the recording is and what it lacks: messages of the run its recorder never got
+/// (gaps in the writers' numbers; and, when `compare_with_files`, fewer messages than the run's
+/// files log one per message), and strangers' messages it left out.
+fn report_recording(
+    recorded: Result<lifelong_graph::record::Recorded, lifelong_graph::record::RecordError>,
+    run_dir: &Path,
+    namespace: &str,
+    domain: Option<u16>,
+    compare_with_files: bool,
+) {
+    let r = match recorded {
+        Ok(r) => r,
+        Err(e) => return eprintln!("warning: {e}"),
+    };
+    println!(
+        "recording: {} ({} messages; ros2 bag info, Foxglove, or the mcap Python package read it)",
+        r.path.display(),
+        r.total()
+    );
+    let mut lacks: Vec<String> = r
+        .missed
+        .iter()
+        .map(|(topic, n)| format!("{n} on {topic} (gaps in its writers' numbers)"))
+        .collect();
+    if compare_with_files {
+        lacks.extend(r.lacking(run_dir, namespace).iter().map(|l| {
+            format!(
+                "{} on {} ({} recorded, {} rows in {})",
+                l.logged - l.recorded,
+                l.topic,
+                l.recorded,
+                l.logged,
+                l.file
+            )
+        }));
+    }
+    if !lacks.is_empty() {
+        eprintln!(
+            "warning: the recording lacks some of the run's messages: {}. Its reader fell behind (this launcher was stopped or starved) and the writers let them go; the run's CSV files hold them",
+            lacks.join(", ")
+        );
+    }
+    if r.strangers.messages > 0 {
+        eprintln!(
+            "warning: the recording left out {} on the run's topics (namespace {namespace}, domain {}): another program writes there",
+            r.strangers,
+            domain.map_or("-".to_string(), |d| d.to_string())
+        );
+    }
 }
 
 /// An iceoryx2 prefix no other run of this host uses: the launcher's pid and a mix of the time.

@@ -5,7 +5,8 @@
 use crate::run::{Outcome, show};
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
-use lifelong_bus::{RosContext, qos};
+use lifelong_bus::trust::{RunParticipants, Skipped};
+use lifelong_bus::{ParticipantId, RosContext, qos};
 use lifelong_graph::{Live, topics};
 use lifelong_msgs as msgs;
 use lifelong_rundir::files;
@@ -36,8 +37,9 @@ struct NodeLog {
 }
 
 impl NodeLog {
-    /// Starts copying `output` to the file at `path` (created now).
-    fn start(output: std::io::PipeReader, path: &Path) -> Result<Self> {
+    /// Starts copying `output` to the file at `path` (created now), admitting to `run` the
+    /// participant the node announces.
+    fn start(output: std::io::PipeReader, path: &Path, run: RunParticipants) -> Result<Self> {
         use std::io::{BufRead, Write};
         let mut file = std::fs::File::create(path)
             .with_context(|| format!("cannot create {}", path.display()))?;
@@ -54,6 +56,9 @@ impl NodeLog {
                     writable = false;
                 }
                 let text = String::from_utf8_lossy(&line);
+                if let Some(participant) = ParticipantId::from_announcement(&text) {
+                    run.admit(participant);
+                }
                 if !text.trim().is_empty() {
                     *keep.lock().unwrap_or_else(|e| e.into_inner()) = text.trim_end().to_string();
                 }
@@ -141,23 +146,39 @@ fn terminate(children: &[Running]) {
     }
 }
 
+/// A multi-process run's side on ROS: the launcher's participant, the run's namespace, and the
+/// participants whose messages are the run's (each node process's, admitted as it announces
+/// itself on its output).
+pub struct RunOnRos<'a> {
+    /// The launcher's participant.
+    pub context: &'a RosContext,
+    /// The run's namespace.
+    pub namespace: &'a str,
+    /// The run's participants.
+    pub participants: &'a RunParticipants,
+}
+
 /// Starts the node processes of the run in `run_dir` (of `config`) and supervises them to the
 /// end.
 pub fn run_processes(
     run_dir: &Path,
     config: &lifelong_config::ExperimentConfig,
     prefix: Option<&str>,
-    ros: Option<&RosContext>,
-    namespace: &str,
+    ros: Option<RunOnRos<'_>>,
     live: &Live,
     bar: &ProgressBar,
 ) -> Result<Outcome> {
     let exe = std::env::current_exe().context("cannot find this program to start the nodes")?;
     let logs = run_dir.join(files::LOGS);
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
-    let mut watch = match ros {
+    let unwatched = RunParticipants::default();
+    let (participants, namespace) = match &ros {
+        Some(r) => (r.participants, r.namespace),
+        None => (&unwatched, ""),
+    };
+    let mut watch = match &ros {
         Some(r) => {
-            let mut node = r.node(namespace, "launcher")?;
+            let mut node = r.context.node(r.namespace, "launcher")?;
             // Spun like the five, so it answers `ros2 param list` (use_sim_time) instead of
             // keeping the command waiting 5 s for services it does not have.
             node.spin_in_background()?;
@@ -174,7 +195,7 @@ pub fn run_processes(
         .map(|nodes| lifelong_graph::process_name(nodes))
     {
         let (output, writer) = std::io::pipe().context("cannot make a pipe for a node's log")?;
-        let log = NodeLog::start(output, &logs.join(files::log(&name)))?;
+        let log = NodeLog::start(output, &logs.join(files::log(&name)), participants.clone())?;
         let mut command = Command::new(&exe);
         stop_with_this_process(&mut command);
         let child = command
@@ -195,12 +216,19 @@ pub fn run_processes(
             log,
         });
     }
+    let mut skipped = Skipped::default();
     let mut first_failure: Option<String> = None;
     let mut stopped_culprit: Option<String> = None;
     let mut stopping_since: Option<Instant> = None;
     loop {
         if let Some((_, progress, changepoints)) = &mut watch {
-            while let Some(p) = progress.try_take() {
+            // Only the run's own writers move the bar: a stranger's Progress once showed
+            // "18446744073709551615/300000 steps".
+            while let Some((p, writer)) = progress.try_take_from() {
+                if !participants.contains(&writer.participant()) {
+                    skipped.add(writer.participant());
+                    continue;
+                }
                 if p.node == "env" {
                     live.step.store(p.step, Ordering::Relaxed);
                     if let Some(m) = p.metrics.iter().find(|m| m.name == "rollout/reward_mean") {
@@ -209,7 +237,11 @@ pub fn run_processes(
                     }
                 }
             }
-            while let Some(c) = changepoints.try_take() {
+            while let Some((c, writer)) = changepoints.try_take_from() {
+                if !participants.contains(&writer.participant()) {
+                    skipped.add(writer.participant());
+                    continue;
+                }
                 if c.detected {
                     *live.last_changepoint.lock().expect("not poisoned") =
                         Some((c.step, c.component));
@@ -274,6 +306,14 @@ pub fn run_processes(
         std::thread::sleep(Duration::from_millis(50));
     }
     drop(watch);
+    let strangers = skipped.strangers(participants);
+    if strangers.messages > 0 {
+        bar.suspend(|| {
+            eprintln!(
+                "warning: the progress shown left out {strangers} (progress or changepoints on {namespace}: another program writes there)"
+            )
+        });
+    }
     if let Some(prefix) = prefix {
         match lifelong_bus::shm::remove_run(prefix) {
             Ok(n) => tracing::debug!("removed {n} shared-memory file(s) under {prefix}"),

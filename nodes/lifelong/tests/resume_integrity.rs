@@ -311,3 +311,125 @@ fn a_run_whose_directory_is_removed_while_it_runs_fails_and_writes_nothing_there
     assert_nothing_left(&run, &prefix);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A small random-number generator for the kill points (splitmix64), seeded from
+/// `LIFELONG_KILL_SEED` or the clock; the seed is in every failure's message, so a failing
+/// sequence of kills can be replayed.
+struct KillPoints(u64);
+
+impl KillPoints {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+#[test]
+fn kills_at_random_points_of_a_run_and_its_resumes_end_with_the_files_of_an_uninterrupted_run() {
+    // The property behind the fixed cases above: whatever node is killed and whenever, during
+    // the run or during any resume, `--resume` (or, killed before the first checkpoint, a fresh
+    // start) ends with the uninterrupted run's files. Four kills a sequence, two sequences.
+    let _one = serial();
+    let seed = std::env::var("LIFELONG_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as u64
+        });
+    let mut points = KillPoints(seed);
+    let dir = temp_dir("random-kills");
+    let config = dir.join("cartpole.yaml");
+    std::fs::write(
+        &config,
+        "name: cp\nworld: {kind: cartpole}\nalgorithm: ppo\ncheckpoint_interval: 6000\n",
+    )
+    .unwrap();
+    let steps = ["--steps", "24576", "--no-ros"];
+    let whole = dir.join("whole");
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(steps)
+        .args(["--in-process", "--out"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let whole = whole.join("cp-ppo-seed1");
+    const NODES: [&str; 4] = ["env", "actor", "learner", "shift_scheduler"];
+    for sequence in 0..2 {
+        let out = dir.join(format!("killed{sequence}"));
+        let run = out.join("cp-ppo-seed1");
+        let mut history = Vec::new();
+        let mut fresh = true;
+        for _ in 0..4 {
+            let node = NODES[points.below(NODES.len() as u64) as usize];
+            let millis = points.below(4000);
+            let mut command = lifelong();
+            if fresh {
+                command.arg("run").arg(&config).args(steps).arg("--force");
+                command.arg("--out").arg(&out);
+            } else {
+                command.args(["run", "--resume"]).arg(&run).arg("--no-ros");
+            }
+            let mut launcher = command
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            track(&launcher);
+            let killed = kill_after(&mut launcher, &run, node, Duration::from_millis(millis));
+            let o = launcher.wait_with_output().unwrap();
+            history.push(format!(
+                "{node} after {millis} ms: killed {killed}, exit {:?}",
+                o.status.code()
+            ));
+            if o.status.success() {
+                // It finished before the kill: nothing left to interrupt.
+                break;
+            }
+            // Whatever the kill interrupted, train.csv is whole where it exists.
+            if run.join("train.csv").exists() {
+                lifelong_rundir::CsvTable::read(&run.join("train.csv"))
+                    .unwrap_or_else(|e| panic!("seed {seed}, {history:?}: train.csv damaged: {e}"));
+            }
+            fresh = lifelong_graph::checkpoints::checkpoint_steps(&run).is_empty();
+        }
+        eprintln!("seed {seed}, sequence {sequence}: {history:?}");
+        let finished = std::fs::read_to_string(run.join("run.json"))
+            .is_ok_and(|t| t.contains("\"status\": \"finished\""));
+        if !finished {
+            let o = if fresh {
+                let mut command = lifelong();
+                command.arg("run").arg(&config).args(steps).arg("--force");
+                command.arg("--out").arg(&out).output().unwrap()
+            } else {
+                resume(&run, &["--no-ros"])
+            };
+            let said = text(&o);
+            assert!(
+                o.status.success() || said.contains("is complete (24576 steps): nothing to resume"),
+                "seed {seed}, kills {history:?}: the last resume failed: {said}"
+            );
+        }
+        for file in FILES {
+            assert_eq!(
+                read(&run, file),
+                read(&whole, file),
+                "seed {seed}, kills {history:?}: {file} differs from the uninterrupted run's \
+                 (LIFELONG_KILL_SEED={seed} replays this sequence)"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
