@@ -81,8 +81,10 @@ expect 0 rclpy_rosout "${py[@]}" "$here/tests/interop/rclpy_rosout.py" interop.s
 expect 0 rclpy_params "${py[@]}" "$here/tests/interop/rclpy_params.py" $ns curiosity changepoint.threshold 10.5 -1
 # A second run on the same namespace and domain is refused from the ROS graph, and leaves nothing.
 expect 1 second_run_same_ns "$bin" run "$work/interop.yaml" --out "$work/second" --steps 1000
-if grep -q "another run is live in namespace $ns on ROS domain 37" "$work/second_run_same_ns.log" && [ ! -e "$work/second" ]; then
-  ok "second run refused: $(grep -o 'another run is live[^(]*' "$work/second_run_same_ns.log")"
+# Refused by whichever sign of the live run comes first: its plan and progress, or its
+# launcher's claim on the namespace.
+if grep -qE "another run is live in namespace $ns on ROS domain 37|another launcher \(pid [0-9]+\) claimed namespace $ns on ROS domain 37 first" "$work/second_run_same_ns.log" && [ ! -e "$work/second" ]; then
+  ok "second run refused: $(grep -oE 'another (run is live|launcher \(pid [0-9]+\) claimed)[^(:]*' "$work/second_run_same_ns.log" | head -n 1)"
 else fail "second run on $ns"; cat "$work/second_run_same_ns.log"; fi
 for pair in "cyclone_forge:$forge_cyclone" "rclpy_echo:$echo_rclpy" "cyclone_echo:$echo_cyclone" "cyclone_shifts:$shifts_cyclone" "rclpy_graph:$graph_rclpy" "cyclone_flood:$flood_cyclone"; do
   name=${pair%%:*}; pid=${pair#*:}

@@ -134,6 +134,10 @@ type Out = mcap::Writer<BufWriter<File>>;
 /// A message taken, encoded for its channel.
 struct Taken {
     participant: ParticipantId,
+    /// Whether, from a participant outside the run, it counts as a stranger's message: not a
+    /// line on /rosout, where users' own tools in the namespace (`lifelong inject`, an rclpy
+    /// script) log too, claiming nothing of the run.
+    suspect: bool,
     writer: lifelong_bus::WriterId,
     sequence: i64,
     channel: u16,
@@ -168,6 +172,7 @@ impl Books {
         }
         if self.held.len() == HELD_AT_MOST
             && let Some(oldest) = self.held.pop_front()
+            && oldest.suspect
         {
             self.skipped.add(oldest.participant);
         }
@@ -212,7 +217,9 @@ impl Books {
     /// At the end: what is still held back was a stranger's.
     fn close(&mut self) {
         for taken in std::mem::take(&mut self.held) {
-            self.skipped.add(taken.participant);
+            if taken.suspect {
+                self.skipped.add(taken.participant);
+            }
         }
     }
 }
@@ -231,6 +238,8 @@ struct Typed<M: RosMessage + Send + 'static> {
     subscription: RosSubscription<M>,
     channel: u16,
     keep: Box<dyn Fn(&M) -> bool + Send>,
+    /// Whether strangers' messages here are counted (see [`Taken::suspect`]).
+    suspect: bool,
 }
 
 impl<M: RosMessage + Send + 'static> Tap for Typed<M> {
@@ -244,6 +253,7 @@ impl<M: RosMessage + Send + 'static> Tap for Typed<M> {
             let now = unix_nanos();
             let taken = Taken {
                 participant: sample.writer.participant(),
+                suspect: self.suspect,
                 writer: sample.writer,
                 sequence: sample.sequence,
                 channel: self.channel,
@@ -357,6 +367,7 @@ impl Channels<'_> {
             subscription,
             channel,
             keep: Box::new(keep),
+            suspect: !topic.ends_with("rosout"),
         }));
         Ok(())
     }

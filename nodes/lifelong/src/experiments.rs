@@ -103,6 +103,27 @@ pub fn validate(
             for file in files {
                 targets.push((file.display().to_string(), load_file(&file, &overrides)));
             }
+        } else if !path.exists()
+            && let Some(name) = path.to_str()
+            && let Some(text) = presets::experiment(name)
+        {
+            // A preset's name, as `run` and `sweep` take it.
+            let file = format!("launch_configs/experiments/{name}.yaml");
+            targets.push((file.clone(), load_str(text, &file, name, &overrides)));
+        } else if !path.exists() {
+            let names: Vec<&str> = presets::EXPERIMENTS.iter().map(|(n, _)| *n).collect();
+            let source = std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!(
+                    "no such file, nor an experiment preset: expected a path or one of {}",
+                    names.join(", ")
+                ),
+            );
+            let missing = ConfigError::Io {
+                path: path.clone(),
+                source,
+            };
+            targets.push((path.display().to_string(), Err(missing)));
         } else {
             targets.push((path.display().to_string(), load_file(path, &overrides)));
         }

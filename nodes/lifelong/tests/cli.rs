@@ -50,6 +50,25 @@ fn validate_passes_every_preset_and_fails_a_broken_file_with_all_its_problems() 
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("cannot read /nonexistent.yaml"));
+
+    // A preset's name, as `run` takes it; a name that is neither says what would do.
+    let out = lifelong()
+        .args(["validate", "jbw_stationary", "jbw_stationery"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains(
+            "ok    launch_configs/experiments/jbw_stationary.yaml: jbw_stationary on jellybean"
+        ),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("FAIL  jbw_stationery: cannot read jbw_stationery: no such file, nor an experiment preset: expected a path or one of ")
+            && stdout.contains("jbw_stationary"),
+        "{stdout}"
+    );
 }
 
 #[test]

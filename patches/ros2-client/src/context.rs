@@ -310,6 +310,17 @@ impl Context {
     self.inner.lock().unwrap().remove_node(node_name);
   }
 
+  /// The GUID of this participant's `ros_discovery_info` writer.
+  pub(crate) fn ros_discovery_writer_guid(&self) -> rustdds::GUID {
+    self.inner.lock().unwrap().node_writer.guid()
+  }
+
+  /// Publishes this participant's node list on `ros_discovery_info` again, for a reader that
+  /// matched after the last update (see `Spinner::spin`).
+  pub(crate) fn rebroadcast_node_infos(&self) {
+    self.inner.lock().unwrap().broadcast_node_infos();
+  }
+
   fn get_ros_default_publisher(&self) -> rustdds::Publisher {
     self.inner.lock().unwrap().ros_default_publisher.clone()
   }

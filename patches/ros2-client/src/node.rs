@@ -353,6 +353,12 @@ impl Spinner {
           // names).
           let graph_event = match dp_status_event {
             DomainParticipantStatusEvent::RemoteReaderMatched { local_writer, remote_reader } => {
+              // A reader of ros_discovery_info that matched after this participant's last
+              // update may never get it as history (rclpy once listed three of a run's five
+              // nodes for 150 s): it gets the node list again, as a fresh sample.
+              if local_writer == self.ros_context.ros_discovery_writer_guid() {
+                self.ros_context.rebroadcast_node_infos();
+              }
               self.writers_to_remote_readers.lock().unwrap()
                 .entry(local_writer)
                 .and_modify(|s| {s.insert(remote_reader);} )
