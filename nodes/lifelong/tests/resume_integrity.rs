@@ -54,6 +54,32 @@ fn kill_after(launcher: &mut std::process::Child, run: &Path, node: &str, delay:
     unsafe { libc::kill(pid, libc::SIGKILL) == 0 }
 }
 
+/// How long the CartPole runs of the kill tests are, with ROS off.
+const CARTPOLE_STEPS: [&str; 3] = ["--steps", "24576", "--no-ros"];
+
+/// A CartPole PPO config with a checkpoint every 6000 steps (rollout ends at or after: 6144,
+/// 12288, 18432) written into `dir`, and the directory of its uninterrupted in-process run of
+/// [`CARTPOLE_STEPS`]: the files every interrupted run must end with.
+fn cartpole_and_its_uninterrupted_run(dir: &Path) -> (PathBuf, PathBuf) {
+    let config = dir.join("cartpole.yaml");
+    std::fs::write(
+        &config,
+        "name: cp\nworld: {kind: cartpole}\nalgorithm: ppo\ncheckpoint_interval: 6000\n",
+    )
+    .unwrap();
+    let whole = dir.join("whole");
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(CARTPOLE_STEPS)
+        .args(["--in-process", "--out"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    (config, whole.join("cp-ppo-seed1"))
+}
+
 #[test]
 fn a_resume_killed_early_again_and_again_ends_with_the_files_of_an_uninterrupted_run() {
     // CartPole PPO, a checkpoint every 6000 steps (first rollout end at or after: 6144, 12288,
@@ -63,24 +89,8 @@ fn a_resume_killed_early_again_and_again_ends_with_the_files_of_an_uninterrupted
     // buffer lost the kept rows to a kill before the buffer's first flush.
     let _one = serial();
     let dir = temp_dir("resume-kills");
-    let config = dir.join("cartpole.yaml");
-    std::fs::write(
-        &config,
-        "name: cp\nworld: {kind: cartpole}\nalgorithm: ppo\ncheckpoint_interval: 6000\n",
-    )
-    .unwrap();
-    let steps = ["--steps", "24576", "--no-ros"];
-    let whole = dir.join("whole");
-    let o = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(steps)
-        .args(["--in-process", "--out"])
-        .arg(&whole)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let whole = whole.join("cp-ppo-seed1");
+    let (config, whole) = cartpole_and_its_uninterrupted_run(&dir);
+    let steps = CARTPOLE_STEPS;
 
     let out = dir.join("killed");
     let mut launcher = lifelong()
@@ -348,24 +358,8 @@ fn kills_at_random_points_of_a_run_and_its_resumes_end_with_the_files_of_an_unin
         });
     let mut points = KillPoints(seed);
     let dir = temp_dir("random-kills");
-    let config = dir.join("cartpole.yaml");
-    std::fs::write(
-        &config,
-        "name: cp\nworld: {kind: cartpole}\nalgorithm: ppo\ncheckpoint_interval: 6000\n",
-    )
-    .unwrap();
-    let steps = ["--steps", "24576", "--no-ros"];
-    let whole = dir.join("whole");
-    let o = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(steps)
-        .args(["--in-process", "--out"])
-        .arg(&whole)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let whole = whole.join("cp-ppo-seed1");
+    let (config, whole) = cartpole_and_its_uninterrupted_run(&dir);
+    let steps = CARTPOLE_STEPS;
     const NODES: [&str; 4] = ["env", "actor", "learner", "shift_scheduler"];
     for sequence in 0..2 {
         let out = dir.join(format!("killed{sequence}"));
