@@ -344,6 +344,7 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
         lifelong_bus::ParticipantId,
         Option<i64>,
     )> = Vec::new();
+    let mut crowded_out = 0;
     let answer = loop {
         while let Some((_, writer)) = schedules.try_take_from() {
             schedulers.insert(writer.participant());
@@ -378,9 +379,16 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
             }
         }
         while let Some(sample) = results.try_take_sample() {
-            // Bounded: a stranger flooding answers to this id cannot grow it without end.
-            if sample.message.request_id == request_id && unvouched.len() < UNVOUCHED_AT_MOST {
-                unvouched.push((sample.message, sample.writer.participant(), sample.stamp));
+            if sample.message.request_id != request_id {
+                continue;
+            }
+            let participant = sample.writer.participant();
+            // Bounded: a stranger flooding answers to this id cannot grow it without end, nor
+            // crowd out the scheduler's answer.
+            if schedulers.contains(&participant) || unvouched.len() < UNVOUCHED_AT_MOST {
+                unvouched.push((sample.message, participant, sample.stamp));
+            } else {
+                crowded_out += 1;
             }
         }
         let mut got = None;
@@ -400,10 +408,11 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
             None => std::thread::sleep(Duration::from_millis(10)),
         }
     };
-    let strangers = unvouched
-        .iter()
-        .filter(|(_, p, _)| !schedulers.contains(p))
-        .count();
+    let strangers = crowded_out
+        + unvouched
+            .iter()
+            .filter(|(_, p, _)| !schedulers.contains(p))
+            .count();
     if strangers > 0 {
         eprintln!(
             "warning: ignored {strangers} answer(s) to {request_id} on {} from participants other than the scheduler's: another program writes there",

@@ -268,7 +268,7 @@ fn claim_namespace(
                     .find(|m| m.name == "pid")
                     .map_or("?".to_string(), |m| m.value.to_string());
                 bail!(
-                    "another launcher (pid {pid}) claimed namespace {namespace} on ROS domain {domain} first, as this one started: \
+                    "another launcher (pid {pid}) claimed namespace {namespace} on ROS domain {domain} first (its claim is older than this one's): \
                      two runs there would both take every injected shift; give this one another namespace (--ns) or domain (--domain)"
                 );
             }
