@@ -5,6 +5,7 @@
 # too (docs/fidelity.md). Nine runs a seed; about 80 minutes a seed on 2 cores with nothing beside.
 #
 #   LIFELONG=/path/to/frozen/lifelong examples/seed_grid.sh run OUT [SEEDS]     # default 1..10
+#   PARTS=rotation LIFELONG=... examples/seed_grid.sh run OUT 2                   # one part only
 #   examples/seed_grid.sh collect OUT DEST                                        # copy CSVs
 #
 # `run` goes seed by seed (all nine cells of seed 1, then seed 2, ...), so an interrupted campaign
@@ -20,14 +21,21 @@ case $cmd in
   run)
     bin=${LIFELONG:?LIFELONG: a frozen copy of the release binary}
     seeds=${3:-1 2 3 4 5 6 7 8 9 10}
+    # A part of a seed is run on one machine, whole: a session that ends mid-part loses the
+    # part's runs with its machine, and the next runs that part again (PARTS=rotation, say).
+    parts=${PARTS:-colour_swap rotation}
     sweep() { nice -n 19 "$bin" sweep "$@" --no-ros || echo "seed_grid: a run failed; run again to resume it" >&2; }
     for seed in $seeds; do
       case $seed in ''|*[!0-9]*) echo "SEEDS: '$seed' is not a seed" >&2; exit 2 ;; esac
-      sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/colour_swap"
-      sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/colour_swap"
-      sweep jbw_colour_swap --algos ppo_icm --fidelity reference --seeds "$seed" --out "$out/colour_swap"
-      sweep jbw_rotation --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/rotation"
-      sweep jbw_rotation --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/rotation"
+      case " $parts " in *" colour_swap "*)
+        sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/colour_swap"
+        sweep jbw_colour_swap --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/colour_swap"
+        sweep jbw_colour_swap --algos ppo_icm --fidelity reference --seeds "$seed" --out "$out/colour_swap" ;;
+      esac
+      case " $parts " in *" rotation "*)
+        sweep jbw_rotation --algos ppo,ppo_icm --fidelity corrected --seeds "$seed" --out "$out/rotation"
+        sweep jbw_rotation --algos ppo,ppo_icm --fidelity vision_scaled_by_255 --seeds "$seed" --out "$out/rotation" ;;
+      esac
       echo "seed_grid: seed $seed done"
     done
     ;;
