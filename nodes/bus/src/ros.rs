@@ -192,7 +192,12 @@ impl RosContext {
             what: what(),
             reason: format!("{e:?}"),
         })?;
-        Ok(RosNode { node, requests })
+        Ok(RosNode {
+            node,
+            requests,
+            context: self.context.clone(),
+            announcer: None,
+        })
     }
 }
 
@@ -230,6 +235,54 @@ thread_local! {
 pub struct RosNode {
     node: Node,
     requests: Option<mpsc::Receiver<(String, f64)>>,
+    context: Context,
+    announcer: Option<Announcer>,
+}
+
+/// Sends the participant's node list on `ros_discovery_info` again now and then, while its node
+/// lives: rclpy (Fast DDS) learns node names from that topic alone, and in about one
+/// `live_run.sh` in five on a loaded machine it never got one participant's list (two of a
+/// run's five nodes missing for 150 s), even with the list sent again to each newly matched
+/// reader. A fresh copy every few seconds repairs whatever was lost.
+struct Announcer {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Announcer {
+    fn start(context: Context) -> std::io::Result<Self> {
+        use std::sync::atomic::Ordering;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("ros-announcer".into())
+            .spawn(move || {
+                let started = std::time::Instant::now();
+                let mut next = std::time::Duration::from_secs(1);
+                while !flag.load(Ordering::Relaxed) {
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                    if started.elapsed() >= next {
+                        context.rebroadcast_node_infos();
+                        // Every 2 s while peers discover the run, then every 10 s.
+                        let step = if next.as_secs() < 30 { 2 } else { 10 };
+                        next += std::time::Duration::from_secs(step);
+                    }
+                }
+            })?;
+        Ok(Announcer {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for Announcer {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 /// A typed ROS 2 publisher.
@@ -402,6 +455,11 @@ impl RosNode {
                 what: "spinner thread".into(),
                 reason: e.to_string(),
             })?;
+        let announcer = Announcer::start(self.context.clone()).map_err(|e| BusError::Create {
+            what: "announcer thread".into(),
+            reason: e.to_string(),
+        })?;
+        self.announcer = Some(announcer);
         Ok(())
     }
 

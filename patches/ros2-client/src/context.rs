@@ -315,9 +315,9 @@ impl Context {
     self.inner.lock().unwrap().node_writer.guid()
   }
 
-  /// Publishes this participant's node list on `ros_discovery_info` again, for a reader that
-  /// matched after the last update (see `Spinner::spin`).
-  pub(crate) fn rebroadcast_node_infos(&self) {
+  /// Publishes this participant's node list on `ros_discovery_info` again: for a reader that
+  /// matched after the last update (see `Spinner::spin`), or one that lost it.
+  pub fn rebroadcast_node_infos(&self) {
     self.inner.lock().unwrap().broadcast_node_infos();
   }
 
