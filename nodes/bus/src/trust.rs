@@ -23,16 +23,6 @@ impl RunParticipants {
         self.lock().contains(participant)
     }
 
-    /// How many participants the run has.
-    pub fn len(&self) -> usize {
-        self.lock().len()
-    }
-
-    /// Whether none is known yet.
-    pub fn is_empty(&self) -> bool {
-        self.lock().is_empty()
-    }
-
     fn lock(&self) -> std::sync::MutexGuard<'_, BTreeSet<ParticipantId>> {
         self.0.lock().unwrap_or_else(|e| e.into_inner())
     }

@@ -17,7 +17,7 @@
 //! the run's it never got (gaps in each writer's sequence numbers).
 
 use lifelong_bus::trust::{Gaps, RunParticipants, Skipped, StrangerCount};
-use lifelong_bus::{ParticipantId, RosContext, RosNode, RosSubscription, qos};
+use lifelong_bus::{RosContext, RosNode, RosSubscription, qos};
 use lifelong_msgs::{self as msgs, RosMessage, RosType};
 use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
@@ -68,11 +68,6 @@ impl Recorded {
     /// All messages.
     pub fn total(&self) -> u64 {
         self.messages.values().sum()
-    }
-
-    /// All messages missed.
-    pub fn total_missed(&self) -> u64 {
-        self.missed.values().sum()
     }
 }
 
@@ -133,7 +128,6 @@ type Out = mcap::Writer<BufWriter<File>>;
 
 /// A message taken, encoded for its channel.
 struct Taken {
-    participant: ParticipantId,
     /// Whether, from a participant outside the run, it counts as a stranger's message: not a
     /// line on /rosout, where users' own tools in the namespace (`lifelong inject`, an rclpy
     /// script) log too, claiming nothing of the run.
@@ -167,14 +161,14 @@ struct Books {
 impl Books {
     /// Writes `taken` if its writer is the run's, else holds it back.
     fn take(&mut self, out: &mut Out, taken: Taken) -> Result<(), String> {
-        if self.run.contains(&taken.participant) {
+        if self.run.contains(&taken.writer.participant()) {
             return self.write(out, taken);
         }
         if self.held.len() == HELD_AT_MOST
             && let Some(oldest) = self.held.pop_front()
             && oldest.suspect
         {
-            self.skipped.add(oldest.participant);
+            self.skipped.add(oldest.writer.participant());
         }
         self.held.push_back(taken);
         Ok(())
@@ -187,7 +181,7 @@ impl Books {
         }
         let (admitted, still): (Vec<Taken>, Vec<Taken>) = std::mem::take(&mut self.held)
             .into_iter()
-            .partition(|t| self.run.contains(&t.participant));
+            .partition(|t| self.run.contains(&t.writer.participant()));
         self.held = still.into();
         for taken in admitted {
             self.write(out, taken)?;
@@ -218,7 +212,7 @@ impl Books {
     fn close(&mut self) {
         for taken in std::mem::take(&mut self.held) {
             if taken.suspect {
-                self.skipped.add(taken.participant);
+                self.skipped.add(taken.writer.participant());
             }
         }
     }
@@ -252,7 +246,6 @@ impl<M: RosMessage + Send + 'static> Tap for Typed<M> {
             }
             let now = unix_nanos();
             let taken = Taken {
-                participant: sample.writer.participant(),
                 suspect: self.suspect,
                 writer: sample.writer,
                 sequence: sample.sequence,
