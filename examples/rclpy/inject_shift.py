@@ -8,7 +8,8 @@ Publishes lifelong_msgs/ShiftCommand on <ns>/shift/inject and waits for the Comm
 the same request_id on <ns>/shift/result. Exit status: 0 accepted, 2 rejected, 1 no answer.
 The scheduler reads commands reliable + volatile, so any reliable publisher matches it, ROS's
 default profile included (`--volatile` publishes with it); like `ros2 topic pub`, this script
-waits for the scheduler's subscription before it publishes. Results are reliable +
+waits for the scheduler's subscription before it publishes, and sends the command again every 2 s
+until the answer comes (the scheduler takes copies once). Results are reliable +
 transient-local (keep-last 1024), and so is this script's reader of them: while other clients'
 answers stream in (a burst of 1,000), a shallower one can drop this command's answer.
 """
@@ -23,6 +24,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from lifelong_msgs.msg import CommandResult, ShiftCommand, ShiftSpec
+
+RESEND_EVERY = 2.0
 
 CONTROL_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
@@ -77,9 +80,16 @@ def main():
         rclpy.spin_once(node, timeout_sec=0.05)
     publisher.publish(command)
     print(f"sent {args.id} to {args.ns}/shift/inject", file=sys.stderr, flush=True)
+    # Sent again every RESEND_EVERY seconds until the answer comes: a command written while the
+    # scheduler's reader is still matching this publisher can be lost, and the scheduler takes
+    # a copy of a command once, answering every copy as it answered the first.
+    last_sent = time.monotonic()
     try:
         while not answer and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
+            if not answer and time.monotonic() - last_sent >= RESEND_EVERY:
+                publisher.publish(command)
+                last_sent = time.monotonic()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

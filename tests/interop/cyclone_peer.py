@@ -248,10 +248,17 @@ def main():
         time.sleep(0.02)
     if args.mode == "flood":
         return flood(results, writer, spec, args)
-    writer.write(ShiftCommand(request_id=args.id, world="", shift=spec, at_step=args.at,
-                              duration_steps=args.duration))
+    command = ShiftCommand(request_id=args.id, world="", shift=spec, at_step=args.at,
+                           duration_steps=args.duration)
+    writer.write(command)
     print(f"cyclone: sent {args.id}", file=sys.stderr, flush=True)
+    # Sent again every 2 s until answered, as lifelong's own clients do (the scheduler takes a
+    # copy once and answers it as it answered the first).
+    last_sent = time.monotonic()
     while time.monotonic() < deadline:
+        if time.monotonic() - last_sent >= 2.0:
+            writer.write(command)
+            last_sent = time.monotonic()
         for r in valid(results.take(N=64)):
             if r.request_id == args.id:
                 verdict = f"accepted at step {r.effective_step}" if r.accepted else f"rejected: {r.reason}"

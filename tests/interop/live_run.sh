@@ -90,6 +90,12 @@ for pair in "cyclone_forge:$forge_cyclone" "rclpy_echo:$echo_rclpy" "cyclone_ech
   name=${pair%%:*}; pid=${pair#*:}
   if wait "$pid"; then ok "$name: $(tail -n 1 "$work/$name.log")"; else fail "$name"; cat "$work/$name.log"; fi
 done
+# A live setting takes effect at the curiosity node's next rollout: stopping the run before it
+# would leave the change unapplied and unlogged (as it should), so wait for its row first.
+for _ in $(seq 1 600); do
+  grep -q ',curiosity,changepoint.threshold,' "$(ls -d "$work"/runs/* | head -n 1)/params.csv" 2>/dev/null && break
+  sleep 0.1
+done
 kill -TERM $run_pid
 set +e; wait $run_pid; run_exit=$?; set -e
 if [ "$run_exit" = 130 ] && grep -q 'run interrupted at step' "$work/run.log"; then ok "run stopped by SIGTERM (exit 130): $(grep -o 'run interrupted at step [0-9]*' "$work/run.log")"

@@ -20,7 +20,6 @@
 
 pub mod actor;
 pub mod agents;
-pub mod checkpoints;
 pub mod detection;
 pub mod fault;
 pub mod fit;

@@ -2,13 +2,13 @@
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
 use crate::actor::{ActorCore, Observed};
+use crate::agents;
 use crate::fit::RunShape;
 use crate::links::Link;
 use crate::live::LiveKnobs;
 use crate::multiprocess::NodeName;
 use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
-use crate::{agents, checkpoints};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
@@ -22,6 +22,7 @@ use lifelong_learner::{
     Agent, AgentPolicy, Dqn, DqnAgent, Mixer, Plan, Ppo, PpoAgent, RandomAgent, RolloutRef,
 };
 use lifelong_msgs as msgs;
+use lifelong_rundir::checkpoints;
 use lifelong_rundir::seal::{ActionDigest, Seal};
 use lifelong_rundir::{CsvTable, files};
 use lifelong_shift::{Answer, EnvCore, SchedulerCore, ShiftPlan};
@@ -529,7 +530,9 @@ impl lifelong_learner::LearnerPorts for LearnerNode<'_> {
             actions: self.actions,
             train_rows: self.train.rows(),
         };
-        checkpoints::save(&spec.run_dir, &seal.wrap(checkpoint), step)
+        checkpoints::save(&spec.run_dir, &seal.wrap(checkpoint), step)?;
+        tracing::debug!(step, "checkpoint written");
+        Ok(())
     }
 
     fn unloadable_checkpoint(&self, step: u64, e: checkpoint::CheckpointError) -> NodeError {
@@ -810,6 +813,14 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
     schedule_out.publish(core.schedule());
     let mut log = ctx.tailed_csv(files::COMMANDS, &files::COMMANDS_HEADER)?;
     let mut answer = |a: Answer| -> Result<(), NodeError> {
+        if a.repeat {
+            tracing::info!(
+                "shift command {:?} came again: answered again as before",
+                a.command.request_id
+            );
+            results_out.publish(a.result);
+            return Ok(());
+        }
         if let Some(schedule) = &a.schedule {
             schedule_out.publish(schedule.clone());
         }
@@ -857,8 +868,8 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                 command.shift.kind,
                 command.at_step
             );
-            if let Some(refused) = core.submit(command) {
-                answer(refused)?;
+            if let Some(at_once) = core.submit(command) {
+                answer(at_once)?;
             }
         }
         while let Some(command) = core.next_to_send() {

@@ -98,7 +98,7 @@ fn report(dir: &std::path::Path, until: Option<u64>) -> Result<ExitCode> {
         // The numbers are of the steps after each experiment's first shift: a cut at or before
         // it would leave nothing after it (and a cut run without its shift would pass for a
         // stationary one), so it is refused.
-        for r in runs.iter().filter(|r| r.status == "finished") {
+        for r in runs.iter().filter(|r| r.status.is_finished()) {
             if let Some(&first) = r.shifts.first()
                 && steps <= first
             {
@@ -116,7 +116,7 @@ fn report(dir: &std::path::Path, until: Option<u64>) -> Result<ExitCode> {
         }
         runs = runs.into_iter().map(|r| r.until(steps)).collect();
         if let Some(r) = runs.iter().find(|r| {
-            r.status == "finished"
+            r.status.is_finished()
                 && !r.shifts.is_empty()
                 && r.samples_after_first_shift(1).is_empty()
         }) {

@@ -86,7 +86,7 @@ mod tests {
         assert_eq!(resumed[0], json!({"from_step": 0, "unrecorded": true}));
         assert_eq!(resumed[1]["from_step"], 4096);
         // With it: kept, and a segment that began at or after the resume step is dropped.
-        let run_json = json!({"status": "interrupted", "provenance": [
+        let run_json = json!({"status": lifelong_rundir::RunStatus::Interrupted.as_str(), "provenance": [
             {"from_step": 0, "commit": "a"}, {"from_step": 8192, "commit": "b"}]});
         std::fs::write(dir.join("run.json"), run_json.to_string()).unwrap();
         let resumed = segments(&dir, Some(8192));

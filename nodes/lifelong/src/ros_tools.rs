@@ -271,6 +271,8 @@ pub struct InjectArgs {
 /// How many answers to its id `inject` keeps while it cannot yet tell whether their writer is
 /// the scheduler.
 const UNVOUCHED_AT_MOST: usize = 4096;
+/// How long `inject` waits for an answer before it sends its command again.
+const RESEND_EVERY: Duration = Duration::from_secs(2);
 
 /// Sends the command and waits for its CommandResult from the run's scheduler (the participant
 /// that publishes the run's schedule). Returns whether it was accepted.
@@ -329,8 +331,12 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as i64)
         .unwrap_or(0);
-    commands.publish(command)?;
+    commands.publish(command.clone())?;
     eprintln!("sent {request_id} to {}", commands.topic());
+    // Sent again until an answer comes: a command written while the scheduler's reader is still
+    // matching this writer can be lost (a volatile reader gets no history), and the scheduler
+    // takes a copy of a command once and answers each copy as it answered the first.
+    let mut last_sent = Instant::now();
     // The results topic keeps its last answers for late readers: an answer written before this
     // command was sent belongs to an earlier command with the same id (the run refuses the
     // reuse, and that refusal is this command's answer). Should no newer answer come (a writer
@@ -406,6 +412,10 @@ pub fn inject(args: &InjectArgs) -> Result<bool> {
         match got {
             Some(r) => break r,
             None => std::thread::sleep(Duration::from_millis(10)),
+        }
+        if last_sent.elapsed() >= RESEND_EVERY {
+            commands.publish(command.clone())?;
+            last_sent = Instant::now();
         }
     };
     let strangers = crowded_out

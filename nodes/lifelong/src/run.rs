@@ -8,7 +8,8 @@ use lifelong_config::{LinkMedia, LinkMedium, TransportMode};
 use lifelong_graph::{
     Launch, LinkTransport, Live, RunSpec, Wiring, run_in_process, write_resolved,
 };
-use lifelong_rundir::{CsvTable, RunLock, files};
+use lifelong_rundir::checkpoints::{self, logged_steps};
+use lifelong_rundir::{RunLock, RunStatus, files};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -294,75 +295,24 @@ fn claim_namespace(
 }
 
 /// The steps a run directory's action log holds (a byte per step).
-fn logged_steps(run_dir: &Path) -> u64 {
-    std::fs::metadata(run_dir.join(files::ACTIONS)).map_or(0, |m| m.len())
-}
-
 /// `lifelong run --resume RUN_DIR`: the newest checkpoint whose steps the action log covers.
 fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     let (mut spec, launch) = lifelong_graph::read_resolved(dir).map_err(anyhow::Error::msg)?;
     // Before anything is read for the resume, so no other launcher changes the files meanwhile.
     let lock = lock_run_dir(dir)?;
-    let log = dir.join(files::ACTIONS);
-    let logged = logged_steps(dir);
-    let steps = lifelong_graph::checkpoints::checkpoint_steps(dir);
-    if steps.last() == Some(&spec.total_steps) {
-        bail!(
-            "{} is complete ({} steps): nothing to resume",
-            dir.display(),
-            spec.total_steps
-        );
-    }
-    // Checked before any node starts (and so before the env rewrites the action log): a damaged
-    // newest checkpoint is set aside and the one before it taken.
-    let last = logged.min(spec.total_steps.saturating_sub(1));
-    let (found, notes) = lifelong_graph::checkpoints::newest_intact_checkpoint(dir, last);
-    for note in &notes {
+    // Decided before any node starts (and so before the env rewrites the action log): a
+    // damaged newest checkpoint is set aside and the one before it taken.
+    let point = checkpoints::resume_point(dir, spec.total_steps, |bytes| {
+        lifelong_learner::checkpoint::verify(bytes).map_err(|e| e.to_string())
+    })?;
+    for note in &point.notes {
         eprintln!("warning: {note}");
     }
-    let Some((step, seal)) = found else {
-        bail!(
-            "{} has no intact checkpoint to resume from (checkpoints at {steps:?}, {logged} actions logged in {}){}",
-            dir.display(),
-            log.display(),
-            if notes.is_empty() {
-                ""
-            } else {
-                "; the damaged ones were set aside, see above"
-            }
-        );
-    };
-    verify_seal(dir, &spec, step, seal)?;
-    // Injected shifts are not replayed yet: a resumed run would miss them. Either file tells:
-    // the scheduler's accepted commands, or the env's shifts that took effect (so a scheduler
-    // killed before it logged its answer does not hide one).
-    // A file a crash left without its header holds no row either; one that cannot be read
-    // makes the resume refuse, as it cannot tell.
-    let column_is = |file: &str, column: &str, value: &str| -> Result<bool> {
-        let path = dir.join(file);
-        if std::fs::metadata(&path).map_or(true, |m| m.len() == 0) {
-            return Ok(false);
-        }
-        let table = CsvTable::read(&path)?;
-        let [c] = table.columns([column])?;
-        Ok(table.texts(c).any(|v| v == value))
-    };
-    if column_is(files::COMMANDS, "accepted", "1")?
-        || column_is(files::SHIFTS, "source", "injected")?
-    {
-        bail!(
-            "{} had shifts injected while it ran: resuming such a run is not supported yet",
-            dir.display()
-        );
-    }
-    // What the resumed nodes keep of the run, train.csv's rows before the checkpoint and the
-    // live changes in params.csv, is read whole before any node starts: a damaged file refuses
-    // the resume with its line, before the env rewrites the files it replays.
+    let step = point.step;
+    verify_seal(dir, &spec, step, point.seal)?;
+    // The live changes the resumed nodes replay, read whole before any node starts: a damaged
+    // params.csv refuses the resume with its line.
     lifelong_graph::live::read_log(dir)?;
-    let train = dir.join(files::TRAIN);
-    if std::fs::metadata(&train).is_ok_and(|m| m.len() > 0) {
-        CsvTable::read(&train)?;
-    }
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
     let links = match launch.wiring {
@@ -425,7 +375,7 @@ fn verify_seal(
     step: u64,
     seal: Option<lifelong_rundir::seal::Seal>,
 ) -> Result<()> {
-    let path = lifelong_graph::checkpoints::checkpoint_path(dir, step);
+    let path = checkpoints::checkpoint_path(dir, step);
     let Some(seal) = seal else {
         eprintln!(
             "warning: {} was written by a build that did not seal its checkpoints: that the action log, train.csv and config.resolved.json belong to it is not checked",
@@ -731,14 +681,14 @@ fn record_outcome(
 ) -> Result<()> {
     let failures = &outcome.failures;
     let status = if failures.is_empty() {
-        "finished"
+        RunStatus::Finished
     } else if live.stopped() && failures.iter().all(|(_, e)| e == "stopped") {
-        "interrupted"
+        RunStatus::Interrupted
     } else {
-        "failed"
+        RunStatus::Failed
     };
     let run_json = serde_json::json!({
-        "status": status,
+        "status": status.as_str(),
         "mode": launch.wiring.mode(),
         "seconds": elapsed,
         "failures": failures.iter().map(|(n, e)| serde_json::json!({"node": n, "error": plain_text(e)})).collect::<Vec<_>>(),
@@ -758,7 +708,7 @@ fn record_outcome(
             run_dir.display()
         )
     })?;
-    if status == "interrupted" {
+    if status == RunStatus::Interrupted {
         // The progress counter is fed by ROS; without it the action log (flushed as the env
         // stopped) says how far the run got.
         return Err(Interrupted {
@@ -767,7 +717,7 @@ fn record_outcome(
         }
         .into());
     }
-    if status != "finished" {
+    if status != RunStatus::Finished {
         for (node, error) in failures {
             eprintln!("node {node}: {error}");
         }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lifelong_config::Overrides;
 use lifelong_config::figure::{Figure, figure_preset};
-use lifelong_rundir::{CsvTable, CsvWriter, files};
+use lifelong_rundir::{CsvTable, CsvWriter, RunStatus, files};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -232,14 +232,20 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>> {
     Ok(seeds)
 }
 
-fn status(dir: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(dir.join(files::RUN_JSON)).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["status"].as_str().map(str::to_string)
+/// Whether the run in `dir` finished. A run.json that cannot be read counts as not finished
+/// (the run is resumed or made again, which writes it anew), with a warning.
+fn finished(dir: &Path) -> bool {
+    match RunStatus::of_run(dir) {
+        Ok(status) => status == Some(RunStatus::Finished),
+        Err(e) => {
+            tracing::warn!("{e}: taken as not finished");
+            false
+        }
+    }
 }
 
 fn has_checkpoint(dir: &Path) -> bool {
-    !lifelong_graph::checkpoints::checkpoint_steps(dir).is_empty()
+    !lifelong_rundir::checkpoints::checkpoint_steps(dir).is_empty()
 }
 
 /// The last `n` lines of a file, for a failure message.
@@ -339,7 +345,7 @@ fn run_job(args: &SweepArgs, job: &Job, slot: usize, logs: &Path, bar: &Progress
     let started = Instant::now();
     bar.set_message(job.label());
     let mut resumed = false;
-    if has_checkpoint(&job.dir) && status(&job.dir).as_deref() != Some("finished") {
+    if has_checkpoint(&job.dir) && !finished(&job.dir) {
         resumed = true;
         match attempt(true) {
             Ok(true) => {
@@ -428,7 +434,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
                     let Some((i, job)) = queue.lock().expect("not poisoned").pop() else {
                         break;
                     };
-                    let outcome = if status(&job.dir).as_deref() == Some("finished") {
+                    let outcome = if finished(&job.dir) {
                         Outcome::Skipped
                     } else {
                         bar.set_length(job.steps);

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{lifelong, serial, temp_dir};
-use lifelong_graph::checkpoints::{checkpoint_path, checkpoint_steps};
+use lifelong_rundir::checkpoints::{checkpoint_path, checkpoint_steps};
 use std::path::Path;
 
 const NS: &str = "/live_params/seed1";
@@ -159,34 +159,50 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
             .status
             .success()
     );
-    // A second change once the checkpoint at 8192 is written: after the checkpoint a resume
-    // starts from below, so that resume has to apply it at its logged step, later on.
+    // The first two changes land at a rollout boundary once the services answered, wherever
+    // the run is by then (later on a loaded machine). The third is sent once the first
+    // checkpoint after both is written, so a resume from that checkpoint holds the first two and
+    // has to apply the third again at its logged step.
     let run = out.join("live-ppo-seed1");
+    let params_csv = run.join("params.csv");
+    let logged = || -> Vec<u64> {
+        std::fs::read_to_string(&params_csv)
+            .unwrap_or_default()
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split(',').next()?.parse().ok())
+            .collect()
+    };
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(240);
-    while !run.join("checkpoints/learner-8192.ckpt").exists() {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "no checkpoint at 8192: {}",
-            run_log()
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let wait_for = |what: &str, done: &dyn Fn() -> bool| {
+        while !done() {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "{what} within 240 s: {}",
+                run_log()
+            );
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    };
+    wait_for("two changes logged", &|| logged().len() >= 2);
+    let first_changes = logged()[..2].iter().copied().max().unwrap();
+    let checkpoint_after = (first_changes / 4096 + 1) * 4096;
+    assert!(
+        checkpoint_after + 2048 < STEPS,
+        "the first changes took effect at step {first_changes}, too late in a run of {STEPS} steps for a third: {}",
+        run_log()
+    );
+    wait_for(&format!("a checkpoint at {checkpoint_after}"), &|| {
+        checkpoint_steps(&run).contains(&checkpoint_after)
+    });
     assert!(
         param("learner", "algorithm.ent_coef", "0.02")
             .status
             .success()
     );
     // The run as it is once that change is logged: a run killed then resumes from a checkpoint
-    // before the change, which it has to apply later on, at its logged step.
-    let rows = |text: &str| text.lines().skip(1).count();
-    while rows(&std::fs::read_to_string(run.join("params.csv")).unwrap_or_default()) < 3 {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "no third change: {}",
-            run_log()
-        );
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    // at or before the change, which it has to apply again, at its logged step.
+    wait_for("a third change logged", &|| logged().len() >= 3);
     let snapshot = dir.join("under-way");
     copy_dir(&run, &snapshot);
     let done = launcher.wait().unwrap();
@@ -218,13 +234,16 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
     // 8192 was written, and before the run's last rollout.
     assert!(steps.iter().all(|s| s % 2048 == 0), "{log}");
     let last_change = steps[2];
-    assert!((8192..STEPS).contains(&last_change), "{log}");
+    assert!((checkpoint_after..STEPS).contains(&last_change), "{log}");
 
-    // Killed before the last change (resumed from the checkpoint before it), and killed before
-    // the end (resumed from 16384, after every change): the resumed run's files equal the
-    // uninterrupted run's.
-    let (early, from) = killed_before(&snapshot, last_change, &dir.join("killed-early"));
-    assert!(from < last_change && from > steps[0].max(steps[1]));
+    // Killed before the last change took effect (resumed from the last checkpoint at or before
+    // it, which holds the first two), and killed before the end (resumed from the last
+    // checkpoint): the resumed run's files equal the uninterrupted run's.
+    let (early, from) = killed_before(&snapshot, last_change + 1, &dir.join("killed-early"));
+    assert!(
+        from <= last_change && from > first_changes,
+        "from {from}: {log}"
+    );
     let (late, _) = killed_before(&run, STEPS, &dir.join("killed-late"));
     for copy in [&early, &late] {
         resume(copy);
@@ -237,7 +256,7 @@ fn live_changes_are_logged_once_and_a_resumed_run_applies_them_at_the_same_steps
     }
     // Without the log the same resume learns and detects otherwise: the replay of the changes
     // is what made the files equal.
-    let (forgetful, _) = killed_before(&snapshot, last_change, &dir.join("without-log"));
+    let (forgetful, _) = killed_before(&snapshot, last_change + 1, &dir.join("without-log"));
     std::fs::remove_file(forgetful.join("params.csv")).unwrap();
     resume(&forgetful);
     let differ = differing(&run, &forgetful);

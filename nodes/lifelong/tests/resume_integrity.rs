@@ -397,7 +397,7 @@ fn kills_at_random_points_of_a_run_and_its_resumes_end_with_the_files_of_an_unin
                 lifelong_rundir::CsvTable::read(&run.join("train.csv"))
                     .unwrap_or_else(|e| panic!("seed {seed}, {history:?}: train.csv damaged: {e}"));
             }
-            fresh = lifelong_graph::checkpoints::checkpoint_steps(&run).is_empty();
+            fresh = lifelong_rundir::checkpoints::checkpoint_steps(&run).is_empty();
         }
         eprintln!("seed {seed}, sequence {sequence}: {history:?}");
         let finished = std::fs::read_to_string(run.join("run.json"))

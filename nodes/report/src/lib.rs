@@ -13,4 +13,4 @@ pub mod runs;
 pub mod seed_level;
 pub mod stats;
 
-pub use runs::{ReportError, RunData, find_runs, load_run};
+pub use runs::{ReportError, RunData, Standing, find_runs, load_run};

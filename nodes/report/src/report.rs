@@ -6,7 +6,7 @@
 //! shift, every 10th, seeds pooled) with how autocorrelated those samples are, and how each
 //! signal detected the shifts.
 
-use crate::runs::{Design, RunData, UNRECORDED};
+use crate::runs::{Design, RunData, Standing, UNRECORDED};
 use crate::seed_level::{
     Cell, Collapse, Interaction, SeedComparison, collapsed_before_first_shift, compare_seeds,
     draw_seed, interaction,
@@ -87,7 +87,7 @@ pub struct Comparison {
 /// Groups finished runs by experiment and algorithm and tests every pair.
 pub fn compare(runs: &[RunData]) -> Vec<Comparison> {
     let mut by: BTreeMap<String, BTreeMap<String, Vec<&RunData>>> = BTreeMap::new();
-    for r in runs.iter().filter(|r| r.status == "finished") {
+    for r in runs.iter().filter(|r| r.status.is_finished()) {
         by.entry(r.experiment.clone())
             .or_default()
             .entry(r.label.clone())
@@ -292,7 +292,7 @@ pub fn run_image_name(experiment: &str, label: &str, seed: u64, figure: &str) ->
 /// The finished run whose figures stand for algorithm `g` in `experiment`: its first seed.
 fn first_seed<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Option<&'r RunData> {
     runs.iter().find(|r| {
-        r.status == "finished"
+        r.status.is_finished()
             && r.experiment == experiment
             && r.label == g.label
             && Some(&r.seed) == g.seeds.first()
@@ -304,7 +304,7 @@ fn first_seed<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Option<&'
 fn plasticity_runs<'r>(runs: &'r [RunData], experiment: &str, g: &Group) -> Vec<&'r RunData> {
     runs.iter()
         .filter(|r| {
-            r.status == "finished"
+            r.status.is_finished()
                 && r.experiment == experiment
                 && r.label == g.label
                 && !r.plasticity.is_empty()
@@ -328,7 +328,7 @@ pub fn write(
     for c in &comparisons {
         let of: Vec<&RunData> = runs
             .iter()
-            .filter(|r| r.status == "finished" && r.experiment == c.experiment)
+            .filter(|r| r.status.is_finished() && r.experiment == c.experiment)
             .collect();
         let stem = dir.join(image_name(&c.experiment, "png"));
         let (png, svg) = crate::plots::learning_curves(&of, &c.experiment, &stem)?;
@@ -429,21 +429,20 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
     let mut out = String::new();
     let _ = writeln!(out, "# lifelong report\n");
     out.push_str(preamble);
-    let finished = runs.iter().filter(|r| r.status == "finished").count();
+    let finished = runs.iter().filter(|r| r.status.is_finished()).count();
     let _ = writeln!(
         out,
         "{} run directories, {finished} finished (only finished runs enter the tables).\n",
         runs.len()
     );
-    for r in runs.iter().filter(|r| r.status != "finished") {
-        if r.status.starts_with(crate::runs::LEFT_OUT) {
-            let _ = writeln!(out, "- {}: `{}`", r.status, r.dir.display());
-            continue;
-        }
-        let what = if r.is_damaged() {
-            "left out"
-        } else {
-            "not finished"
+    for r in runs.iter().filter(|r| !r.status.is_finished()) {
+        let what = match r.status {
+            Standing::LeftOut(_) => {
+                let _ = writeln!(out, "- {}: `{}`", r.status, r.dir.display());
+                continue;
+            }
+            Standing::Damaged(_) => "left out",
+            Standing::Ended(_) | Standing::Incomplete { .. } => "not finished",
         };
         let _ = writeln!(out, "- {what} ({}): `{}`", r.status, r.dir.display());
     }
@@ -565,7 +564,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             let per_seed: Vec<Vec<crate::recovery::ShiftRecovery>> = runs
                 .iter()
                 .filter(|r| {
-                    r.status == "finished" && r.experiment == c.experiment && r.label == g.label
+                    r.status.is_finished() && r.experiment == c.experiment && r.label == g.label
                 })
                 .map(crate::recovery::recoveries)
                 .collect();
@@ -579,16 +578,19 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                 };
                 let recovered = of(&|m| m.recovery_steps.map(|x| x as f64));
                 rows.push(format!(
-                    "| {} | {} | {} | {}/{} | {:.0} | {:.0} | {:+.4} | {:.0} |",
+                    "| {} | {} | {} | {}/{} | {} | {:.0} | {:+.4} | {} |",
                     g.label,
                     k + 1,
                     per_seed[0][k].step,
                     recovered.len(),
                     per_seed.len(),
-                    median(&recovered),
+                    or_absent(median(&recovered), NEVER_RECOVERED),
                     median(&of(&|m| Some(m.reward_lost))),
                     median(&of(&|m| Some(m.forward_transfer))),
-                    median(&of(&|m| m.detection_delay.map(|x| x as f64))),
+                    or_absent(
+                        median(&of(&|m| m.detection_delay.map(|x| x as f64))),
+                        NONE_FOUND
+                    ),
                 ));
             }
         }
@@ -613,7 +615,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
         let mut det: BTreeMap<(String, String, String), Tally> = BTreeMap::new();
         for r in runs
             .iter()
-            .filter(|r| r.status == "finished" && r.experiment == c.experiment)
+            .filter(|r| r.status.is_finished() && r.experiment == c.experiment)
         {
             for d in &r.detection {
                 let e = det
@@ -640,16 +642,30 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             for ((label, detector, component), t) in det {
                 let _ = writeln!(
                     out,
-                    "| {label} | {detector} | {component} | {}/{} | {:.0} | {:.1} |",
+                    "| {label} | {detector} | {component} | {}/{} | {} | {:.1} |",
                     t.found,
                     t.total,
-                    median(&t.delays),
+                    or_absent(median(&t.delays), NONE_FOUND),
                     t.false_alarms.iter().sum::<f64>() / t.false_alarms.len().max(1) as f64
                 );
             }
         }
     }
     out
+}
+
+/// What a table says where no seed recovered within the interval after a shift.
+const NEVER_RECOVERED: &str = "never within the interval";
+/// What a table says where no detection came after a shift.
+const NONE_FOUND: &str = "none found";
+
+/// A whole number of steps, or what its absence means (the median of no values).
+fn or_absent(steps: f64, absent: &str) -> String {
+    if steps.is_finite() {
+        format!("{steps:.0}")
+    } else {
+        absent.into()
+    }
 }
 
 /// A number with `digits` decimals, or "n/a" where it is not defined (too few seeds).
@@ -838,7 +854,7 @@ fn step_label(step: u64) -> String {
 fn per_seed(out: &mut String, runs: &[RunData], c: &Comparison, over: &str) {
     let of = |g: &Group, seed: u64| {
         runs.iter().find(|r| {
-            r.status == "finished"
+            r.status.is_finished()
                 && r.experiment == c.experiment
                 && r.label == g.label
                 && r.seed == seed
@@ -935,6 +951,20 @@ mod tests {
             [0, 500_000, 1_000_000, 1_500_000, 12_288, 2048].map(step_label),
             ["0", "5e5", "1e6", "1.5e6", "12288", "2048"]
         );
+    }
+
+    #[test]
+    fn a_shift_never_recovered_from_nor_detected_says_so_instead_of_nan() {
+        let mut rewards = vec![1.0; 20];
+        rewards.extend([0.0; 20]);
+        let runs = vec![RunData::for_test("a", 1, &rewards, &[20_000])];
+        let md = markdown(&runs);
+        assert!(
+            md.contains("| a | 1 | 20000 | 0/1 | never within the interval |"),
+            "{md}"
+        );
+        assert!(md.contains(" | none found |\n"), "{md}");
+        assert!(!md.contains("NaN"), "{md}");
     }
 
     fn run(label: &str, seed: u64, rewards: &[f64]) -> RunData {

@@ -1,7 +1,7 @@
 //! Run directories as data: which experiment, algorithm and seed, the reward curve
 //! (`metrics.csv`), the true shifts (`shifts.csv`) and the detection scores (`detection.csv`).
 
-use lifelong_rundir::{CsvTable, RunDirError, files};
+use lifelong_rundir::{CsvTable, RunDirError, RunStatus, files};
 use std::path::{Path, PathBuf};
 
 /// Why a run directory could not be read.
@@ -38,8 +38,8 @@ pub struct RunData {
     pub seed: u64,
     /// The run's length in steps (`run.total_steps`; cut by [`RunData::until`]).
     pub total_steps: u64,
-    /// Status in `run.json` (`finished`, `failed`, ...; `unknown` without the file).
-    pub status: String,
+    /// What its `run.json` says, and whether it enters the tables.
+    pub status: Standing,
     /// (end step, mean reward per step) per metrics row.
     pub rewards: Vec<(u64, f64)>,
     /// Steps of the true shift events.
@@ -304,17 +304,21 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let total_steps = config["run"]["total_steps"]
         .as_u64()
         .ok_or_else(|| format_error(&config_path, "no run.total_steps".into()))?;
+    let ended = RunStatus::of_run(dir)?;
+    // Read again for its provenance: `of_run` checked that it is JSON (or absent).
     let run_json = std::fs::read_to_string(dir.join(files::RUN_JSON))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .unwrap_or_default();
-    let status = run_json["status"].as_str().unwrap_or("unknown").to_string();
     let (status, files) = match load_data(dir) {
-        Ok(files) => (status, files),
+        Ok(files) => (Standing::Ended(ended), files),
         // A run still going (or killed) may have a file that has no header yet: it is listed,
         // not an error, as only finished runs enter the tables.
-        Err(e) if status != "finished" => (
-            format!("{status}, files incomplete: {e}"),
+        Err(e) if ended != Some(RunStatus::Finished) => (
+            Standing::Incomplete {
+                ended,
+                why: e.to_string(),
+            },
             RunFiles::default(),
         ),
         Err(e) => return Err(e),
@@ -505,8 +509,45 @@ pub fn find_runs(root: &Path) -> Result<Vec<RunData>, ReportError> {
         .collect())
 }
 
-/// How the status of a finished run that does not pool with its group begins.
-pub const LEFT_OUT: &str = "left out";
+/// Where a run directory stands for the report: how its run ended, and whether it enters the
+/// tables (only a finished run that pools with its group does).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Standing {
+    /// As its `run.json` says; `None` without one (still going, or its launcher was killed).
+    Ended(Option<RunStatus>),
+    /// Not finished, and one of its files is not whole yet (a run still writing it, or killed).
+    Incomplete {
+        /// As its `run.json` says.
+        ended: Option<RunStatus>,
+        /// Which file, and what is wrong with it.
+        why: String,
+    },
+    /// Finished, but left out of its group by [`pool`], with why.
+    LeftOut(String),
+    /// The directory could not be read, with why: in no table.
+    Damaged(String),
+}
+
+impl Standing {
+    /// Whether the run finished and pools with its group: it enters the tables.
+    pub fn is_finished(&self) -> bool {
+        *self == Standing::Ended(Some(RunStatus::Finished))
+    }
+}
+
+impl std::fmt::Display for Standing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ended = |s: &Option<RunStatus>| s.map_or("unknown", RunStatus::as_str);
+        match self {
+            Standing::Ended(s) => f.write_str(ended(s)),
+            Standing::Incomplete { ended: s, why } => {
+                write!(f, "{}, files incomplete: {why}", ended(s))
+            }
+            Standing::LeftOut(why) => write!(f, "left out: {why}"),
+            Standing::Damaged(why) => write!(f, "damaged, left out: {why}"),
+        }
+    }
+}
 
 /// Leaves out of the tables the finished runs that do not belong with the others of their
 /// experiment and algorithm, each with why (its status says it, and the report lists it):
@@ -518,7 +559,7 @@ pub fn pool(mut runs: Vec<RunData>) -> Vec<RunData> {
     use std::collections::BTreeMap;
     let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
     for (i, r) in runs.iter().enumerate() {
-        if r.status == "finished" {
+        if r.status.is_finished() {
             groups
                 .entry((r.experiment.clone(), r.label.clone()))
                 .or_default()
@@ -556,20 +597,17 @@ pub fn pool(mut runs: Vec<RunData>) -> Vec<RunData> {
                 None
             };
             if let Some(reason) = reason {
-                runs[i].status = format!("{LEFT_OUT}: {reason}");
+                runs[i].status = Standing::LeftOut(reason);
             }
         }
     }
     runs
 }
 
-/// How the status of a run directory that could not be read begins.
-pub const DAMAGED: &str = "damaged, left out";
-
 impl RunData {
-    /// Whether the directory could not be read (see [`DAMAGED`]).
+    /// Whether the directory could not be read ([`Standing::Damaged`]).
     pub fn is_damaged(&self) -> bool {
-        self.status.starts_with(DAMAGED)
+        matches!(self.status, Standing::Damaged(_))
     }
 
     /// A run directory that could not be read: listed with the reason, in no table.
@@ -580,7 +618,7 @@ impl RunData {
             label: String::new(),
             seed: 0,
             total_steps: 0,
-            status: format!("{DAMAGED}: {e}"),
+            status: Standing::Damaged(e.to_string()),
             rewards: Vec::new(),
             shifts: Vec::new(),
             shift_events: Vec::new(),
@@ -603,7 +641,7 @@ impl RunData {
             label: label.into(),
             seed,
             total_steps: rewards.len() as u64 * 1000,
-            status: "finished".into(),
+            status: Standing::Ended(Some(RunStatus::Finished)),
             rewards: rewards
                 .iter()
                 .enumerate()
@@ -738,7 +776,7 @@ mod tests {
             // Another algorithm's seed 1 is its own sample.
             RunData::for_test("dqn", 1, &[1.0, 2.0], &[1000]),
         ]);
-        let status: Vec<&str> = runs.iter().map(|r| r.status.as_str()).collect();
+        let status: Vec<String> = runs.iter().map(|r| r.status.to_string()).collect();
         assert_eq!(status[..2], ["finished", "finished"]);
         assert_eq!(
             status[2],
@@ -754,14 +792,14 @@ mod tests {
             .iter()
             .map(|r| {
                 RunData {
-                    status: "finished".into(),
+                    status: Standing::Ended(Some(RunStatus::Finished)),
                     ..r.clone()
                 }
                 .until(2000)
             })
             .filter(|r| r.dir != Path::new("/r/copy-of-ppo-1"))
             .collect();
-        assert!(pool(cut).iter().all(|r| r.status == "finished"));
+        assert!(pool(cut).iter().all(|r| r.status.is_finished()));
         // The report lists them and leaves them out of the tables.
         let md = crate::report::markdown(&runs);
         assert!(md.contains("- left out: seed 1 of ppo again"), "{md}");
@@ -802,12 +840,11 @@ mod tests {
         // shifts.csv created but its header not written yet, no run.json: a run in progress.
         std::fs::write(dir.join("shifts.csv"), "").unwrap();
         let r = load_run(&dir).unwrap();
+        let status = r.status.to_string();
         assert!(
-            r.status.starts_with("unknown, files incomplete: ")
-                && r.status
-                    .contains("shifts.csv: empty file, expected a header"),
-            "{}",
-            r.status
+            status.starts_with("unknown, files incomplete: ")
+                && status.contains("shifts.csv: empty file, expected a header"),
+            "{status}"
         );
         assert!(r.rewards.is_empty() && r.seed == 3);
         // The same files in a run that says it finished are an error naming the file.
@@ -841,20 +878,19 @@ mod tests {
         .unwrap();
         let runs = find_runs(&root).unwrap();
         assert_eq!(runs.len(), 3);
+        let status: Vec<String> = runs.iter().map(|r| r.status.to_string()).collect();
         assert!(
-            runs[2].status.starts_with("damaged, left out: ")
-                && runs[2].status.contains("config.resolved.json"),
+            status[2].starts_with("damaged, left out: ")
+                && status[2].contains("config.resolved.json"),
             "{}",
-            runs[2].status
+            status[2]
         );
-        assert_eq!(runs[0].status, "finished");
+        assert_eq!(status[0], "finished");
         assert!(
-            runs[1].status.starts_with("damaged, left out: ")
-                && runs[1]
-                    .status
-                    .contains("metrics.csv: line 3: 1 fields, expected 2"),
+            status[1].starts_with("damaged, left out: ")
+                && status[1].contains("metrics.csv: line 3: 1 fields, expected 2"),
             "{}",
-            runs[1].status
+            status[1]
         );
         // A field that is not a number names its line and column; NaN is not taken for one.
         std::fs::write(bad.join("metrics.csv"), "step,reward_mean\n1000,nan\n").unwrap();

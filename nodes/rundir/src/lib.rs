@@ -29,11 +29,14 @@ use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+pub mod checkpoints;
 pub mod files;
 mod lock;
 pub mod seal;
+mod status;
 
 pub use lock::RunLock;
+pub use status::RunStatus;
 
 /// What can go wrong with a run directory's files.
 #[derive(Debug, thiserror::Error)]

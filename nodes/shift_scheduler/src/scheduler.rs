@@ -2,6 +2,12 @@
 //! time, and one answer for each, with the plan as it stands after an accepted one. It opens no
 //! link and no topic: the node shell feeds it commands and the environment's replies, and
 //! writes and publishes the answers it returns.
+//!
+//! A command sent again, the same in every field, is taken once: senders re-send until an
+//! answer comes (a command written while the scheduler's reader is still matching the writer
+//! can be lost on the way, as DDS keeps no history for a volatile reader), so a copy that
+//! arrives while the first waits is dropped, and one that arrives after the answer gets that
+//! answer again, neither logged nor applied twice.
 
 use crate::plan::ShiftPlan;
 use lifelong_msgs as msgs;
@@ -14,6 +20,8 @@ use std::collections::VecDeque;
 pub const IN_FLIGHT: usize = 8;
 /// Commands waiting in the scheduler, at most; more are refused at once with the reason.
 pub const MAX_QUEUED: usize = 4096;
+/// Answered commands remembered for re-sends, at most (the oldest are forgotten first).
+pub const REMEMBERED: usize = 4096;
 
 /// The answer to one command: the row of `commands.csv`, the CommandResult to publish, and the
 /// plan to publish again when the command was accepted.
@@ -25,6 +33,9 @@ pub struct Answer {
     pub result: msgs::CommandResult,
     /// The plan, the accepted shift included, for late readers of the schedule topic.
     pub schedule: Option<msgs::ShiftSchedule>,
+    /// The answer given before to the same command, sent again for a copy of it: published
+    /// only, neither logged nor counted again.
+    pub repeat: bool,
 }
 
 impl Answer {
@@ -51,6 +62,8 @@ pub struct SchedulerCore {
     in_flight: Vec<msgs::ShiftCommand>,
     queued: VecDeque<msgs::ShiftCommand>,
     answered: usize,
+    /// The last [`REMEMBERED`] commands answered, as they came in, with their answers.
+    remembered: VecDeque<(msgs::ShiftCommand, msgs::CommandResult)>,
 }
 
 impl SchedulerCore {
@@ -62,6 +75,7 @@ impl SchedulerCore {
             in_flight: Vec::new(),
             queued: VecDeque::new(),
             answered: 0,
+            remembered: VecDeque::new(),
         }
     }
 
@@ -76,13 +90,30 @@ impl SchedulerCore {
     }
 
     /// Takes a command in. It waits its turn, or is refused at once when [`MAX_QUEUED`] wait.
+    /// A copy of a command waiting or in flight is dropped; a copy of one answered gets that
+    /// answer again ([`Answer::repeat`]).
     pub fn submit(&mut self, command: msgs::ShiftCommand) -> Option<Answer> {
+        if self.in_flight.contains(&command) || self.queued.contains(&command) {
+            return None;
+        }
+        if let Some((_, result)) = self.remembered.iter().rev().find(|(c, _)| *c == command) {
+            let result = result.clone();
+            return Some(Answer {
+                command: bounded_command(command),
+                result,
+                schedule: None,
+                repeat: true,
+            });
+        }
         if self.queued.len() >= MAX_QUEUED {
             let reason = format!(
                 "{MAX_QUEUED} shift commands are already waiting for the environment: send fewer \
                  at a time"
             );
-            return Some(self.answer(command, Err(reason)));
+            let refused = self.answer(command, Err(reason));
+            // Refused for now, not for good: a copy sent later waits its turn.
+            self.remembered.pop_back();
+            return Some(refused);
         }
         self.queued.push_back(command);
         None
@@ -125,19 +156,9 @@ impl SchedulerCore {
             .collect()
     }
 
-    fn answer(&mut self, command: msgs::ShiftCommand, result: Result<u64, String>) -> Answer {
+    fn answer(&mut self, raw: msgs::ShiftCommand, result: Result<u64, String>) -> Answer {
         self.answered += 1;
-        // What a stranger sent is kept only bounded and printable: a 5 MB request id or kind
-        // went whole into commands.csv (which users tail) and back out on the result topic,
-        // control characters and all. A valid command's id and kind are unchanged by this.
-        let command = msgs::ShiftCommand {
-            request_id: bounded(&command.request_id, MAX_REQUEST_ID),
-            shift: msgs::ShiftSpec {
-                kind: bounded(&command.shift.kind, MAX_KIND),
-                ..command.shift
-            },
-            ..command
-        };
+        let command = bounded_command(raw.clone());
         let (accepted, effective_step, reason) = match result {
             Ok(step) => (true, step, String::new()),
             Err(reason) => (false, 0, reason),
@@ -150,16 +171,36 @@ impl SchedulerCore {
         };
         let schedule =
             (accepted && self.plan.inject(&at, effective_step).is_ok()).then(|| self.schedule());
+        let result = msgs::CommandResult {
+            request_id: command.request_id.clone(),
+            accepted,
+            effective_step,
+            reason,
+        };
+        if self.remembered.len() >= REMEMBERED {
+            self.remembered.pop_front();
+        }
+        self.remembered.push_back((raw, result.clone()));
         Answer {
-            result: msgs::CommandResult {
-                request_id: command.request_id.clone(),
-                accepted,
-                effective_step,
-                reason,
-            },
+            result,
             command,
             schedule,
+            repeat: false,
         }
+    }
+}
+
+/// What a stranger sent, kept only bounded and printable: a 5 MB request id or kind went whole
+/// into commands.csv (which users tail) and back out on the result topic, control characters
+/// and all. A valid command's id and kind are unchanged by this.
+fn bounded_command(command: msgs::ShiftCommand) -> msgs::ShiftCommand {
+    msgs::ShiftCommand {
+        request_id: bounded(&command.request_id, MAX_REQUEST_ID),
+        shift: msgs::ShiftSpec {
+            kind: bounded(&command.shift.kind, MAX_KIND),
+            ..command.shift
+        },
+        ..command
     }
 }
 
@@ -208,6 +249,43 @@ mod tests {
             ShiftPlan::new(WorldKind::JellyBean, Vec::new()).unwrap(),
             "r",
         )
+    }
+
+    #[test]
+    fn a_command_sent_again_is_taken_once_and_its_answer_repeated() {
+        let mut s = core();
+        assert_eq!(s.submit(rotation("a")), None);
+        // A copy while it waits, and while it is in flight: dropped.
+        assert_eq!(s.submit(rotation("a")), None);
+        assert_eq!(s.next_to_send().unwrap().request_id, "a");
+        assert_eq!(s.submit(rotation("a")), None);
+        assert_eq!(s.next_to_send(), None, "sent to the environment once");
+        let first = s.reply("a", Ok(300)).unwrap();
+        assert!(!first.repeat && first.result.accepted);
+        // A copy after the answer: the same answer, marked as a repeat, nothing sent.
+        let again = s.submit(rotation("a")).unwrap();
+        assert!(again.repeat);
+        assert_eq!(again.result, first.result);
+        assert_eq!(again.schedule, None);
+        assert_eq!(s.next_to_send(), None);
+        assert_eq!(s.answered(), 1);
+        // The same id with another shift is a new command (the environment refuses the reuse).
+        let mut other = rotation("a");
+        other.shift.rotation_degrees = 180;
+        assert_eq!(s.submit(other), None);
+        assert_eq!(s.next_to_send().unwrap().shift.rotation_degrees, 180);
+    }
+
+    #[test]
+    fn a_copy_of_a_command_refused_for_a_full_queue_waits_its_turn() {
+        let mut s = core();
+        for k in 0..MAX_QUEUED {
+            assert_eq!(s.submit(rotation(&format!("c{k}"))), None);
+        }
+        let full = s.submit(rotation("late")).unwrap();
+        assert!(!full.result.accepted && !full.repeat);
+        s.next_to_send();
+        assert_eq!(s.submit(rotation("late")), None, "queued this time");
     }
 
     #[test]
