@@ -125,12 +125,16 @@ pub enum NodeError {
     #[error("{0}")]
     Unsupported(String),
     /// A message from another node does not fit this run ([`crate::fit`]).
-    #[error("link {link}: a message from the {peer} node does not fit this run: {reason}")]
+    #[error(
+        "link {}: a message from the {} node does not fit this run: {reason}",
+        link.name(),
+        peer.as_str()
+    )]
     Misfit {
         /// The link it came on.
-        link: String,
-        /// The node that sent it.
-        peer: String,
+        link: Link,
+        /// The node that sent it (the link's writer).
+        peer: NodeName,
         /// What does not fit.
         reason: String,
     },
@@ -140,8 +144,8 @@ impl NodeError {
     /// A misfit on `link`, blamed on the node that writes it.
     pub fn misfit(link: Link, reason: impl Into<String>) -> Self {
         NodeError::Misfit {
-            link: link.name().into(),
-            peer: link.writer().as_str().into(),
+            link,
+            peer: link.writer(),
             reason: reason.into(),
         }
     }

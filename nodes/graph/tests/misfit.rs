@@ -6,7 +6,7 @@ use lifelong_config::{Overrides, load_str};
 use lifelong_graph::link::{Receiver, Sender, mem_link};
 use lifelong_graph::nodes::{LearnerPorts, run_learner};
 use lifelong_graph::wire::{PolicyMsg, RolloutMsg};
-use lifelong_graph::{Live, NodeContext, NodeError, RunSpec};
+use lifelong_graph::{Link, Live, NodeContext, NodeError, NodeName, RunSpec};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -65,7 +65,7 @@ fn cartpole_rollout(n: usize) -> RolloutMsg {
     }
 }
 
-fn misfit(ended: Result<u64, NodeError>) -> (String, String, String) {
+fn misfit(ended: Result<u64, NodeError>) -> (Link, NodeName, String) {
     match ended {
         Err(NodeError::Misfit { link, peer, reason }) => (link, peer, reason),
         other => panic!("expected a misfit, got {other:?}"),
@@ -77,7 +77,7 @@ fn a_rollout_with_an_action_the_world_lacks_is_refused_at_the_port() {
     let mut r = cartpole_rollout(2048);
     r.actions[100] = 7;
     let (link, peer, reason) = misfit(learner_fed("action", r));
-    assert_eq!((link.as_str(), peer.as_str()), ("rollouts", "actor"));
+    assert_eq!((link, peer), (Link::Rollouts, NodeName::Actor));
     assert!(
         reason.contains("has action 7: expected an action below 2"),
         "{reason}"

@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 pub const EMA_ALPHA: f64 = 0.1;
 /// Figure size in pixels.
 pub const SIZE: (u32, u32) = (1000, 520);
+/// The strip right of a learning-curve plot that holds its legend: outside the plot area, so
+/// it hides no curve (inside, it once hid a curve at zero through a whole interval).
+const LEGEND_WIDTH: u32 = 240;
 
 /// One algorithm's curve: steps, median, first and third quartile.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,6 +92,8 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
+    let (width, _) = root.dim_in_pixel();
+    let (plot, legend) = root.split_horizontally(width.saturating_sub(LEGEND_WIDTH));
     let x_max = curves
         .iter()
         .filter_map(|c| c.steps.last())
@@ -106,7 +111,7 @@ where
     } else {
         (-1.0, 1.0)
     };
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(42)
@@ -152,22 +157,29 @@ where
                 c.steps.iter().zip(&c.median).map(|(&s, &v)| (s as f64, v)),
                 col.stroke_width(2),
             ))
-            .map_err(err)?
-            .label(format!(
-                "{} ({} seed{})",
-                c.label,
-                c.seeds,
-                if c.seeds == 1 { "" } else { "s" }
+            .map_err(err)?;
+        // The legend, one entry per curve, top down from the plot's top edge.
+        let y = 60 + 22 * i as i32;
+        legend
+            .draw(&PathElement::new(
+                vec![(4, y), (28, y)],
+                col.stroke_width(3),
             ))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(3)));
+            .map_err(err)?;
+        let label = format!(
+            "{} ({} seed{})",
+            c.label,
+            c.seeds,
+            if c.seeds == 1 { "" } else { "s" }
+        );
+        legend
+            .draw(&Text::new(
+                label,
+                (34, y - 7),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -480,6 +492,29 @@ pub fn plasticity(run: &RunData, stem: &Path) -> Result<(PathBuf, PathBuf), Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_legend_of_the_learning_curves_lies_outside_the_plot_area() {
+        let runs: Vec<RunData> = (1..=2)
+            .map(|seed| RunData::for_test("ppo_ref", seed, &[0.0; 30], &[10_000]))
+            .collect();
+        let refs: Vec<&RunData> = runs.iter().collect();
+        let stem = std::env::temp_dir().join(format!("lifelong-legend-{}", std::process::id()));
+        let (png, svg) = learning_curves(&refs, "e", &stem).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        // The label's text element, and where it starts.
+        let at = text.find("ppo_ref (2 seeds)").expect("the legend's label");
+        let element = &text[text[..at].rfind("<text").unwrap()..at];
+        let x: f64 = element
+            .split("x=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no x in {element}"));
+        assert!(x > f64::from(SIZE.0 - LEGEND_WIDTH), "x = {x}: {element}");
+        let _ = std::fs::remove_file(png);
+        let _ = std::fs::remove_file(svg);
+    }
 
     #[test]
     fn axis_labels_stay_short() {

@@ -527,7 +527,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             if !run.signals.is_empty() {
                 let _ = writeln!(
                     out,
-                    "\n{} seed {}: ![changepoints]({})",
+                    "\n{} seed {}: the detectors' signals and the true shifts\n\n![changepoints]({})",
                     g.label,
                     run.seed,
                     run_image_name(&c.experiment, &g.label, run.seed, "changepoints")
@@ -536,7 +536,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
             if !run.predictions.is_empty() {
                 let _ = writeln!(
                     out,
-                    "\n{} seed {}: what the reward model predicts a green and a red item pay, per rollout: ![reward model]({})",
+                    "\n{} seed {}: what the reward model predicts a green and a red item pay, per rollout\n\n![reward model]({})",
                     g.label,
                     run.seed,
                     run_image_name(&c.experiment, &g.label, run.seed, "reward_model")
@@ -551,7 +551,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                 };
                 let _ = writeln!(
                     out,
-                    "\n{} seed {}{why}: dormant units and feature rank per update: ![plasticity]({})",
+                    "\n{} seed {}{why}: dormant units and feature rank per update\n\n![plasticity]({})",
                     g.label,
                     run.seed,
                     run_image_name(&c.experiment, &g.label, run.seed, "plasticity")
@@ -954,6 +954,17 @@ mod tests {
     }
 
     #[test]
+    fn in_the_html_each_figure_comes_after_its_caption_not_beside_it() {
+        let mut r = run("ppo_icm", 1, &[0.5; 30]);
+        r.predictions = vec![(2048, 1.0, -1.0), (4096, 0.9, -0.8)];
+        let html = crate::html::from_markdown(&markdown(&[r]));
+        let caption = "<p>ppo_icm seed 1: what the reward model predicts a green and a red item pay, per rollout</p>";
+        let figure = "<p><img src=\"e_ppo_icm_seed1_reward_model.png\"";
+        let (c, f) = (html.find(caption), html.find(figure));
+        assert!(c.is_some() && f.is_some() && c < f, "{html}");
+    }
+
+    #[test]
     fn a_shift_never_recovered_from_nor_detected_says_so_instead_of_nan() {
         let mut rewards = vec![1.0; 20];
         rewards.extend([0.0; 20]);
@@ -1168,7 +1179,7 @@ mod tests {
         }
         let md = markdown(&runs);
         assert!(
-            md.contains("ppo seed 1: dormant units and feature rank per update: ![plasticity](e_ppo_seed1_plasticity.png)"),
+            md.contains("ppo seed 1: dormant units and feature rank per update\n\n![plasticity](e_ppo_seed1_plasticity.png)"),
             "{md}"
         );
         assert!(
