@@ -482,3 +482,38 @@ impl Recorder {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_recording_lacks_what_the_files_log_beyond_its_counts() {
+        let dir = std::env::temp_dir().join(format!("lifelong-lacking-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rows = |n: usize| format!("step,detector\n{}", "1,x\n".repeat(n));
+        std::fs::write(dir.join(lifelong_rundir::files::DETECTOR_SIGNALS), rows(5)).unwrap();
+        std::fs::write(dir.join(lifelong_rundir::files::SHIFTS), rows(2)).unwrap();
+        let recorded = |changepoints: u64| Recorded {
+            path: dir.join("ros.mcap"),
+            messages: BTreeMap::from([
+                ("/r/seed1/changepoint".to_string(), changepoints),
+                ("/r/seed1/shift/events".to_string(), 2),
+            ]),
+            missed: BTreeMap::new(),
+            strangers: StrangerCount::default(),
+        };
+        // Three of five evaluations recorded; both shift events; no metrics.csv, no /clock lack.
+        assert_eq!(
+            recorded(3).lacking(&dir, "/r/seed1/"),
+            [Lack {
+                topic: "/r/seed1/changepoint".into(),
+                recorded: 3,
+                logged: 5,
+                file: lifelong_rundir::files::DETECTOR_SIGNALS,
+            }]
+        );
+        assert_eq!(recorded(5).lacking(&dir, "/r/seed1"), []);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

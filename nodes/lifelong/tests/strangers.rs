@@ -249,19 +249,26 @@ fn a_launcher_stopped_for_seconds_says_what_its_recording_lacks() {
     let changepoints = format!("{NS}/changepoint");
     let got = per_topic.get(&changepoints).copied().unwrap_or(0);
     // What the recording holds, against what the run logged: the launcher says how many
-    // evaluations the recording lacks, with both counts.
-    assert!(
-        got < evaluations,
-        "{got} of {evaluations}: nothing was lost"
-    );
+    // evaluations the recording lacks, with both counts. Whether the stop costs the recorder
+    // any is up to RustDDS and the load (most runs lost some; in two CI runs of a loaded machine
+    // all 450 came through after the stop): then the launcher must say nothing is lacking. The
+    // comparison itself is unit-tested in lifelong-graph (`Recorded::lacking`).
+    assert!(got <= evaluations, "{got} recorded of {evaluations}");
     let expected = format!(
         "{} on {changepoints} ({got} recorded, {evaluations} rows in detector_signals.csv)",
         evaluations - got
     );
-    assert!(
-        stderr.contains("warning: the recording lacks some of the run's messages: ")
-            && stderr.contains(&expected),
-        "expected {expected:?} in {stderr}"
-    );
+    if got < evaluations {
+        assert!(
+            stderr.contains("warning: the recording lacks some of the run's messages: ")
+                && stderr.contains(&expected),
+            "expected {expected:?} in {stderr}"
+        );
+    } else {
+        assert!(
+            !stderr.contains(&format!(" on {changepoints} (")),
+            "nothing lacking, yet: {stderr}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
