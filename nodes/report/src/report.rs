@@ -584,11 +584,12 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     per_seed[0][k].step,
                     recovered.len(),
                     per_seed.len(),
-                    or_absent(median(&recovered), NEVER_RECOVERED),
+                    number_or(median(&recovered), 0, NEVER_RECOVERED),
                     median(&of(&|m| Some(m.reward_lost))),
                     median(&of(&|m| Some(m.forward_transfer))),
-                    or_absent(
+                    number_or(
                         median(&of(&|m| m.detection_delay.map(|x| x as f64))),
+                        0,
                         NONE_FOUND
                     ),
                 ));
@@ -645,7 +646,7 @@ fn render(runs: &[RunData], comparisons: &[Comparison], preamble: &str) -> Strin
                     "| {label} | {detector} | {component} | {}/{} | {} | {:.1} |",
                     t.found,
                     t.total,
-                    or_absent(median(&t.delays), NONE_FOUND),
+                    number_or(median(&t.delays), 0, NONE_FOUND),
                     t.false_alarms.iter().sum::<f64>() / t.false_alarms.len().max(1) as f64
                 );
             }
@@ -659,21 +660,18 @@ const NEVER_RECOVERED: &str = "never within the interval";
 /// What a table says where no detection came after a shift.
 const NONE_FOUND: &str = "none found";
 
-/// A whole number of steps, or what its absence means (the median of no values).
-fn or_absent(steps: f64, absent: &str) -> String {
-    if steps.is_finite() {
-        format!("{steps:.0}")
-    } else {
-        absent.into()
-    }
-}
-
 /// A number with `digits` decimals, or "n/a" where it is not defined (too few seeds).
 fn number(v: f64, digits: usize) -> String {
+    number_or(v, digits, "n/a")
+}
+
+/// A number with `digits` decimals, or what its absence means where it is not defined (the
+/// median of no values).
+fn number_or(v: f64, digits: usize, absent: &str) -> String {
     if v.is_finite() {
         format!("{v:.digits$}")
     } else {
-        "n/a".into()
+        absent.into()
     }
 }
 

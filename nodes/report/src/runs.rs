@@ -304,12 +304,11 @@ pub fn load_run(dir: &Path) -> Result<RunData, ReportError> {
     let total_steps = config["run"]["total_steps"]
         .as_u64()
         .ok_or_else(|| format_error(&config_path, "no run.total_steps".into()))?;
-    let ended = RunStatus::of_run(dir)?;
-    // Read again for its provenance: `of_run` checked that it is JSON (or absent).
-    let run_json = std::fs::read_to_string(dir.join(files::RUN_JSON))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .unwrap_or_default();
+    let run_json = lifelong_rundir::read_run_json(dir)?.unwrap_or_default();
+    let ended = match run_json.is_null() {
+        true => None,
+        false => Some(RunStatus::in_run_json(dir, &run_json)?),
+    };
     let (status, files) = match load_data(dir) {
         Ok(files) => (Standing::Ended(ended), files),
         // A run still going (or killed) may have a file that has no header yet: it is listed,

@@ -36,7 +36,7 @@ pub mod seal;
 mod status;
 
 pub use lock::RunLock;
-pub use status::RunStatus;
+pub use status::{RunStatus, read_run_json};
 
 /// What can go wrong with a run directory's files.
 #[derive(Debug, thiserror::Error)]

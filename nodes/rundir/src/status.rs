@@ -40,20 +40,21 @@ impl RunStatus {
     /// ended by a launcher: still going, or its launcher was killed), an error when the file
     /// cannot be read, is not JSON, or names no status this crate writes.
     pub fn of_run(dir: &Path) -> Result<Option<RunStatus>, RunDirError> {
-        let path = dir.join(files::RUN_JSON);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(text) => text,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(io(&path)(e)),
-        };
+        Ok(match read_run_json(dir)? {
+            Some(json) => Some(RunStatus::in_run_json(dir, &json)?),
+            None => None,
+        })
+    }
+
+    /// The status that `json`, the `run.json` of the run in `dir`, names; an error naming the
+    /// file for anything else.
+    pub fn in_run_json(dir: &Path, json: &serde_json::Value) -> Result<RunStatus, RunDirError> {
         let format = |reason: String| RunDirError::Format {
-            path: path.clone(),
+            path: dir.join(files::RUN_JSON),
             reason,
         };
-        let json: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format(format!("not JSON: {e}")))?;
         match &json["status"] {
-            serde_json::Value::String(s) => s.parse().map(Some).map_err(format),
+            serde_json::Value::String(s) => s.parse().map_err(format),
             serde_json::Value::Null => Err(format(
                 "no \"status\": expected \"finished\", \"interrupted\" or \"failed\"".into(),
             )),
@@ -62,6 +63,23 @@ impl RunStatus {
             ))),
         }
     }
+}
+
+/// The `run.json` of the run in `dir`: `None` when it has none, an error naming the file when it
+/// cannot be read or is not JSON.
+pub fn read_run_json(dir: &Path) -> Result<Option<serde_json::Value>, RunDirError> {
+    let path = dir.join(files::RUN_JSON);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io(&path)(e)),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| RunDirError::Format {
+            path,
+            reason: format!("not JSON: {e}"),
+        })
 }
 
 impl fmt::Display for RunStatus {
