@@ -16,20 +16,65 @@ use std::time::{Duration, Instant};
 
 type Service = ipc_threadsafe::Service;
 
-/// Why a shared-memory port could not be made.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("shared memory: {0}")]
-pub struct ShmError(pub String);
+/// Why a shared-memory operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ShmError {
+    /// iceoryx2 refused a name (a prefix, node or service name too long or with bad bytes).
+    #[error("shared memory: {what} {name:?} is not a name iceoryx2 takes: {reason}")]
+    Name {
+        /// What the name is for: "prefix", "node name", "service name".
+        what: &'static str,
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        reason: String,
+    },
+    /// iceoryx2 could not make or open a node, service or port.
+    #[error("shared memory: {what}: {reason}")]
+    Iceoryx {
+        /// What was being made, with its name: "publisher on rollouts".
+        what: String,
+        /// iceoryx2's error (its types differ per operation; their Debug text names the case).
+        reason: String,
+    },
+    /// A run's shared memory cannot be removed while its nodes live.
+    #[error("shared memory: {left} iceoryx2 node(s) under {prefix} are still alive")]
+    NodesAlive {
+        /// The run's prefix.
+        prefix: String,
+        /// How many nodes are registered under it.
+        left: usize,
+    },
+    /// A file of a run could not be removed.
+    #[error("shared memory: cannot remove {}: {source}", path.display())]
+    Remove {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+}
 
-fn err(what: &str, e: impl std::fmt::Debug) -> ShmError {
-    ShmError(format!("{what}: {e:?}"))
+fn refused(what: impl Into<String>, e: impl std::fmt::Debug) -> ShmError {
+    ShmError::Iceoryx {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    }
+}
+
+fn bad_name(what: &'static str, name: &str, e: impl std::fmt::Debug) -> ShmError {
+    ShmError::Name {
+        what,
+        name: name.to_string(),
+        reason: format!("{e:?}"),
+    }
 }
 
 /// The iceoryx2 config of a run: its own prefix for every file in /dev/shm and /tmp/iceoryx2.
 pub fn config(prefix: &str) -> Result<Config, ShmError> {
     let mut config = Config::default();
     config.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|e| err(&format!("prefix {prefix:?}"), e))?;
+        FileName::new(prefix.as_bytes()).map_err(|e| bad_name("prefix", prefix, e))?;
     Ok(config)
 }
 
@@ -95,7 +140,7 @@ pub fn remove_stale(prefix: &str) -> Result<usize, ShmError> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| err("listing nodes", e))?;
+    .map_err(|e| refused("listing nodes", e))?;
     Ok(removed)
 }
 
@@ -107,9 +152,10 @@ pub fn remove_run(prefix: &str) -> Result<usize, ShmError> {
     remove_stale(prefix)?;
     let left = nodes_left(prefix)?;
     if left > 0 {
-        return Err(ShmError(format!(
-            "{left} iceoryx2 node(s) under {prefix} are still alive"
-        )));
+        return Err(ShmError::NodesAlive {
+            prefix: prefix.to_string(),
+            left,
+        });
     }
     let mut removed = 0;
     for root in FILE_ROOTS {
@@ -130,7 +176,7 @@ pub fn remove_run(prefix: &str) -> Result<usize, ShmError> {
                 Ok(()) => removed += 1,
                 // Another launcher's sweep removed it first.
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(e) => return Err(ShmError(format!("cannot remove {}: {e}", path.display()))),
+                Err(source) => return Err(ShmError::Remove { path, source }),
             }
         }
     }
@@ -145,7 +191,7 @@ pub fn nodes_left(prefix: &str) -> Result<usize, ShmError> {
         n += 1;
         CallbackProgression::Continue
     })
-    .map_err(|e| err("listing nodes", e))?;
+    .map_err(|e| refused("listing nodes", e))?;
     Ok(n)
 }
 
@@ -160,11 +206,11 @@ impl ShmNode {
     pub fn new(prefix: &str, name: &str) -> Result<Self, ShmError> {
         let config = config(prefix)?;
         let node = NodeBuilder::new()
-            .name(&NodeName::new(name).map_err(|e| err(&format!("node name {name:?}"), e))?)
+            .name(&NodeName::new(name).map_err(|e| bad_name("node name", name, e))?)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Service>()
-            .map_err(|e| err(&format!("node {name}"), e))?;
+            .map_err(|e| refused(format!("node {name}"), e))?;
         Ok(ShmNode {
             node,
             prefix: prefix.to_string(),
@@ -177,7 +223,7 @@ impl ShmNode {
             .service_builder(
                 &name
                     .try_into()
-                    .map_err(|e| err(&format!("service name {name:?}"), e))?,
+                    .map_err(|e| bad_name("service name", name, e))?,
             )
             .publish_subscribe::<[u8]>()
             .max_publishers(1)
@@ -187,7 +233,7 @@ impl ShmNode {
             // A full reader makes the writer wait; nothing is dropped or overwritten.
             .enable_safe_overflow(false)
             .open_or_create()
-            .map_err(|e| err(&format!("service {name} under {}", self.prefix), e))
+            .map_err(|e| refused(format!("service {name} under {}", self.prefix), e))
     }
 
     /// The wake-up events of link `name`: its patient readers sleep on a listener until the
@@ -199,13 +245,13 @@ impl ShmNode {
                 &event_name
                     .as_str()
                     .try_into()
-                    .map_err(|e| err(&format!("service name {event_name:?}"), e))?,
+                    .map_err(|e| bad_name("service name", &event_name, e))?,
             )
             .event()
             .open_or_create()
             .map_err(|e| {
-                err(
-                    &format!("event service {event_name} under {}", self.prefix),
+                refused(
+                    format!("event service {event_name} under {}", self.prefix),
                     e,
                 )
             })
@@ -227,12 +273,12 @@ impl ShmNode {
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
             .max_loaned_samples(2)
             .create()
-            .map_err(|e| err(&format!("publisher on {name}"), e))?;
+            .map_err(|e| refused(format!("publisher on {name}"), e))?;
         let events = self.events(name)?;
         let notifier = events
             .notifier_builder()
             .create()
-            .map_err(|e| err(&format!("notifier on {name}"), e))?;
+            .map_err(|e| refused(format!("notifier on {name}"), e))?;
         Ok(ShmSender {
             name: name.to_string(),
             service,
@@ -262,7 +308,7 @@ impl ShmNode {
                 let listener = events
                     .listener_builder()
                     .create()
-                    .map_err(|e| err(&format!("listener on {name}"), e))?;
+                    .map_err(|e| refused(format!("listener on {name}"), e))?;
                 Pause::Patient(Box::new(Wake {
                     _events: events,
                     listener,
@@ -272,7 +318,7 @@ impl ShmNode {
         let subscriber = service
             .subscriber_builder()
             .create()
-            .map_err(|e| err(&format!("subscriber on {name}"), e))?;
+            .map_err(|e| refused(format!("subscriber on {name}"), e))?;
         Ok(ShmReceiver {
             name: name.to_string(),
             _service: service,

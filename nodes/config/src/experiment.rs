@@ -2,16 +2,20 @@
 //! transport. Read from YAML with every problem reported at once.
 
 use crate::algorithm::{
-    self, ALGORITHM_KINDS, AlgorithmConfig, DqnConfig, Exploration, Minibatches, PpoConfig,
+    self, ALGORITHM_KINDS, AlgorithmConfig, CuriosityConfig, DqnConfig, Exploration, Minibatches,
+    PpoConfig,
 };
 use crate::fidelity::{self, Fidelity};
 use crate::presets;
+use crate::settings;
+use crate::settings::{AtLeast, Check, Choice, Flag, Given, OneOf, Settings};
 use crate::yaml::{Ctx, Map, Node, Problem, Range, parse_document, root};
 use lifelong_env::cartpole::CartPoleParams;
 use lifelong_env::jellybean::JellyBeanConfig;
 use lifelong_env::shift::{CartPoleTargets, ShiftKind};
 use lifelong_env::{WorldConfig, WorldKind};
 use lifelong_shift::{Schedule, ScheduledShift, ShiftPlan};
+use serde::Serialize;
 use serde_json::{Value, json};
 use std::net::Ipv4Addr;
 use std::path::{Path, PathBuf};
@@ -201,7 +205,8 @@ impl LinkMedia {
 }
 
 /// Which online changepoint detector the curiosity node runs on each signal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DetectorKind {
     /// Page-Hinkley on standardised samples (default: cheap, a documented false-alarm rate).
     PageHinkley,
@@ -209,51 +214,37 @@ pub enum DetectorKind {
     Bocpd,
 }
 
-impl DetectorKind {
-    /// Names in configs.
-    pub const TABLE: [(&'static str, DetectorKind); 2] = [
-        ("page_hinkley", DetectorKind::PageHinkley),
-        ("bocpd", DetectorKind::Bocpd),
-    ];
+impl Choice for DetectorKind {
+    const CHOICES: &'static [(&'static str, Self)] =
+        &[("page_hinkley", Self::PageHinkley), ("bocpd", Self::Bocpd)];
+}
 
+impl DetectorKind {
     /// The detector's name in configs and in `changepoints.csv`.
     pub fn name(self) -> &'static str {
-        Self::TABLE
-            .iter()
-            .find(|(_, k)| *k == self)
-            .expect("every detector is in the table")
-            .0
+        self.choice_name()
     }
 }
 
-/// Changepoint detection settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ChangepointConfig {
-    /// The detector. Default: page_hinkley.
-    pub detector: DetectorKind,
-    /// A detection within this many steps after a true shift counts as finding it
-    /// (`detection.csv`). Default: 100,000.
-    pub max_delay: u64,
-    /// The score at which a change is declared; `None` takes the detector's default
-    /// ([`ChangepointConfig::threshold`]). Live: ROS parameter `changepoint.threshold`.
-    pub threshold: Option<f64>,
-    /// Page-Hinkley's drift allowed per sample before it counts as change, in standard
-    /// deviations. Default 0.5. Live: `changepoint.drift`.
-    pub drift: f64,
-    /// BOCPD's prior probability of a change at each sample. Default 1/250. Live:
-    /// `changepoint.hazard`.
-    pub hazard: f64,
-}
-
-impl Default for ChangepointConfig {
-    fn default() -> Self {
-        ChangepointConfig {
-            detector: DetectorKind::PageHinkley,
-            max_delay: 100_000,
-            threshold: None,
-            drift: 0.5,
-            hazard: 1.0 / 250.0,
-        }
+settings! {
+    /// Changepoint detection settings.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+    pub struct ChangepointConfig {
+        /// The detector. Default: page_hinkley.
+        detector: DetectorKind = DetectorKind::PageHinkley, OneOf;
+        /// A detection within this many steps after a true shift counts as finding it
+        /// (`detection.csv`). Default: 100,000.
+        max_delay: u64 = 100_000, AtLeast(1);
+        /// The score at which a change is declared; absent takes the detector's default
+        /// (Page-Hinkley 10, BOCPD 0.8), and BOCPD's must be below 1. Live: ROS parameter
+        /// `changepoint.threshold`.
+        threshold: Option<f64> = None, Given(Range::Positive), omit_if "Option::is_none";
+        /// Page-Hinkley's drift allowed per sample before it counts as change, in standard
+        /// deviations. Default 0.5. Live: `changepoint.drift`.
+        drift: f64 = 0.5, Range::NonNegative;
+        /// BOCPD's prior probability of a change at each sample. Default 1/250. Live:
+        /// `changepoint.hazard`.
+        hazard: f64 = 1.0 / 250.0, Range::UnitOpen;
     }
 }
 
@@ -276,28 +267,84 @@ impl ChangepointConfig {
     }
 }
 
-/// ROS 2 settings of a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RosConfig {
-    /// DDS domain; `None` takes `ROS_DOMAIN_ID`, else 0.
-    pub domain_id: Option<u32>,
-    /// Namespace of the run's nodes; `None` makes `/<name>/<seed>`.
-    pub namespace: Option<String>,
-    /// Interfaces DDS may use. Default: loopback only, so nothing leaves the machine.
-    pub networks: Vec<Ipv4Addr>,
-    /// Record the run's ROS traffic (changepoints, shift events and commands, progress,
-    /// `/clock`, `/rosout`) to an MCAP file in the run directory. Default: true.
-    pub record: bool,
+settings! {
+    /// ROS 2 settings of a run.
+    #[derive(Debug, Clone, PartialEq, Serialize)]
+    pub struct RosConfig {
+        /// DDS domain; absent takes `ROS_DOMAIN_ID`, else 0.
+        domain_id: Option<u32> = None, DomainId, omit_if "Option::is_none";
+        /// Namespace of the run's nodes; absent makes `/<name>/<seed>`.
+        namespace: Option<String> = None, Namespace, omit_if "Option::is_none";
+        /// IPv4 addresses of the interfaces DDS may use. Default: loopback only, so nothing
+        /// leaves the machine.
+        networks: Vec<Ipv4Addr> = vec![Ipv4Addr::LOCALHOST], Networks;
+        /// Record the run's ROS traffic (changepoints, shift events and commands, progress,
+        /// `/clock`, `/rosout`) to an MCAP file in the run directory. Default: true.
+        record: bool = true, Flag;
+    }
 }
 
-impl Default for RosConfig {
-    fn default() -> Self {
-        RosConfig {
-            domain_id: None,
-            namespace: None,
-            networks: vec![Ipv4Addr::LOCALHOST],
-            record: true,
+/// A DDS domain id: DDS maps domain d to UDP ports 7400 + 250 d and up; 232 is the last that
+/// fits.
+struct DomainId;
+
+impl Check<Option<u32>> for DomainId {
+    fn read(&self, node: &Node<'_>, ctx: &mut Ctx, target: &mut Option<u32>) {
+        if let Some(v) = node.u64(ctx) {
+            match u32::try_from(v) {
+                Ok(d) if d <= 232 => *target = Some(d),
+                _ => ctx.problem(node, format!("found {v}: expected {}", self.expected())),
+            }
         }
+    }
+
+    fn expected(&self) -> String {
+        "a domain id from 0 to 232 (0 to 101 avoids ephemeral ports)".into()
+    }
+}
+
+/// An absolute ROS namespace.
+struct Namespace;
+
+impl Check<Option<String>> for Namespace {
+    fn read(&self, node: &Node<'_>, ctx: &mut Ctx, target: &mut Option<String>) {
+        if let Some(ns) = node.str(ctx) {
+            match lifelong_msgs::check_namespace(&ns) {
+                Ok(()) => *target = Some(ns),
+                Err(reason) => ctx.problem(node, reason),
+            }
+        }
+    }
+
+    fn expected(&self) -> String {
+        "an absolute ROS namespace such as /lifelong/run1".into()
+    }
+}
+
+/// A non-empty list of interface addresses.
+struct Networks;
+
+impl Check<Vec<Ipv4Addr>> for Networks {
+    fn read(&self, node: &Node<'_>, ctx: &mut Ctx, target: &mut Vec<Ipv4Addr>) {
+        let Some(items) = node.seq(ctx) else { return };
+        let mut networks = Vec::new();
+        for item in &items {
+            if let Some(text) = item.str(ctx) {
+                match text.parse::<Ipv4Addr>() {
+                    Ok(ip) => networks.push(ip),
+                    Err(_) => ctx.problem(item, format!("found {text:?}: expected an IPv4 address of an interface, such as 127.0.0.1")),
+                }
+            }
+        }
+        if networks.is_empty() && items.is_empty() {
+            ctx.problem(node, "found an empty list: expected at least one interface address (127.0.0.1 keeps DDS on this machine)");
+        } else if !networks.is_empty() {
+            *target = networks;
+        }
+    }
+
+    fn expected(&self) -> String {
+        "a list of IPv4 addresses of this host's interfaces".into()
     }
 }
 
@@ -399,6 +446,23 @@ impl ExperimentConfig {
         sizes.saturating_add(256 << 20)
     }
 
+    /// The curiosity settings of a PPO run with Reactive Exploration, with its PPO settings (the
+    /// curiosity models train on PPO's schedule).
+    pub fn curiosity(&self) -> Option<(&CuriosityConfig, &PpoConfig)> {
+        match &self.algorithm.config {
+            AlgorithmConfig::Ppo(p) => p.curiosity.as_ref().map(|c| (c, p)),
+            _ => None,
+        }
+    }
+
+    /// The period of the first periodic shift (what DQN's informed epsilon restarts with).
+    pub fn first_shift_period(&self) -> Option<u64> {
+        self.shifts.iter().find_map(|s| match s.schedule {
+            Schedule::Toggle { period } | Schedule::Gradual { period } => Some(period),
+            _ => None,
+        })
+    }
+
     /// The run's shift plan (valid by construction: the loader checked it).
     pub fn plan(&self) -> ShiftPlan {
         ShiftPlan::new(self.world.kind(), self.shifts.clone())
@@ -428,25 +492,6 @@ impl ExperimentConfig {
         let mut algorithm =
             serde_json::to_value(&self.algorithm.config).expect("configs serialise");
         algorithm["label"] = json!(self.algorithm.label);
-        let mut ros = json!({
-            "networks": self.ros.networks.iter().map(|n| n.to_string()).collect::<Vec<_>>(),
-            "record": self.ros.record,
-        });
-        if let Some(d) = self.ros.domain_id {
-            ros["domain_id"] = json!(d);
-        }
-        if let Some(ns) = &self.ros.namespace {
-            ros["namespace"] = json!(ns);
-        }
-        let mut changepoint = json!({
-            "detector": self.changepoint.detector.name(),
-            "max_delay": self.changepoint.max_delay,
-            "drift": self.changepoint.drift,
-            "hazard": self.changepoint.hazard,
-        });
-        if let Some(t) = self.changepoint.threshold {
-            changepoint["threshold"] = json!(t);
-        }
         json!({
             "name": self.name,
             "description": self.description,
@@ -460,8 +505,8 @@ impl ExperimentConfig {
             "checkpoint_interval": self.checkpoint_interval,
             "output_dir": self.output_dir.display().to_string(),
             "transport": transport_to_json(self.transport, &self.links, self.compose_env_actor),
-            "ros": ros,
-            "changepoint": changepoint,
+            "ros": serde_json::to_value(&self.ros).expect("configs serialise"),
+            "changepoint": serde_json::to_value(self.changepoint).expect("configs serialise"),
             "fidelity": self.fidelity.to_json(),
         })
     }
@@ -744,21 +789,22 @@ fn read_experiment(
     if let Some(n) = m.take("changepoint")
         && let Some(mut c) = n.map(ctx)
     {
-        c.choice_into(
-            ctx,
-            "detector",
-            &mut changepoint.detector,
-            &DetectorKind::TABLE,
-        );
-        c.u64_into(ctx, "max_delay", &mut changepoint.max_delay, 1);
-        let mut threshold = changepoint.threshold();
+        changepoint.apply(&mut c, ctx);
+        // The threshold's range depends on the detector: a probability for BOCPD.
         let range = changepoint.threshold_range();
-        if c.has("threshold") {
-            c.f64_into(ctx, "threshold", &mut threshold, range);
-            changepoint.threshold = Some(threshold);
+        if let Some(t) = changepoint.threshold
+            && !range.contains(t)
+            && let Some(at) = c.take("threshold")
+        {
+            ctx.problem(
+                &at,
+                format!(
+                    "found {}: expected {}",
+                    crate::yaml::compact(t),
+                    range.expected()
+                ),
+            );
         }
-        c.f64_into(ctx, "drift", &mut changepoint.drift, Range::NonNegative);
-        c.f64_into(ctx, "hazard", &mut changepoint.hazard, Range::UnitOpen);
         c.finish(ctx);
     }
     let fidelity_node = m.take("fidelity");
@@ -1111,47 +1157,7 @@ pub(crate) fn read_seeds(node: &Node<'_>, ctx: &mut Ctx) -> Option<Vec<u64>> {
 
 fn read_ros(node: &Node<'_>, ctx: &mut Ctx) -> RosConfig {
     let mut ros = RosConfig::default();
-    let Some(mut m) = node.map(ctx) else {
-        return ros;
-    };
-    if let Some(d) = m.take("domain_id")
-        && let Some(v) = d.u64(ctx)
-    {
-        // DDS maps domain d to UDP ports 7400 + 250 d and up; 232 is the last that fits.
-        if v <= 232 {
-            ros.domain_id = Some(v as u32);
-        } else {
-            ctx.problem(&d, format!("found {v}: expected a domain id from 0 to 232 (0 to 101 avoids ephemeral ports)"));
-        }
-    }
-    if let Some(n) = m.take("namespace")
-        && let Some(ns) = n.str(ctx)
-    {
-        match lifelong_msgs::check_namespace(&ns) {
-            Ok(()) => ros.namespace = Some(ns),
-            Err(reason) => ctx.problem(&n, reason),
-        }
-    }
-    m.bool_into(ctx, "record", &mut ros.record);
-    if let Some(n) = m.take("networks")
-        && let Some(items) = n.seq(ctx)
-    {
-        let mut networks = Vec::new();
-        for item in &items {
-            if let Some(text) = item.str(ctx) {
-                match text.parse::<Ipv4Addr>() {
-                    Ok(ip) => networks.push(ip),
-                    Err(_) => ctx.problem(item, format!("found {text:?}: expected an IPv4 address of an interface, such as 127.0.0.1")),
-                }
-            }
-        }
-        if networks.is_empty() && items.is_empty() {
-            ctx.problem(&n, "found an empty list: expected at least one interface address (127.0.0.1 keeps DDS on this machine)");
-        } else if !networks.is_empty() {
-            ros.networks = networks;
-        }
-    }
-    m.finish(ctx);
+    settings::read_section(node, ctx, &mut ros);
     ros
 }
 

@@ -30,6 +30,7 @@ pub mod fidelity;
 pub mod figure;
 pub mod live;
 pub mod presets;
+pub mod settings;
 pub mod yaml;
 
 pub use algorithm::AlgorithmConfig;

@@ -760,3 +760,50 @@ fn what_a_config_leaves_out_is_the_default() {
     assert_eq!(c, want);
     assert_eq!((c.total_steps, c.soft_horizon), (2_000_000, 10_000));
 }
+
+/// docs/configuration.md is generated from the `settings!` declarations; it must say what the
+/// code does. `LIFELONG_BLESS=1` rewrites it.
+#[test]
+fn the_configuration_reference_is_the_codes() {
+    let path = manifest_dir().join("../../docs/configuration.md");
+    let generated = lifelong_config::settings::reference_markdown();
+    if std::env::var_os("LIFELONG_BLESS").is_some() {
+        std::fs::write(&path, &generated).expect("write docs/configuration.md");
+    }
+    let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        on_disk == generated,
+        "docs/configuration.md differs from the settings! declarations: rerun with LIFELONG_BLESS=1"
+    );
+    // Spot checks against SB3 0.10's defaults, so a wrong default cannot bless itself silently.
+    for row in [
+        "| `learning_rate` | a number in (0, 1] | `0.0003` |",
+        "| `n_steps` | a whole number >= 2 | `2048` |",
+        "| `buffer_size` | a whole number >= 1 | `1000000` |",
+        "| `exploration_final_eps` | a number in [0, 1] | `0.05` |",
+        "| `networks` | a list of IPv4 addresses of this host's interfaces | `[\"127.0.0.1\"]` |",
+    ] {
+        assert!(generated.contains(row), "missing {row}");
+    }
+}
+
+/// A choice's name in configs is the name the resolved config writes (serde's), so a resolved
+/// config loads back.
+#[test]
+fn choice_names_are_the_written_names() {
+    use lifelong_config::algorithm::{ActionSelection, CuriosityMethod, Exploration, Minibatches};
+    use lifelong_config::settings::Choice;
+    fn check<T: Choice + serde::Serialize>() {
+        for (name, value) in T::CHOICES {
+            assert_eq!(
+                serde_json::to_value(value).unwrap(),
+                serde_json::json!(name)
+            );
+        }
+    }
+    check::<CuriosityMethod>();
+    check::<Minibatches>();
+    check::<Exploration>();
+    check::<ActionSelection>();
+    check::<lifelong_config::DetectorKind>();
+}

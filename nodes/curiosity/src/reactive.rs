@@ -109,6 +109,20 @@ pub struct Reactive {
 }
 
 impl Reactive {
+    /// The curiosity models of a run with Reactive Exploration, fresh, drawn from the run's seed;
+    /// `None` for a run without curiosity.
+    pub fn for_run(config: &lifelong_config::ExperimentConfig, seed: u64) -> Option<Self> {
+        let (c, p) = config.curiosity()?;
+        Some(Reactive::new(
+            c.clone(),
+            Input::for_world(&config.world),
+            config.world.n_actions(),
+            c.epochs.unwrap_or(p.n_epochs),
+            p.batch_size as usize,
+            lifelong_env::rng::mix64(seed ^ 0xC021_0517),
+        ))
+    }
+
     /// Fresh models for `input` and `n_actions`, trained `epochs` times per rollout in
     /// minibatches of `batch_size`, drawn from `seed`.
     pub fn new(

@@ -1,8 +1,16 @@
 //! Small, fixed random number generators, so a seed names the same world in every version.
 //!
 //! SplitMix64 (Steele, Lea and Flood, 2014) turns seeds into well-mixed states;
-//! xoshiro256++ (Blackman and Vigna, 2019) draws. Both are written out here rather than taken
-//! from `rand`, whose `SmallRng` may change algorithm between releases.
+//! xoshiro256++ (Blackman and Vigna, 2019) draws. Both implement `rand_core`'s [`TryRng`] (so
+//! [`rand_core::Rng`]) and [`SeedableRng`], and a test checks that every stream equals
+//! `rand_xoshiro`'s, the maintained implementation with a value-stability promise. They are
+//! written out here rather than taken from it because a checkpoint stores a generator's raw state
+//! and continues it on resume: `rand_xoshiro` 0.8 exposes that state only through serde (its
+//! `state()` is an open pull request, rust-random/rngs#110). `rand`'s `SmallRng` is no
+//! alternative: it may change algorithm between releases.
+
+use core::convert::Infallible;
+use rand_core::{SeedableRng, TryRng};
 
 /// SplitMix64: a 64-bit generator used to expand seeds.
 #[derive(Debug, Clone)]
@@ -20,6 +28,49 @@ impl SplitMix64 {
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         mix64(self.state)
+    }
+}
+
+impl TryRng for SplitMix64 {
+    type Error = Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        // The reference's 32-bit output (dsiutils' SplitMix64 nextInt, as rand_xoshiro's): the
+        // same step, David Stafford's "Mix4" finaliser, the high half.
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 33)).wrapping_mul(0x62A9_D9ED_7997_05F5);
+        z = (z ^ (z >> 28)).wrapping_mul(0xCB24_D0A5_C88C_35B3);
+        Ok((z >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(SplitMix64::next_u64(self))
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        fill_le(dst, || SplitMix64::next_u64(self));
+        Ok(())
+    }
+}
+
+impl SeedableRng for SplitMix64 {
+    type Seed = [u8; 8];
+
+    fn from_seed(seed: [u8; 8]) -> Self {
+        SplitMix64::new(u64::from_le_bytes(seed))
+    }
+
+    fn seed_from_u64(seed: u64) -> Self {
+        SplitMix64::new(seed)
+    }
+}
+
+/// Fills `dst` with little-endian 64-bit words, the last one cut short.
+fn fill_le(dst: &mut [u8], mut next: impl FnMut() -> u64) {
+    for chunk in dst.chunks_mut(8) {
+        let bytes = next().to_le_bytes();
+        chunk.copy_from_slice(&bytes[..chunk.len()]);
     }
 }
 
@@ -98,9 +149,102 @@ impl Xoshiro256PlusPlus {
     }
 }
 
+impl TryRng for Xoshiro256PlusPlus {
+    type Error = Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        // The high half: xoshiro's low bits are its weakest (the authors' advice).
+        Ok((Xoshiro256PlusPlus::next_u64(self) >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(Xoshiro256PlusPlus::next_u64(self))
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        fill_le(dst, || Xoshiro256PlusPlus::next_u64(self));
+        Ok(())
+    }
+}
+
+impl SeedableRng for Xoshiro256PlusPlus {
+    type Seed = [u8; 32];
+
+    /// The state as four little-endian words; all zeros (which xoshiro cannot leave) is taken as
+    /// `seed_from_u64(0)`, as rand_xoshiro takes it.
+    fn from_seed(seed: [u8; 32]) -> Self {
+        if seed == [0; 32] {
+            return Xoshiro256PlusPlus::seed_from_u64(0);
+        }
+        let word = |i: usize| {
+            let mut w = [0; 8];
+            w.copy_from_slice(&seed[8 * i..8 * i + 8]);
+            u64::from_le_bytes(w)
+        };
+        Xoshiro256PlusPlus {
+            s: [word(0), word(1), word(2), word(3)],
+        }
+    }
+
+    fn seed_from_u64(seed: u64) -> Self {
+        Xoshiro256PlusPlus::seed_from_u64(seed)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every seeded stream, and a stream continued from a raw state (as a resume continues it),
+    /// equals rand_xoshiro's: a seed names the same world as in the maintained implementation.
+    #[test]
+    fn streams_equal_rand_xoshiros() {
+        use rand_core::Rng;
+        for seed in (0..200).chain([u64::MAX, 1 << 63, 0x9E37_79B9_7F4A_7C15]) {
+            let mut ours = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut theirs = <rand_xoshiro::Xoshiro256PlusPlus as SeedableRng>::seed_from_u64(seed);
+            for _ in 0..64 {
+                assert_eq!(ours.next_u64(), theirs.next_u64(), "seed {seed}");
+            }
+            // After 64 draws: continue from the raw state, as a checkpoint does.
+            let state = ours.state();
+            let mut bytes = [0; 32];
+            for (i, w) in state.iter().enumerate() {
+                bytes[8 * i..8 * i + 8].copy_from_slice(&w.to_le_bytes());
+            }
+            let mut resumed = Xoshiro256PlusPlus::from_state(state);
+            let mut seeded = <Xoshiro256PlusPlus as SeedableRng>::from_seed(bytes);
+            let mut their_resumed = rand_xoshiro::Xoshiro256PlusPlus::from_seed(bytes);
+            for _ in 0..16 {
+                let t = theirs.next_u64();
+                assert_eq!(resumed.next_u64(), t);
+                assert_eq!(seeded.next_u64(), t);
+                assert_eq!(their_resumed.next_u64(), t);
+            }
+            // fill_bytes and next_u32 as rand_xoshiro's.
+            let mut a = Xoshiro256PlusPlus::from_state(state);
+            let mut b = rand_xoshiro::Xoshiro256PlusPlus::from_seed(bytes);
+            let (mut fa, mut fb) = ([0u8; 13], [0u8; 13]);
+            Rng::fill_bytes(&mut a, &mut fa);
+            Rng::fill_bytes(&mut b, &mut fb);
+            assert_eq!(fa, fb, "fill_bytes, seed {seed}");
+            assert_eq!(
+                Rng::next_u32(&mut a),
+                Rng::next_u32(&mut b),
+                "u32, seed {seed}"
+            );
+            let mut sm = SplitMix64::new(seed);
+            let mut their_sm = <rand_xoshiro::SplitMix64 as SeedableRng>::seed_from_u64(seed);
+            for _ in 0..16 {
+                assert_eq!(sm.next_u64(), their_sm.next_u64(), "splitmix seed {seed}");
+            }
+            assert_eq!(
+                Rng::next_u32(&mut sm),
+                Rng::next_u32(&mut their_sm),
+                "splitmix u32"
+            );
+        }
+    }
 
     #[test]
     fn splitmix64_reference_values() {

@@ -29,7 +29,7 @@ impl RunShape {
             obs_len: spec.config.world.obs_len(),
             n_actions: spec.config.world.n_actions(),
             rollout_steps: spec.rollout_steps(),
-            net: crate::agents::net_for(&spec.config),
+            net: lifelong_learner::build::net_for(&spec.config),
         }
     }
 

@@ -91,7 +91,7 @@ pub fn run_in_process(
     let (policy_tx, mut policy_rx) = mem_link::<PolicyMsg>(Link::Policy.name(), 1);
     let (to_env_tx, mut to_env_rx) = mem_link::<ControlMsg>(Link::ControlToEnv.name(), 1);
     let (to_sched_tx, mut to_sched_rx) = mem_link::<ControlMsg>(Link::ControlToScheduler.name(), 1);
-    let (intrinsic_tx, intrinsic_rx) = if crate::agents::curiosity(&ctx.spec.config).is_some() {
+    let (intrinsic_tx, intrinsic_rx) = if ctx.spec.config.curiosity().is_some() {
         let (tx, mut rx) = mem_link::<IntrinsicMsg>(Link::Intrinsic.name(), 1);
         (
             Some(Box::new(tx) as Box<dyn lifelong_bus::link::Sender<IntrinsicMsg>>),

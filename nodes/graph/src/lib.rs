@@ -15,11 +15,10 @@
 //! actor node is [`actor::ActorCore`] behind its links, the environment's and the scheduler's
 //! are `lifelong_shift::EnvCore` and `SchedulerCore`, the
 //! learner node is the learner crate's one loop ([`lifelong_learner::learning`]) behind the
-//! node's links and files; [`checkpoints`] keeps its checkpoint files.
+//! node's links and files, its checkpoints `lifelong_rundir::checkpoints`'s.
 #![warn(missing_docs)]
 
 pub mod actor;
-pub mod agents;
 pub mod detection;
 pub mod fault;
 pub mod fit;

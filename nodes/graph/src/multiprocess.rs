@@ -6,7 +6,7 @@ use crate::nodes::*;
 use crate::run::{NodeContext, NodeError};
 use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::link::{Receiver, Sender};
-use lifelong_bus::shm::{ShmError, ShmNode, Waiting};
+use lifelong_bus::shm::{ShmNode, Waiting};
 use lifelong_config::{LinkMedia, LinkMedium};
 use std::fmt;
 use std::str::FromStr;
@@ -61,15 +61,6 @@ impl FromStr for NodeName {
             .into_iter()
             .find(|n| n.as_str() == s)
             .ok_or_else(|| format!("no node is named {s:?}: expected one of env, shift_scheduler, actor, learner, curiosity"))
-    }
-}
-
-impl From<ShmError> for NodeError {
-    fn from(e: ShmError) -> Self {
-        NodeError::Link(lifelong_bus::link::LinkError::Transport {
-            link: "shared memory".into(),
-            reason: e.0,
-        })
     }
 }
 
@@ -325,7 +316,7 @@ pub fn run_node(
 ) -> Result<String, NodeError> {
     let mut m = Maker::new(name, ctx, transport)?;
     let p = ctx.spec.patience;
-    let curiosity = crate::agents::curiosity(&ctx.spec.config).is_some();
+    let curiosity = ctx.spec.config.curiosity().is_some();
     match name {
         NodeName::Env => {
             let actions = m.receiver::<ActionMsg>(Link::Actions, Waiting::Eager)?;

@@ -2,7 +2,6 @@
 //! same loop runs as a thread (in-process mode) or as a process of its own.
 
 use crate::actor::{ActorCore, Observed};
-use crate::agents;
 use crate::fit::RunShape;
 use crate::links::Link;
 use crate::live::LiveKnobs;
@@ -342,14 +341,14 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
     let ros = ctx.ros_node(NodeName::Learner)?;
     let progress =
         MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal_writer())?;
-    if let Some(reason) = agents::unsupported(&ctx.spec.config) {
+    if let Some(reason) = lifelong_learner::build::unsupported(&ctx.spec.config) {
         return Err(NodeError::Unsupported(reason));
     }
     let knobs = LiveKnobs::new(ctx, NodeName::Learner, ros.clone())?;
     // Adam's moments decay into subnormal floats, which x86 computes many times slower.
     lifelong_nn::cpu::flush_subnormals();
     let spec = &ctx.spec;
-    let net = agents::net_for(&spec.config);
+    let net = lifelong_learner::build::net_for(&spec.config);
     let seed = learner_seed(ctx);
     let (resume, seal) = match resume_checkpoint(ctx)? {
         Some((step, bytes, seal)) => (Some((step, bytes)), seal),
@@ -371,7 +370,9 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
             kept_rows,
         ),
         AlgorithmConfig::Ppo(p) => {
-            let mixer = agents::curiosity(&spec.config)
+            let mixer = spec
+                .config
+                .curiosity()
                 .map(|(c, _)| Mixer::new(c.alpha, c.beta, c.auto_balance));
             let ppo = Ppo::new(p.clone(), net, seed);
             serve(
@@ -384,7 +385,8 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
             )
         }
         AlgorithmConfig::Dqn(d) => {
-            let selection = agents::dqn_selection(d, &spec.config, spec.total_steps);
+            let selection =
+                lifelong_learner::build::dqn_selection(d, &spec.config, spec.total_steps);
             let storage = match spec.config.world {
                 WorldConfig::JellyBean(_) => ObsStorage::U8,
                 WorldConfig::CartPole(_) => ObsStorage::F32,
@@ -706,7 +708,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     let mut core = CuriosityCore::new(
         stats::for_world(&config.world),
         &config.changepoint,
-        agents::reactive(config, ctx.spec.seed),
+        lifelong_curiosity::Reactive::for_run(config, ctx.spec.seed),
     );
     let mut curiosity_csv = match core.curiosity_header() {
         Some(header) => Some(ctx.csv(files::CURIOSITY, &header)?),

@@ -114,6 +114,9 @@ pub enum NodeError {
     /// ROS entities could not be made.
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// Shared-memory ports could not be made.
+    #[error(transparent)]
+    Shm(#[from] lifelong_bus::shm::ShmError),
     /// Told to stop (Ctrl-C, or another node failed).
     #[error("stopped")]
     Stopped,

@@ -14,9 +14,11 @@
 //!   dormant units, feature rank and norms its updates report.
 //! - [`dqn`] and [`replay`]: the replay ring (each observation stored once), epsilon schedules,
 //!   Huber loss, target network.
-//! - [`checkpoint`]: learner state to bytes and back.
+//! - [`checkpoint`]: learner state to bytes and back; [`build`]: from an experiment config to
+//!   the network, DQN's action selection, and what is refused by name.
 
 pub mod agents;
+pub mod build;
 pub mod checkpoint;
 pub mod dqn;
 pub mod learning;

@@ -30,6 +30,11 @@ pub struct BenchArgs {
         default_value = "docs/results/reference_fidelity_stationary/runs"
     )]
     pub band: std::path::PathBuf,
+    /// `agents`: the Python of a venv with Stable-Baselines3 and torch (`scripts/peers.sh`
+    /// makes one and prints it): each CartPole agent's SB3 counterpart then runs right after
+    /// ours in this command, and the ratio is of two figures measured here and now.
+    #[arg(long, value_name = "PYTHON")]
+    pub peers: Option<std::path::PathBuf>,
 }
 
 /// What `lifelong bench` measures.
@@ -42,13 +47,17 @@ pub enum Target {
     Graph,
     /// Round trip of a 64 x 11 x 11 x 3 observation batch over iceoryx2 and over DDS.
     Links,
-    /// PPO and DQN end to end in the multi-process graph, against Stable-Baselines3's measured
-    /// speed, with each node's peak memory; and a full million-transition replay buffer.
+    /// PPO and DQN end to end in the multi-process graph, with each node's peak memory, against
+    /// Stable-Baselines3 run in the same command (`--peers PYTHON`) or else against figures of
+    /// an earlier session (said so); and a full million-transition replay buffer.
     Agents,
     /// The wall time Reactive Exploration adds to PPO on JellyBean in the multi-process graph
     /// (target: at most 30%), for the ICM at the paper's 10 passes per rollout and fewer, RND
     /// and the ICM with the reward model.
     Curiosity,
+    /// Each network's training minibatch (PPO's CNN and MLP, DQN's, the ICM) against this CPU's
+    /// arithmetic limit, which a matrix-product probe measures in the same command.
+    Kernels,
     /// Learning quality: PPO on JellyBean-Base, seeds 1-5, 120,000 steps each, against the
     /// committed 5-seed runs (`--band`): per-seed means, a seed-level test and interval of the
     /// difference, the 20,000-step windows against the committed band, and which seeds are bit
@@ -68,8 +77,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         Target::Env => env(args.steps),
         Target::Graph => graph(args.steps.min(1_000_000)),
         Target::Links => links(),
-        Target::Agents => agents(),
+        Target::Agents => agents(args.peers.as_deref()),
         Target::Curiosity => curiosity(),
+        Target::Kernels => crate::kernels::run(),
         Target::Learning => learning(&args.band),
     }
 }
@@ -263,18 +273,76 @@ fn run_child(args: &[&str], out: &std::path::Path) -> Result<(f64, std::path::Pa
     }
 }
 
-/// Stable-Baselines3 2.9.2 (torch 2.15, CPU, one env, default hyperparameters) on this machine
-/// (issue 4): env steps/s.
-const SB3: [(&str, f64); 4] = [
-    ("PPO, CNN, JellyBean (SB3 on the original JBW)", 840.0),
-    ("PPO, MLP, CartPole", 1_717.0),
-    ("DQN, MLP, CartPole", 2_061.0),
-    ("DQN, CNN, JellyBean (SB3 on the original JBW)", 800.0),
-];
+/// Stable-Baselines3 2.9.2 (torch 2.15, CPU, one env, default hyperparameters) as measured in
+/// an earlier session on that session's machine (issue 4): env steps/s. Only a fallback: the
+/// figures of another day and machine make a ratio that can be off by half (SB3 PPO CartPole
+/// ran 1,069-1,076 steps/s on a later machine), so `--peers` measures SB3 in the same command.
+const SB3_CONSTANTS: [f64; 4] = [840.0, 1_717.0, 2_061.0, 800.0];
 
-fn agents() -> Result<()> {
+/// The peer script, carried in the binary so the benchmark runs from any folder.
+const SB3_PEER_SCRIPT: &str = include_str!("../../../scripts/peers/sb3_agents.py");
+
+/// What the SB3 peer measured.
+struct PeerFigure {
+    peer: String,
+    steps_per_s: f64,
+    peak_rss_mib: f64,
+}
+
+/// Runs SB3's counterpart of an agent with `python` (CUDA hidden, on the CPU).
+fn run_peer(
+    python: &std::path::Path,
+    script: &std::path::Path,
+    args: &[String],
+) -> Result<PeerFigure> {
+    let o = std::process::Command::new(python)
+        .arg(script)
+        .args(args)
+        .env("CUDA_VISIBLE_DEVICES", "")
+        .output()
+        .with_context(|| format!("cannot start the SB3 peer with {}", python.display()))?;
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text.lines().rev().find(|l| l.starts_with('{'));
+    let parsed: Option<serde_json::Value> = line.and_then(|l| serde_json::from_str(l).ok());
+    match parsed {
+        Some(v) if o.status.success() => {
+            let number = |k: &str| {
+                v[k].as_f64()
+                    .with_context(|| format!("the SB3 peer's line lacks {k}: {v}"))
+            };
+            Ok(PeerFigure {
+                peer: v["peer"]
+                    .as_str()
+                    .unwrap_or("stable-baselines3")
+                    .to_string(),
+                steps_per_s: number("steps_per_s")?,
+                peak_rss_mib: number("peak_rss_mib")?,
+            })
+        }
+        _ => anyhow::bail!(
+            "the SB3 peer ({} {}) failed: {text}{}",
+            python.display(),
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+    }
+}
+
+/// One agent of `bench agents`: our run's arguments, the SB3 counterpart's (None: no peer that
+/// `--peers` installs, i.e. SB3 on the original Jelly Bean World), the target ratio.
+struct AgentCase {
+    name: &'static str,
+    ours: Vec<String>,
+    peer: Option<Vec<String>>,
+    target: f64,
+    constant: f64,
+}
+
+fn agents(peers: Option<&std::path::Path>) -> Result<()> {
     let out = std::env::temp_dir().join(format!("lifelong-bench-agents-{}", std::process::id()));
     std::fs::create_dir_all(&out)?;
+    let script = out.join("sb3_agents.py");
+    std::fs::write(&script, SB3_PEER_SCRIPT)?;
     // DQN measured while it trains (SB3 waits 50,000 steps before its first gradient step; the
     // waiting phase runs at the random policy's speed and says nothing about the learner).
     let dqn_cartpole = out.join("dqn_cartpole.yaml");
@@ -287,55 +355,57 @@ fn agents() -> Result<()> {
         &dqn_jbw,
         "name: bench_dqn_jbw\nworld: {kind: jellybean}\nalgorithm: {preset: dqn, learning_starts: 1000}\n",
     )?;
-    let cases: [(&str, Vec<String>, f64); 4] = [
-        (
-            SB3[0].0,
-            ["jbw_stationary", "--algo", "ppo", "--steps", "30720"]
-                .map(String::from)
-                .to_vec(),
-            4.0,
-        ),
-        (
-            SB3[1].0,
-            ["cartpole_stationary", "--algo", "ppo", "--steps", "61440"]
-                .map(String::from)
-                .to_vec(),
-            3.0,
-        ),
-        (
-            SB3[2].0,
-            vec![
+    let strings = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let cases = [
+        AgentCase {
+            name: "PPO, CNN, JellyBean (SB3 on the original JBW)",
+            ours: strings(&["jbw_stationary", "--algo", "ppo", "--steps", "30720"]),
+            peer: None,
+            target: 4.0,
+            constant: SB3_CONSTANTS[0],
+        },
+        AgentCase {
+            name: "PPO, MLP, CartPole",
+            ours: strings(&["cartpole_stationary", "--algo", "ppo", "--steps", "61440"]),
+            peer: Some(strings(&["ppo", "61440"])),
+            target: 3.0,
+            constant: SB3_CONSTANTS[1],
+        },
+        AgentCase {
+            name: "DQN, MLP, CartPole",
+            ours: vec![
                 dqn_cartpole.display().to_string(),
                 "--steps".into(),
                 "60000".into(),
             ],
-            3.0,
-        ),
-        (
-            SB3[3].0,
-            vec![
+            peer: Some(strings(&["dqn", "60000", "1000"])),
+            target: 3.0,
+            constant: SB3_CONSTANTS[2],
+        },
+        AgentCase {
+            name: "DQN, CNN, JellyBean (SB3 on the original JBW)",
+            ours: vec![
                 dqn_jbw.display().to_string(),
                 "--steps".into(),
                 "20000".into(),
             ],
-            0.0,
-        ),
+            peer: None,
+            target: 0.0,
+            constant: SB3_CONSTANTS[3],
+        },
     ];
-    println!(
-        "lifelong bench agents: multi-process graph, ROS on (loopback), against SB3 on this machine"
-    );
-    for ((name, args, target), (_, sb3)) in cases.iter().zip(SB3) {
-        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    match peers {
+        Some(python) => println!(
+            "lifelong bench agents: multi-process graph, ROS on (loopback); each CartPole agent's SB3 counterpart ({}) runs right after it in this command",
+            python.display()
+        ),
+        None => println!(
+            "lifelong bench agents: multi-process graph, ROS on (loopback), against SB3 figures of an earlier session and machine (constants, not measured here: `--peers \"$(scripts/peers.sh)\"` measures SB3 in this command)"
+        ),
+    }
+    for case in &cases {
+        let a: Vec<&str> = case.ours.iter().map(String::as_str).collect();
         let (rate, dir) = run_child(&a, &out)?;
-        let goal = if *target > 0.0 {
-            format!(", target {target:.0}x = {:.0}", target * sb3)
-        } else {
-            String::new()
-        };
-        println!(
-            "  {name:<48} {rate:>7.0} steps/s  {:.1}x SB3's {sb3:.0}{goal}",
-            rate / sb3
-        );
         let usage = lifelong_rundir::CsvTable::read(&dir.join(lifelong_rundir::files::RESOURCES))?;
         let [node, mib] = usage.columns(["node", "peak_rss_mib"])?;
         let mut total = 0.0;
@@ -344,10 +414,44 @@ fn agents() -> Result<()> {
             total += usage.number::<f64>(r, mib)?;
             parts.push(format!("{} {}", usage.text(r, node), usage.text(r, mib)));
         }
-        println!(
-            "      peak MiB per node: {} (sum {total:.0})",
-            parts.join(", ")
-        );
+        let goal = if case.target > 0.0 {
+            format!(", target {:.0}x", case.target)
+        } else {
+            String::new()
+        };
+        let name = case.name;
+        match (peers, &case.peer) {
+            (Some(python), Some(peer_args)) => {
+                let peer = run_peer(python, &script, peer_args)?;
+                println!(
+                    "  {name:<48} {rate:>7.0} steps/s, SB3 {:>7.0} steps/s here: {:.1}x{goal}",
+                    peer.steps_per_s,
+                    rate / peer.steps_per_s
+                );
+                println!(
+                    "      peak MiB: ours {total:.0} over five processes ({}); SB3 {:.0} in one ({})",
+                    parts.join(", "),
+                    peer.peak_rss_mib,
+                    peer.peer
+                );
+            }
+            (peers, _) => {
+                let why = if peers.is_some() {
+                    " (SB3 on the original Jelly Bean World needs its build, which --peers does not install)"
+                } else {
+                    ""
+                };
+                println!(
+                    "  {name:<48} {rate:>7.0} steps/s  {:.1}x the constant {:.0}{goal}{why}",
+                    rate / case.constant,
+                    case.constant
+                );
+                println!(
+                    "      peak MiB per node: {} (sum {total:.0})",
+                    parts.join(", ")
+                );
+            }
+        }
     }
     // A full replay buffer, filled for real (untouched pages would not count).
     let rss = || -> f64 {

@@ -3,6 +3,7 @@
 mod bench;
 mod demo;
 mod experiments;
+mod kernels;
 mod node;
 mod provenance;
 mod ros_tools;

@@ -87,7 +87,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .expect("clap requires CONFIG without --resume");
     let mut config = crate::experiments::load_experiment(name, &overrides)?;
     crate::experiments::compress_experiment(&mut config, args.compress)?;
-    if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
+    if let Some(reason) = lifelong_learner::build::unsupported(&config) {
         bail!("{reason}");
     }
     crate::experiments::check_memory(&config)?;

@@ -157,7 +157,7 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
             )
             .with_context(|| format!("{experiment} with --algos {algo}"))?;
             crate::experiments::compress_experiment(&mut config, factor)?;
-            if let Some(reason) = lifelong_graph::agents::unsupported(&config) {
+            if let Some(reason) = lifelong_learner::build::unsupported(&config) {
                 bail!("{experiment} with --algos {algo}: {reason}");
             }
             crate::experiments::check_memory(&config)?;

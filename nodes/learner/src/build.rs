@@ -1,11 +1,10 @@
-//! From an experiment config to the learner's algorithm and the actor's way of acting: which
-//! network the world needs, which selection rule the algorithm uses, and what is not built yet.
+//! From an experiment config to what the learner and the actor build: which network the world
+//! needs, how the actor chooses DQN's actions, and what is not built yet.
 
-use lifelong_config::algorithm::{ActionSelection, CuriosityConfig, DqnConfig, Exploration};
+use crate::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
+use lifelong_config::algorithm::{ActionSelection, DqnConfig, Exploration};
 use lifelong_config::{AlgorithmConfig, ExperimentConfig};
 use lifelong_env::WorldConfig;
-use lifelong_learner::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
-use lifelong_shift::Schedule;
 
 /// The network a world and algorithm need.
 pub fn net_for(config: &ExperimentConfig) -> NetSpec {
@@ -49,38 +48,6 @@ pub fn unsupported(config: &ExperimentConfig) -> Option<String> {
     }
 }
 
-/// The curiosity settings of a PPO run with Reactive Exploration, and its PPO settings (the
-/// curiosity models train on PPO's schedule).
-pub fn curiosity(
-    config: &ExperimentConfig,
-) -> Option<(&CuriosityConfig, &lifelong_config::algorithm::PpoConfig)> {
-    match &config.algorithm.config {
-        AlgorithmConfig::Ppo(p) => p.curiosity.as_ref().map(|c| (c, p)),
-        _ => None,
-    }
-}
-
-/// The curiosity models of a run with Reactive Exploration, fresh, drawn from the run's seed.
-pub fn reactive(config: &ExperimentConfig, seed: u64) -> Option<lifelong_curiosity::Reactive> {
-    let (c, p) = curiosity(config)?;
-    Some(lifelong_curiosity::Reactive::new(
-        c.clone(),
-        lifelong_curiosity::models::Input::for_world(&config.world),
-        config.world.n_actions(),
-        c.epochs.unwrap_or(p.n_epochs),
-        p.batch_size as usize,
-        lifelong_env::rng::mix64(seed ^ 0xC021_0517),
-    ))
-}
-
-/// The period of the first periodic shift (what the informed epsilon restarts with).
-pub fn shift_period(config: &ExperimentConfig) -> Option<u64> {
-    config.shifts.iter().find_map(|s| match s.schedule {
-        Schedule::Toggle { period } | Schedule::Gradual { period } => Some(period),
-        _ => None,
-    })
-}
-
 /// How the actor chooses DQN's actions.
 pub fn dqn_selection(d: &DqnConfig, config: &ExperimentConfig, total_steps: u64) -> Selection {
     let epsilon = match d.exploration {
@@ -92,7 +59,7 @@ pub fn dqn_selection(d: &DqnConfig, config: &ExperimentConfig, total_steps: u64)
         },
         Exploration::Informed => Epsilon::Informed {
             // The config refuses informed exploration without a periodic shift.
-            period: shift_period(config).unwrap_or(total_steps.max(1)),
+            period: config.first_shift_period().unwrap_or(total_steps.max(1)),
             last: d.exploration_final_eps,
         },
     };
@@ -154,6 +121,51 @@ mod tests {
         assert_eq!(
             net("cartpole", dose("vision_divisor=16")).input_scaling,
             InputScaling::AsIs
+        );
+    }
+
+    fn selection(yaml: &str) -> Selection {
+        let config = load_str(yaml, "t.yaml", "t", &Overrides::default()).unwrap();
+        let AlgorithmConfig::Dqn(d) = &config.algorithm.config else {
+            panic!("a DQN config")
+        };
+        dqn_selection(d, &config, config.total_steps)
+    }
+
+    #[test]
+    fn dqn_acts_as_its_config_says() {
+        let world = "world: {kind: jellybean}\nshifts: [{kind: reward_inversion, schedule: {kind: toggle, period: 100000}}]\n";
+        // The informed schedule restarts with the period of the shift.
+        assert_eq!(
+            selection(&format!("{world}algorithm: dqn_informed\n")),
+            Selection::EpsilonGreedy {
+                epsilon: Epsilon::Informed {
+                    period: 100_000,
+                    last: 0.05
+                },
+                learning_starts: 50_000
+            }
+        );
+        // SB3's linear schedule over the first tenth of the run.
+        assert_eq!(
+            selection(&format!("{world}total_steps: 1000\nalgorithm: dqn\n")),
+            Selection::EpsilonGreedy {
+                epsilon: Epsilon::Linear {
+                    initial: 1.0,
+                    last: 0.05,
+                    fraction: 0.1,
+                    total_steps: 1000
+                },
+                learning_starts: 50_000
+            }
+        );
+        // Soft Q-learning samples from softmax(Q / T) with its temperature.
+        assert_eq!(
+            selection(&format!("{world}algorithm: soft_q\n")),
+            Selection::Softmax {
+                temperature: 0.1,
+                learning_starts: 50_000
+            }
         );
     }
 }

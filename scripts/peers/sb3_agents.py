@@ -1,0 +1,54 @@
+"""Stable-Baselines3 on CartPole-v1 with the hyperparameters `lifelong bench agents` runs ours
+with, timed over `learn` alone; prints one JSON line. Run by `lifelong bench agents --peers`
+with the venv of scripts/peers.sh, on the CPU.
+
+    python sb3_agents.py ppo STEPS
+    python sb3_agents.py dqn STEPS LEARNING_STARTS
+"""
+
+import json
+import os
+import resource
+import sys
+import time
+
+os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
+
+
+def main(argv):
+    if len(argv) < 2 or argv[0] not in ("ppo", "dqn"):
+        sys.exit("usage: sb3_agents.py ppo STEPS | dqn STEPS LEARNING_STARTS")
+    algo, steps = argv[0], int(argv[1])
+    import gymnasium
+    import stable_baselines3
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    env = gymnasium.make("CartPole-v1")
+    if algo == "ppo":
+        # SB3's defaults are the paper's (and ours): n_steps 2048, batch 64, 10 epochs, lr 3e-4,
+        # separate 64-64 tanh networks for policy and value.
+        model = PPO("MlpPolicy", env, seed=1, device="cpu")
+    else:
+        # SB3 2.x waits 100 steps by default (0.10: 50,000); both sides wait the given number.
+        starts = int(argv[2])
+        model = DQN("MlpPolicy", env, seed=1, device="cpu", learning_starts=starts)
+    begin = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    seconds = time.perf_counter() - begin
+    print(
+        json.dumps(
+            {
+                "peer": f"stable-baselines3 {stable_baselines3.__version__}, torch {torch.__version__}",
+                "torch_threads": torch.get_num_threads(),
+                "steps": steps,
+                "seconds": seconds,
+                "steps_per_s": steps / seconds,
+                "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
