@@ -24,11 +24,12 @@ case $cmd in
     # A part of a seed is run on one machine, whole: a session that ends mid-part loses the
     # part's runs with its machine, and the next runs that part again (PARTS=rotation, say).
     parts=${PARTS:-colour_swap rotation}
-    # `nice` orders processes within one scheduling group only; Linux's autogroups give every
-    # session (a terminal, a `setsid` job) an equal share whatever its nice, so a campaign
-    # started with setsid would take a core from a build in another terminal. Lower the
-    # group's weight too, where the kernel has autogroups.
-    [ -w /proc/self/autogroup ] && echo 19 > /proc/self/autogroup 2>/dev/null || true
+    # `nice` orders processes within one scheduling group only: Linux's autogroups give every
+    # session (a terminal, a `setsid` job) an equal share whatever its nice, so a campaign started
+    # with setsid takes up to a core from a build in another terminal. Its group's weight is left
+    # alone on purpose: at autogroup nice 19 under a two-core build the learner and curiosity
+    # nodes got so little CPU that the env waited out its 60 s patience for an action and the run
+    # failed (Rotation ppo_icm seed 3, 2026-12-23; rerun from the start).
     sweep() { nice -n 19 "$bin" sweep "$@" --no-ros || echo "seed_grid: a run failed; run again to resume it" >&2; }
     for seed in $seeds; do
       case $seed in ''|*[!0-9]*) echo "SEEDS: '$seed' is not a seed" >&2; exit 2 ;; esac
