@@ -13,6 +13,10 @@ import sys
 import time
 
 os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
+# One thread, as each of our nodes has. On this 2-core machine torch's two OpenMP threads
+# collapse as soon as anything else runs (SB3 PPO CartPole: 37 steps/s with two threads beside a
+# campaign run, 612 with one, 2026-12-23).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def main(argv):
@@ -24,6 +28,7 @@ def main(argv):
     import torch
     from stable_baselines3 import DQN, PPO
 
+    torch.set_num_threads(1)
     env = gymnasium.make("CartPole-v1")
     if algo == "ppo":
         # SB3's defaults are the paper's (and ours): n_steps 2048, batch 64, 10 epochs, lr 3e-4,

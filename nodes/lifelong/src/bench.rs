@@ -299,6 +299,7 @@ fn run_peer(
         .arg(script)
         .args(args)
         .env("CUDA_VISIBLE_DEVICES", "")
+        .env("OMP_NUM_THREADS", "1")
         .output()
         .with_context(|| format!("cannot start the SB3 peer with {}", python.display()))?;
     let text = String::from_utf8_lossy(&o.stdout);
