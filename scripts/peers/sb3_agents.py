@@ -12,11 +12,11 @@ import resource
 import sys
 import time
 
-os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
+os.environ["CUDA_VISIBLE_DEVICES"] = ""
 # One thread, as each of our nodes has. On this 2-core machine torch's two OpenMP threads
 # collapse as soon as anything else runs (SB3 PPO CartPole: 37 steps/s with two threads beside a
 # campaign run, 612 with one, 2026-12-23).
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ["OMP_NUM_THREADS"] = "1"
 
 
 def main(argv):

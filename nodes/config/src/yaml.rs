@@ -4,6 +4,7 @@
 //! every problem at once, each with its field path and line. So configs are read from saphyr's
 //! marked tree with small typed accessors that record a [`Problem`] and carry on.
 
+use crate::settings::{AtLeast, Check, Flag};
 use saphyr::{LoadableYamlNode, MarkedYaml, Scalar, YamlData};
 use std::fmt;
 
@@ -449,47 +450,28 @@ impl Range {
     }
 }
 
-/// Typed fields: each reads `key` if present, checks it and stores it in `target`; a bad value
-/// is recorded and `target` keeps its default.
+/// Typed fields for the sections read by hand: each reads `key` if present with the check of
+/// [`crate::settings`] and stores it in `target`; a bad value is recorded and `target` keeps its
+/// default.
 impl Map<'_> {
     /// A whole number >= `min`.
     pub fn u64_into(&mut self, ctx: &mut Ctx, key: &'static str, target: &mut u64, min: u64) {
-        if let Some(node) = self.take(key)
-            && let Some(v) = node.u64(ctx)
-        {
-            if v >= min {
-                *target = v;
-            } else {
-                ctx.problem(
-                    &node,
-                    format!("found {v}: expected a whole number >= {min}"),
-                );
-            }
+        if let Some(node) = self.take(key) {
+            AtLeast(min).read(&node, ctx, target);
         }
     }
 
     /// A number in `range`.
     pub fn f64_into(&mut self, ctx: &mut Ctx, key: &'static str, target: &mut f64, range: Range) {
-        if let Some(node) = self.take(key)
-            && let Some(v) = node.f64(ctx)
-        {
-            if range.contains(v) {
-                *target = v;
-            } else {
-                ctx.problem(
-                    &node,
-                    format!("found {}: expected {}", compact(v), range.expected()),
-                );
-            }
+        if let Some(node) = self.take(key) {
+            range.read(&node, ctx, target);
         }
     }
 
     /// true or false.
     pub fn bool_into(&mut self, ctx: &mut Ctx, key: &'static str, target: &mut bool) {
-        if let Some(node) = self.take(key)
-            && let Some(v) = node.bool(ctx)
-        {
-            *target = v;
+        if let Some(node) = self.take(key) {
+            Flag.read(&node, ctx, target);
         }
     }
 

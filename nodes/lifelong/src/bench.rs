@@ -273,12 +273,6 @@ fn run_child(args: &[&str], out: &std::path::Path) -> Result<(f64, std::path::Pa
     }
 }
 
-/// Stable-Baselines3 2.9.2 (torch 2.15, CPU, one env, default hyperparameters) as measured in
-/// an earlier session on that session's machine (issue 4): env steps/s. Only a fallback: the
-/// figures of another day and machine make a ratio that can be off by half (SB3 PPO CartPole
-/// ran 1,069-1,076 steps/s on a later machine), so `--peers` measures SB3 in the same command.
-const SB3_CONSTANTS: [f64; 4] = [840.0, 1_717.0, 2_061.0, 800.0];
-
 /// The peer script, carried in the binary so the benchmark runs from any folder.
 const SB3_PEER_SCRIPT: &str = include_str!("../../../scripts/peers/sb3_agents.py");
 
@@ -289,7 +283,8 @@ struct PeerFigure {
     peak_rss_mib: f64,
 }
 
-/// Runs SB3's counterpart of an agent with `python` (CUDA hidden, on the CPU).
+/// Runs SB3's counterpart of an agent with `python` (the script hides CUDA and keeps torch to
+/// one thread).
 fn run_peer(
     python: &std::path::Path,
     script: &std::path::Path,
@@ -298,8 +293,6 @@ fn run_peer(
     let o = std::process::Command::new(python)
         .arg(script)
         .args(args)
-        .env("CUDA_VISIBLE_DEVICES", "")
-        .env("OMP_NUM_THREADS", "1")
         .output()
         .with_context(|| format!("cannot start the SB3 peer with {}", python.display()))?;
     let text = String::from_utf8_lossy(&o.stdout);
@@ -330,7 +323,11 @@ fn run_peer(
 }
 
 /// One agent of `bench agents`: our run's arguments, the SB3 counterpart's (None: no peer that
-/// `--peers` installs, i.e. SB3 on the original Jelly Bean World), the target ratio.
+/// `--peers` installs, i.e. SB3 on the original Jelly Bean World), the target ratio, and the
+/// fallback: SB3 2.9.2's env steps/s (torch 2.15, CPU, one env, default hyperparameters) as
+/// measured in an earlier session on that session's machine (issue 4). The figures of another
+/// day and machine make a ratio that can be off by half (SB3 PPO CartPole ran 1,069-1,076 steps/s
+/// on a later machine), so `--peers` measures SB3 in the same command.
 struct AgentCase {
     name: &'static str,
     ours: Vec<String>,
@@ -363,14 +360,14 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ours: strings(&["jbw_stationary", "--algo", "ppo", "--steps", "30720"]),
             peer: None,
             target: 4.0,
-            constant: SB3_CONSTANTS[0],
+            constant: 840.0,
         },
         AgentCase {
             name: "PPO, MLP, CartPole",
             ours: strings(&["cartpole_stationary", "--algo", "ppo", "--steps", "61440"]),
             peer: Some(strings(&["ppo", "61440"])),
             target: 3.0,
-            constant: SB3_CONSTANTS[1],
+            constant: 1_717.0,
         },
         AgentCase {
             name: "DQN, MLP, CartPole",
@@ -381,7 +378,7 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ],
             peer: Some(strings(&["dqn", "60000", "1000"])),
             target: 3.0,
-            constant: SB3_CONSTANTS[2],
+            constant: 2_061.0,
         },
         AgentCase {
             name: "DQN, CNN, JellyBean (SB3 on the original JBW)",
@@ -392,7 +389,7 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ],
             peer: None,
             target: 0.0,
-            constant: SB3_CONSTANTS[3],
+            constant: 800.0,
         },
     ];
     match peers {
