@@ -82,13 +82,16 @@ settings! {
 }
 
 settings! {
-    /// PPO-LSTM: an LSTM between the CNN and the heads. Defaults: sb3-contrib's RecurrentPPO
-    /// hidden size 256; the paper trains on sequence chunks of 8 with the state reset per chunk.
+    /// PPO-LSTM: one LSTM layer between the feature extractor (the CNN's 128 features, or
+    /// CartPole's raw state) and the heads. Its state starts from zero at every step that is a
+    /// multiple of `sequence_length`, after each soft-horizon end and at each rollout's start,
+    /// in acting and in training alike (the paper's chunks of 8). Defaults: sb3-contrib's
+    /// RecurrentPPO hidden size 256; the paper's chunks of 8.
     #[derive(Debug, Clone, PartialEq, Serialize)]
     pub struct LstmConfig {
         /// LSTM hidden units. sb3-contrib: 256.
-        hidden_size: u64 = 256, AtLeast(1);
-        /// Steps per training sequence. Paper: 8.
+        hidden_size: u64 = 256, Whole(1, 4096);
+        /// Steps between state resets (training sequences). Paper: 8.
         sequence_length: u64 = 8, AtLeast(1);
     }
 }

@@ -68,6 +68,7 @@ pub const FIGURES: &[(&str, &str)] = presets!("figures":
     "fig_changepoints",
     "fig_dqn_buffer_observation_shifts",
     "fig_dqn_buffer_sizes",
+    "fig_lstm_ablation",
     "fig_max_entropy",
     "fig_observation_shifts",
     "fig_other_exploration",

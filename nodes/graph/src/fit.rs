@@ -140,6 +140,7 @@ mod tests {
                 head: Head::ActorCritic,
                 n_actions: 2,
                 input_scaling: InputScaling::AsIs,
+                memory: None,
             },
         }
     }

@@ -145,6 +145,7 @@ mod tests {
             head: Head::Q,
             n_actions: 2,
             input_scaling: InputScaling::AsIs,
+            memory: None,
         };
         let n: usize = net.layout().iter().map(|p| p.len()).sum();
         for selection in [
@@ -185,6 +186,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 3,
             input_scaling: InputScaling::AsIs,
+            memory: None,
         };
         let n_cnn: usize = cnn.layout().iter().map(|p| p.len()).sum();
         for input_scaling in [
@@ -197,6 +199,7 @@ mod tests {
                 policy: Some(AgentPolicy::Net {
                     net: NetSpec {
                         input_scaling,
+                        memory: None,
                         ..cnn
                     },
                     selection: Selection::Sample,
@@ -204,6 +207,22 @@ mod tests {
                 }),
             });
         }
+        // PPO-LSTM's net: the memory's sizes travel with it (and its layout sizes the params).
+        let lstm = NetSpec {
+            memory: Some(lifelong_learner::Memory {
+                hidden: 8,
+                sequence_length: 8,
+            }),
+            ..cnn
+        };
+        round_trip(PolicyMsg {
+            version: 7,
+            policy: Some(AgentPolicy::Net {
+                net: lstm,
+                selection: Selection::Sample,
+                params: vec![0.25; lstm.layout().iter().map(|p| p.len()).sum()],
+            }),
+        });
         round_trip(an_injection());
         round_trip(ControlMsg::InjectReply {
             request_id: "x".into(),
@@ -289,6 +308,7 @@ mod tests {
                 head: Head::ActorCritic,
                 n_actions: 2,
                 input_scaling: InputScaling::AsIs,
+                memory: None,
             };
             let n: usize = net.layout().iter().map(|p| p.len()).sum();
             shm_link_takes_bytes_as_from_bytes(

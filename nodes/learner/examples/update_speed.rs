@@ -28,6 +28,7 @@ fn run() {
             head: Head::ActorCritic,
             n_actions,
             input_scaling: lifelong_learner::InputScaling::AsIs,
+            memory: None,
         };
         let n = 2048;
         let len = net.obs_len();
@@ -38,6 +39,7 @@ fn run() {
         let dones = vec![0u8; n];
         let mut ppo = Ppo::new(PpoConfig::default(), net, 1);
         let r = Rollout {
+            first_step: 0,
             obs: &obs,
             actions: &actions,
             rewards: &rewards,
@@ -93,6 +95,7 @@ pub fn parts() {
         head: Head::ActorCritic,
         n_actions: 3,
         input_scaling: lifelong_learner::InputScaling::AsIs,
+        memory: None,
     };
     let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
     let mut params = net.init(&mut rng);

@@ -179,7 +179,7 @@ impl ActorCore {
             (Acting::Replay, Some(a)) => a,
             (Acting::Replay, None) => return Err(ActorError::NoReplayAction(step.step)),
             (Acting::Random(p), _) => p.act() as u32,
-            (Acting::Net(p), _) => p.act(&step.obs, step.step, &mut self.rng),
+            (Acting::Net(p), _) => p.act(&step.obs, step.step, step.horizon_end, &mut self.rng),
         };
         self.rollout
             .as_mut()

@@ -153,7 +153,14 @@ impl Agent for PpoAgent {
         }
         // Values and log-probabilities need no rewards: computed while the curiosity node
         // scores the rollout.
-        let evaluated = (!update.replay).then(|| self.ppo.evaluate(r.obs, r.actions));
+        let extrinsic = Rollout {
+            first_step: r.first_step,
+            obs: r.obs,
+            actions: r.actions,
+            rewards: r.rewards,
+            dones: r.dones,
+        };
+        let evaluated = (!update.replay).then(|| self.ppo.evaluate(&extrinsic));
         // The curiosity node scores every rollout but the last, replayed ones too (the mixer's
         // running scales are rebuilt on the way).
         let mixed = match &mut self.mixer {
@@ -171,10 +178,8 @@ impl Agent for PpoAgent {
         let started = std::time::Instant::now();
         let s = self.ppo.learn_evaluated(
             &Rollout {
-                obs: r.obs,
-                actions: r.actions,
                 rewards: mixed.as_ref().map_or(r.rewards, |(_, m)| m),
-                dones: r.dones,
+                ..extrinsic
             },
             evaluated,
         );

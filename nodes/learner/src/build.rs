@@ -1,8 +1,8 @@
 //! From an experiment config to what the learner and the actor build: which network the world
-//! needs, how the actor chooses DQN's actions, and what is not built yet.
+//! needs and how the actor chooses DQN's actions.
 
-use crate::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
-use lifelong_config::algorithm::{ActionSelection, DqnConfig, Exploration};
+use crate::{Body, Epsilon, Head, InputScaling, Memory, NetSpec, Selection};
+use lifelong_config::algorithm::{ActionSelection, DqnConfig, Exploration, PpoConfig};
 use lifelong_config::{AlgorithmConfig, ExperimentConfig};
 use lifelong_env::WorldConfig;
 
@@ -31,20 +31,13 @@ pub fn net_for(config: &ExperimentConfig) -> NetSpec {
         head,
         n_actions: config.world.n_actions(),
         input_scaling,
-    }
-}
-
-/// Why this config cannot run yet, if it cannot: the parts of the paper that land in later
-/// issues are refused by name rather than silently replaced by something else.
-pub fn unsupported(config: &ExperimentConfig) -> Option<String> {
-    let label = &config.algorithm.label;
-    match &config.algorithm.config {
-        AlgorithmConfig::Random => None,
-        AlgorithmConfig::Ppo(p) if p.lstm.is_some() => Some(format!(
-            "algorithm {label}: PPO-LSTM is not implemented yet; PPO without the LSTM runs (--algo ppo)"
-        )),
-        AlgorithmConfig::Ppo(_) => None,
-        AlgorithmConfig::Dqn(_) => None,
+        memory: match &config.algorithm.config {
+            AlgorithmConfig::Ppo(PpoConfig { lstm: Some(l), .. }) => Some(Memory {
+                hidden: l.hidden_size as usize,
+                sequence_length: l.sequence_length as usize,
+            }),
+            _ => None,
+        },
     }
 }
 

@@ -279,6 +279,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 2,
             input_scaling: crate::nets::InputScaling::AsIs,
+            memory: None,
         };
         let config = PpoConfig {
             n_steps: 64,
@@ -315,6 +316,7 @@ mod tests {
     fn learn(ppo: &mut Ppo, seed: u64) {
         let (o, a, r, d) = rollout(seed);
         ppo.learn(&Rollout {
+            first_step: 0,
             obs: &o,
             actions: &a,
             rewards: &r,
@@ -363,6 +365,7 @@ mod tests {
             head: Head::Q,
             n_actions: 2,
             input_scaling: crate::nets::InputScaling::AsIs,
+            memory: None,
         };
         let mut d = Dqn::new(
             DqnConfig {

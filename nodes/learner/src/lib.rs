@@ -10,6 +10,7 @@
 //! - [`mix`]: the reward PPO learns from under Reactive Exploration, optionally auto-balanced.
 //! - [`nets`]: the JellyBean CNN, SB3's MlpPolicy, the Q-nets, with SB3's initialisation, on the
 //!   shared layers, parameters, Adam and initialisation of [`lifelong_nn`].
+//! - [`recurrent`]: PPO-LSTM's layer and where its state starts from zero.
 //! - [`ppo`]: GAE with the soft horizon, the clipped loss, the update loop; [`plasticity`]: the
 //!   dormant units, feature rank and norms its updates report.
 //! - [`dqn`] and [`replay`]: the replay ring (each observation stored once), epsilon schedules,
@@ -32,6 +33,7 @@ pub mod nets;
 pub mod plasticity;
 pub mod policy;
 pub mod ppo;
+pub mod recurrent;
 pub mod replay;
 
 pub use agents::{DqnAgent, PpoAgent, RandomAgent};
@@ -43,3 +45,4 @@ pub use mix::Mixer;
 pub use nets::{Body, Head, InputScaling, NetSpec};
 pub use policy::{Policy, Selection};
 pub use ppo::{Ppo, Rollout};
+pub use recurrent::Memory;

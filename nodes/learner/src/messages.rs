@@ -9,7 +9,10 @@
 //! observation length and actions, the run's network) is the receiving node's check.
 
 use crate::learning::{AgentPolicy, AsRollout, RolloutRef};
-use crate::{Body, Epsilon, Head, InputScaling, NetSpec, Selection};
+use crate::{Body, Epsilon, Head, InputScaling, Memory, NetSpec, Selection};
+
+/// The widest LSTM a policy message may name (its parameters must still fit a message).
+const MAX_HIDDEN: usize = 4096;
 use lifelong_msgs::wire::{Decoder, Encoder, Wire, WireError, seq_len};
 
 /// Environment to actor, once per step: the observation to act on.
@@ -300,13 +303,15 @@ impl Wire for PolicyMsg {
     }
 }
 
-/// Body tag and size, head tag, actions, input scaling (and its divisor when it is not 255).
+/// Body tag and size, head tag (and the memory's two sizes), actions, input scaling (and its
+/// divisor when it is not 255).
 fn net_len(net: &NetSpec) -> usize {
     let divisor = match net.input_scaling {
         InputScaling::DividedBy(d) if d != 255 => 4,
         _ => 0,
     };
-    4 + 8 + 4 + 4 + 4 + divisor
+    let memory = if net.memory.is_some() { 8 } else { 0 };
+    4 + 8 + 4 + memory + 4 + 4 + divisor
 }
 
 fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
@@ -320,10 +325,17 @@ fn encode_net(net: &NetSpec, out: &mut Encoder<'_>) {
             out.u64(obs_len as u64);
         }
     }
-    out.u32(match net.head {
-        Head::ActorCritic => 0,
-        Head::Q => 1,
-    });
+    // A recurrent actor-critic is a head of its own, so that the other nets' bytes stay
+    // what they were before memory existed.
+    match (net.head, net.memory) {
+        (Head::ActorCritic, None) => out.u32(0),
+        (Head::Q, _) => out.u32(1),
+        (Head::ActorCritic, Some(m)) => {
+            out.u32(2);
+            out.u32(m.hidden as u32);
+            out.u32(m.sequence_length as u32);
+        }
+    }
     out.u32(net.n_actions as u32);
     // 255 keeps the tag it had before other divisors existed.
     match net.input_scaling {
@@ -343,9 +355,22 @@ fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
         (1, 1..=1_000_000) => Body::Mlp { obs_len: size },
         _ => return Err(WireError(format!("network body {tag} of size {size}"))),
     };
-    let head = match d.u32()? {
-        0 => Head::ActorCritic,
-        1 => Head::Q,
+    let (head, memory) = match d.u32()? {
+        0 => (Head::ActorCritic, None),
+        1 => (Head::Q, None),
+        2 => {
+            let (hidden, sequence_length) = (d.u32()? as usize, d.u32()? as usize);
+            if !(1..=MAX_HIDDEN).contains(&hidden) || sequence_length == 0 {
+                return Err(WireError(format!(
+                    "an LSTM of {hidden} units over sequences of {sequence_length}"
+                )));
+            }
+            let memory = Memory {
+                hidden,
+                sequence_length,
+            };
+            (Head::ActorCritic, Some(memory))
+        }
         k => return Err(WireError(format!("network head {k}"))),
     };
     let n_actions = d.u32()? as usize;
@@ -366,6 +391,7 @@ fn decode_net(d: &mut Decoder<'_>) -> Result<NetSpec, WireError> {
         head,
         n_actions,
         input_scaling,
+        memory,
     })
 }
 
@@ -478,6 +504,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 2,
             input_scaling: InputScaling::AsIs,
+            memory: None,
         };
         let m = PolicyMsg {
             version: 1,
@@ -491,6 +518,47 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("10 parameters"), "{e}");
+    }
+
+    #[test]
+    fn an_lstm_of_no_units_or_no_steps_is_refused() {
+        let net = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::ActorCritic,
+            n_actions: 2,
+            input_scaling: InputScaling::AsIs,
+            memory: Some(Memory {
+                hidden: 3,
+                sequence_length: 8,
+            }),
+        };
+        let m = |net: NetSpec| PolicyMsg {
+            version: 1,
+            policy: Some(AgentPolicy::Net {
+                net,
+                selection: Selection::Sample,
+                params: vec![0.0; net.layout().iter().map(|p| p.len()).sum()],
+            }),
+        };
+        assert_eq!(PolicyMsg::from_bytes(&m(net).to_bytes()).unwrap(), m(net));
+        for (hidden, sequence_length) in [(0, 8), (3, 0)] {
+            let bad = NetSpec {
+                memory: Some(Memory {
+                    hidden,
+                    sequence_length,
+                }),
+                ..net
+            };
+            let e = PolicyMsg::from_bytes(&m(bad).to_bytes())
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!(
+                    "an LSTM of {hidden} units over sequences of {sequence_length}"
+                )),
+                "{e}"
+            );
+        }
     }
 
     #[test]

@@ -10,12 +10,15 @@
 //! PyTorch's `[out, in]` order and is transposed, so a PyTorch seed-for-seed comparison is only a
 //! transpose away.
 
+use crate::recurrent::{self, Memory, State};
 use burn::tensor::activation::{relu, tanh};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::init::{fan_in_uniform, orthogonal};
 use lifelong_nn::layers::{CONV2, batch, conv_layout, conv_out, conv_stack_layers, dense, linear};
 use lifelong_nn::params::{ParamSpec, Params};
+use std::borrow::Cow;
+use std::ops::Range;
 
 /// What the network reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,6 +69,8 @@ pub struct NetSpec {
     pub n_actions: usize,
     /// How observations are scaled before the body.
     pub input_scaling: InputScaling,
+    /// An LSTM between the body and the heads (PPO-LSTM; actor-critic nets only).
+    pub memory: Option<Memory>,
 }
 
 const FEATURES: usize = 128;
@@ -84,6 +89,29 @@ impl NetSpec {
     pub fn layout(&self) -> Vec<ParamSpec> {
         let mut l = Vec::new();
         let a = self.n_actions;
+        if let (Some(m), Head::ActorCritic) = (self.memory, self.head) {
+            // PPO-LSTM: the CNN's features, or the MLP's raw vector, through the LSTM; the heads
+            // (and the MLP's 64-64 bodies) read its hidden output.
+            match self.body {
+                Body::Cnn { side } => {
+                    let flat = conv_layout(&mut l, side);
+                    linear(&mut l, "fc", flat, FEATURES);
+                    recurrent::layout(&mut l, FEATURES, m.hidden);
+                    linear(&mut l, "action", m.hidden, a);
+                    linear(&mut l, "value", m.hidden, 1);
+                }
+                Body::Mlp { obs_len } => {
+                    recurrent::layout(&mut l, obs_len, m.hidden);
+                    linear(&mut l, "pi1", m.hidden, HIDDEN);
+                    linear(&mut l, "pi2", HIDDEN, HIDDEN);
+                    linear(&mut l, "vf1", m.hidden, HIDDEN);
+                    linear(&mut l, "vf2", HIDDEN, HIDDEN);
+                    linear(&mut l, "action", HIDDEN, a);
+                    linear(&mut l, "value", HIDDEN, 1);
+                }
+            }
+            return l;
+        }
         match (self.body, self.head) {
             (Body::Cnn { side }, head) => {
                 let flat = conv_layout(&mut l, side);
@@ -121,6 +149,21 @@ impl NetSpec {
         for i in (0..p.layout.len()).step_by(2) {
             let [inputs, outputs] = p.layout[i].shape;
             let name = p.layout[i].name.clone();
+            if name.starts_with("lstm.") {
+                // PyTorch's nn.LSTM: every weight and bias uniform within 1/sqrt(hidden);
+                // sb3-contrib's orthogonal initialisation does not reach it.
+                let hidden = outputs / 4;
+                let w = fan_in_uniform(outputs * inputs, hidden, rng);
+                let dst = p.slice_mut(i);
+                for o in 0..outputs {
+                    for k in 0..inputs {
+                        dst[k * outputs + o] = w[o * inputs + k];
+                    }
+                }
+                let b = fan_in_uniform(outputs, hidden, rng);
+                p.slice_mut(i + 1).copy_from_slice(&b);
+                continue;
+            }
             let w = match self.head {
                 Head::ActorCritic => {
                     let gain = match name.as_str() {
@@ -164,18 +207,17 @@ pub struct Output {
 impl NetSpec {
     /// The network on a batch of observations (`[batch, obs_len]` flat), with parameters `p`
     /// from [`Params::to_tensors`] on `device`.
+    ///
+    /// A recurrent net ([`NetSpec::memory`]) reads each observation as a sequence of its own,
+    /// from a zero state; [`NetSpec::forward_sequences`] and [`NetSpec::forward_step`] carry it.
     pub fn forward(&self, p: &[Tensor<2>], obs: &[f32], device: &Device) -> Output {
+        if self.memory.is_some() {
+            let singles: Vec<Range<usize>> =
+                (0..obs.len() / self.obs_len()).map(|i| i..i + 1).collect();
+            return self.forward_sequences(p, obs, &singles, device);
+        }
         let obs_len = self.obs_len();
-        let scaled: Vec<f32>;
-        let obs = match self.input_scaling {
-            InputScaling::AsIs => obs,
-            InputScaling::DividedBy(d) => {
-                // SB3: `obs.float() / 255.0`, in f32.
-                let d = d as f32;
-                scaled = obs.iter().map(|x| x / d).collect();
-                &scaled
-            }
-        };
+        let obs = &*self.scaled(obs);
         match self.body {
             Body::Cnn { side } => {
                 let (h1, h) = conv_stack_layers(p, obs, side, device);
@@ -222,6 +264,116 @@ impl NetSpec {
     }
 }
 
+impl NetSpec {
+    /// The observations as the first layer reads them.
+    fn scaled<'a>(&self, obs: &'a [f32]) -> Cow<'a, [f32]> {
+        match self.input_scaling {
+            InputScaling::AsIs => Cow::Borrowed(obs),
+            // SB3: `obs.float() / 255.0`, in f32.
+            InputScaling::DividedBy(d) => {
+                let d = d as f32;
+                Cow::Owned(obs.iter().map(|x| x / d).collect())
+            }
+        }
+    }
+
+    /// A recurrent net on the sequences `seqs` of the observations `obs` (index ranges of
+    /// `obs`' rows), each from a zero state. The outputs' rows are the sequences' rows one
+    /// sequence after the other, in the order of `seqs`.
+    pub fn forward_sequences(
+        &self,
+        p: &[Tensor<2>],
+        obs: &[f32],
+        seqs: &[Range<usize>],
+        device: &Device,
+    ) -> Output {
+        self.recurrent(p, obs, seqs, None, device).0
+    }
+
+    /// A recurrent net on one observation after `state` (`None`: zeros), and the state after
+    /// it: the actor's step.
+    pub fn forward_step(
+        &self,
+        p: &[Tensor<2>],
+        obs: &[f32],
+        state: Option<State>,
+        device: &Device,
+    ) -> (Output, State) {
+        let rows = obs.len() / self.obs_len();
+        self.recurrent(p, obs, std::slice::from_ref(&(0..rows)), state, device)
+    }
+
+    /// The LSTM net on `seqs`: the observations padded to the longest sequence and laid out
+    /// time-major (padding rows at a sequence's end change none of its outputs), the body on
+    /// all rows, the LSTM over the steps, the heads on the sequences' own rows.
+    fn recurrent(
+        &self,
+        p: &[Tensor<2>],
+        obs: &[f32],
+        seqs: &[Range<usize>],
+        state: Option<State>,
+        device: &Device,
+    ) -> (Output, State) {
+        let obs_len = self.obs_len();
+        let obs = self.scaled(obs);
+        let n_seqs = seqs.len();
+        let steps = seqs.iter().map(|r| r.len()).max().unwrap_or(0);
+        let mut x = vec![0.0f32; steps * n_seqs * obs_len];
+        for (s, r) in seqs.iter().enumerate() {
+            for (t, i) in r.clone().enumerate() {
+                let row = t * n_seqs + s;
+                x[row * obs_len..(row + 1) * obs_len]
+                    .copy_from_slice(&obs[i * obs_len..(i + 1) * obs_len]);
+            }
+        }
+        let (features, mut hidden, lstm_at) = match self.body {
+            Body::Cnn { side } => {
+                let (h1, h) = conv_stack_layers(p, &x, side, device);
+                let features = relu(dense(h.clone(), p, 4));
+                let positions = conv_out(conv_out(side)).pow(2);
+                let h2 = h.reshape([steps * n_seqs * positions, CONV2]);
+                (features.clone(), vec![h1, h2, features], 6)
+            }
+            Body::Mlp { .. } => (batch(x, obs_len, device), Vec::new(), 0),
+        };
+        let (outputs, state) =
+            recurrent::unroll(p, lstm_at, features, n_seqs, steps, state, device);
+        let padded = seqs.iter().any(|r| r.len() != steps);
+        let z = if n_seqs == 1 && !padded {
+            outputs
+        } else {
+            let rows: Vec<i64> = seqs
+                .iter()
+                .enumerate()
+                .flat_map(|(s, r)| (0..r.len()).map(move |t| (t * n_seqs + s) as i64))
+                .collect();
+            let n = rows.len();
+            outputs.select(
+                0,
+                Tensor::<1, Int>::from_data(TensorData::new(rows, [n]), device),
+            )
+        };
+        let heads = lstm_at + 4;
+        let out = match self.body {
+            Body::Cnn { .. } => Output {
+                actions: dense(z.clone(), p, heads),
+                value: Some(dense(z, p, heads + 2)),
+                hidden: std::mem::take(&mut hidden),
+            },
+            Body::Mlp { .. } => {
+                let pi = tanh(dense(tanh(dense(z.clone(), p, heads)), p, heads + 2));
+                let vf = tanh(dense(tanh(dense(z, p, heads + 4)), p, heads + 6));
+                Output {
+                    actions: dense(pi, p, heads + 8),
+                    value: Some(dense(vf, p, heads + 10)),
+                    hidden,
+                }
+            }
+        };
+        (out, state)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,6 +386,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 3,
             input_scaling: crate::nets::InputScaling::AsIs,
+            memory: None,
         }
     }
 
@@ -349,9 +502,139 @@ mod tests {
             head: Head::Q,
             n_actions: 2,
             input_scaling: crate::nets::InputScaling::AsIs,
+            memory: None,
         };
         let p = q.init(&mut rng);
         assert!(p.slice(0).iter().all(|w| w.abs() <= 0.5));
         assert!(p.slice(1).iter().any(|&b| b != 0.0));
+    }
+
+    fn recurrent(body: Body) -> NetSpec {
+        NetSpec {
+            body,
+            head: Head::ActorCritic,
+            n_actions: 3,
+            input_scaling: InputScaling::AsIs,
+            memory: Some(Memory {
+                hidden: 5,
+                sequence_length: 4,
+            }),
+        }
+    }
+
+    fn random_params(net: &NetSpec, seed: u64) -> Params {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut p = net.init(&mut rng);
+        // Non-zero biases and livelier heads, so every parameter matters.
+        for v in p.values.iter_mut() {
+            *v += rng.uniform(-0.2, 0.2) as f32;
+        }
+        p
+    }
+
+    #[test]
+    fn training_sequences_compute_what_the_actor_computed_step_by_step() {
+        for body in [Body::Mlp { obs_len: 4 }, Body::Cnn { side: 11 }] {
+            let net = recurrent(body);
+            let params = random_params(&net, 8);
+            let device = Device::flex();
+            let p = params.to_tensors(&device, false);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+            let n = 11;
+            let obs: Vec<f32> = (0..n * net.obs_len())
+                .map(|_| rng.below(2) as f32)
+                .collect();
+            // From step 2, with a horizon ended by transition 6 (step 8 -> 9): resets at steps 4,
+            // 8, 9 and 12.
+            let mut dones = vec![0u8; n];
+            dones[6] = 1;
+            let m = net.memory.unwrap();
+            let seqs = m.sequences(2, n, &dones);
+            assert_eq!(seqs, vec![0..2, 2..6, 6..7, 7..10, 10..11]);
+            let together = net.forward_sequences(&p, &obs, &seqs, &device);
+            let (logits, values) = (to_vec(together.actions), to_vec(together.value.unwrap()));
+            // The actor: one step at a time, its state dropped where the rule says.
+            let mut state = None;
+            let len = net.obs_len();
+            for i in 0..n {
+                if i == 0 || m.resets_at(2 + i as u64, dones[i - 1] == 1) {
+                    state = None;
+                }
+                let (out, next) =
+                    net.forward_step(&p, &obs[i * len..(i + 1) * len], state, &device);
+                state = Some(next);
+                let (l, v) = (to_vec(out.actions), to_vec(out.value.unwrap()));
+                for a in 0..3 {
+                    assert!((l[a] - logits[i * 3 + a]).abs() < 1e-5, "{body:?} step {i}");
+                }
+                assert!((v[0] - values[i]).abs() < 1e-5, "{body:?} step {i}");
+            }
+            // The state is what the outputs depend on: the same observations as one sequence
+            // give other outputs after the first reset.
+            let one = net.forward_sequences(&p, &obs, std::slice::from_ref(&(0..n)), &device);
+            let l1 = to_vec(one.actions);
+            assert_eq!(l1[..6], logits[..6]);
+            assert!(
+                (6..n * 3).any(|k| (l1[k] - logits[k]).abs() > 1e-4),
+                "{body:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_recurrent_gradients_match_finite_differences() {
+        use burn::tensor::TensorData;
+        let net = recurrent(Body::Mlp { obs_len: 4 });
+        let params = random_params(&net, 3);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let n = 7;
+        let obs: Vec<f32> = (0..n * 4).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
+        let seqs = [0..3, 3..7];
+        let weights: Vec<f32> = (0..n * 4).map(|_| rng.uniform(-1.0, 1.0) as f32).collect();
+        // A scalar of every output: sum(w . [logits, value]).
+        let loss = |p: &[Tensor<2>], device: &Device| {
+            let out = net.forward_sequences(p, &obs, &seqs, device);
+            let both = Tensor::cat(vec![out.actions, out.value.unwrap()], 1);
+            let w = Tensor::<2>::from_data(TensorData::new(weights.clone(), [n, 4]), device);
+            (both * w).sum()
+        };
+        let train = Device::flex().autodiff();
+        let p = params.to_tensors(&train, true);
+        let grads = loss(&p, &train).backward();
+        let analytic = lifelong_nn::params::flat_grads(&p, &params.layout, &grads);
+        let infer = Device::flex();
+        let value = |values: &[f32]| {
+            let q = Params {
+                layout: params.layout.clone(),
+                values: values.to_vec(),
+            };
+            to_vec(loss(&q.to_tensors(&infer, false), &infer))[0] as f64
+        };
+        // Every coordinate of the LSTM's four tensors and of the first policy layer; the rest by
+        // a stride. Central differences in f32: a relative error of a few 1e-3 is the floor.
+        let lstm_and_pi1: usize = params.layout[..6].iter().map(ParamSpec::len).sum();
+        let mut checked = 0;
+        for k in (0..params.len()).filter(|&k| k < lstm_and_pi1 || k % 7 == 0) {
+            let eps = 1e-2f32;
+            let mut up = params.values.clone();
+            up[k] += eps;
+            let mut down = params.values.clone();
+            down[k] -= eps;
+            let numeric = (value(&up) - value(&down)) / (2.0 * eps as f64);
+            let a = analytic[k] as f64;
+            assert!(
+                (numeric - a).abs() <= 2e-2 * a.abs().max(0.05),
+                "parameter {k}: finite differences {numeric} against {a}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 400, "{checked}");
+        // The recurrent weights do carry gradient (the state is not cut).
+        let hh = &params.layout[..2].iter().map(ParamSpec::len).sum::<usize>();
+        assert!(
+            analytic[*hh..*hh + params.layout[2].len()]
+                .iter()
+                .any(|g| g.abs() > 1e-3)
+        );
     }
 }

@@ -1,8 +1,10 @@
 //! Acting: the actor's side of a network. The same forward pass as the learner's, on the
-//! plain (non-autodiff) device, at batch 1.
+//! plain (non-autodiff) device, at batch 1; a recurrent net carries its state from step to
+//! step and drops it where [`crate::Memory::resets_at`] says.
 
 use crate::dqn::Epsilon;
 use crate::nets::NetSpec;
+use crate::recurrent::State;
 use burn::tensor::{Device, Tensor};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::params::{Params, to_vec};
@@ -37,6 +39,7 @@ pub struct Policy {
     device: Device,
     selection: Selection,
     logits: Vec<f32>,
+    state: Option<State>,
 }
 
 impl Policy {
@@ -49,18 +52,41 @@ impl Policy {
             device,
             selection,
             logits: Vec::new(),
+            state: None,
         }
     }
 
-    /// The network's outputs (logits or Q-values) for one observation.
+    /// The network's outputs (logits or Q-values) for one observation; a recurrent net reads
+    /// it after the observations since its last reset and keeps the new state.
     pub fn outputs(&mut self, obs: &[f32]) -> &[f32] {
-        let out = self.net.forward(&self.tensors, obs, &self.device);
+        let out = if self.net.memory.is_some() {
+            let (out, state) =
+                self.net
+                    .forward_step(&self.tensors, obs, self.state.take(), &self.device);
+            self.state = Some(state);
+            out
+        } else {
+            self.net.forward(&self.tensors, obs, &self.device)
+        };
         self.logits = to_vec(out.actions);
         &self.logits
     }
 
     /// The action for the observation of environment step `step`, drawing from `rng`.
-    pub fn act(&mut self, obs: &[f32], step: u64, rng: &mut Xoshiro256PlusPlus) -> u32 {
+    /// `after_horizon_end`: the transition into this observation ended a soft horizon (where
+    /// a recurrent net's state starts from zero again).
+    pub fn act(
+        &mut self,
+        obs: &[f32],
+        step: u64,
+        after_horizon_end: bool,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> u32 {
+        if let Some(m) = self.net.memory
+            && m.resets_at(step, after_horizon_end)
+        {
+            self.state = None;
+        }
         let n = self.net.n_actions as u64;
         match self.selection {
             Selection::Sample => sample_softmax(self.outputs(obs), 1.0, rng),

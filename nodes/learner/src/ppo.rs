@@ -113,6 +113,9 @@ pub fn loss(
 /// One rollout as the learner sees it.
 #[derive(Debug, Clone, Copy)]
 pub struct Rollout<'a> {
+    /// The environment step of the first observation (where a recurrent net's sequences
+    /// start follows from it).
+    pub first_step: u64,
     /// `n + 1` observations, each `obs_len` floats.
     pub obs: &'a [f32],
     /// `n` actions.
@@ -256,11 +259,19 @@ impl Ppo {
         }
     }
 
-    /// Values and action log-probabilities of every observation under the current parameters,
-    /// without gradients (what SB3 records while collecting).
-    pub fn evaluate(&self, obs: &[f32], actions: &[u32]) -> (Vec<f32>, Vec<f32>) {
+    /// Values and action log-probabilities of every observation of a rollout under the current
+    /// parameters, without gradients (what SB3 records while collecting); a recurrent net reads
+    /// them in the sequences its actor acted in. The rewards are not read.
+    pub fn evaluate(&self, r: &Rollout<'_>) -> (Vec<f32>, Vec<f32>) {
+        let (obs, actions) = (r.obs, r.actions);
         let p = self.params.to_tensors(&self.infer, false);
-        let out = self.net.forward(&p, obs, &self.infer);
+        let out = match self.net.memory {
+            None => self.net.forward(&p, obs, &self.infer),
+            Some(m) => {
+                let seqs = m.sequences(r.first_step, obs.len() / self.net.obs_len(), r.dones);
+                self.net.forward_sequences(&p, obs, &seqs, &self.infer)
+            }
+        };
         let values = to_vec(out.value.expect("actor-critic"));
         let logits = to_vec(out.actions);
         let a = self.net.n_actions;
@@ -274,7 +285,7 @@ impl Ppo {
 
     /// One PPO update on a rollout (10 epochs of shuffled minibatches by default).
     pub fn learn(&mut self, r: &Rollout<'_>) -> TrainStats {
-        let evaluated = self.evaluate(r.obs, r.actions);
+        let evaluated = self.evaluate(r);
         self.learn_evaluated(r, evaluated)
     }
 
@@ -304,21 +315,18 @@ impl Ppo {
             ..Default::default()
         };
         let batch_size = (self.config.batch_size as usize).max(1);
-        let mut order: Vec<usize> = (0..n).collect();
         let (mut kl_sum, mut kl_n, mut clipped, mut counted) = (0.0, 0usize, 0usize, 0usize);
         let cnn = self.diagnoses();
         let first_layer = self.params.layout.first().map_or(0, |p| p.len());
         let (mut plasticity, mut first_grad) = (None, 0.0);
-        let chunks = n.div_ceil(batch_size);
+        let mut minibatches = Minibatches::new(self.net.memory, r, batch_size);
         for epoch in 0..self.config.n_epochs {
-            shuffle(&mut order, &mut self.rng);
+            let batches = minibatches.shuffled(&mut self.rng);
             let last_epoch = epoch + 1 == self.config.n_epochs;
-            for (k, chunk) in order.chunks(batch_size).enumerate() {
+            let chunks = batches.len();
+            for (k, (chunk, seqs)) in batches.into_iter().enumerate() {
+                let chunk = &chunk[..];
                 let b = chunk.len();
-                let mut x = Vec::with_capacity(b * obs_len);
-                for &i in chunk {
-                    x.extend_from_slice(&r.obs[i * obs_len..(i + 1) * obs_len]);
-                }
                 let mut adv: Vec<f32> = chunk.iter().map(|&i| advantages[i]).collect();
                 if self.config.normalize_advantage {
                     normalize(&mut adv);
@@ -328,7 +336,16 @@ impl Ppo {
                 let acts: Vec<i64> = chunk.iter().map(|&i| r.actions[i] as i64).collect();
                 let d = &self.train;
                 let p = self.params.to_tensors(d, true);
-                let out = self.net.forward(&p, &x, d);
+                let out = match &seqs {
+                    None => {
+                        let mut x = Vec::with_capacity(b * obs_len);
+                        for &i in chunk {
+                            x.extend_from_slice(&r.obs[i * obs_len..(i + 1) * obs_len]);
+                        }
+                        self.net.forward(&p, &x, d)
+                    }
+                    Some(seqs) => self.net.forward_sequences(&p, r.obs, seqs, d),
+                };
                 if cnn && last_epoch && k + 1 == chunks {
                     plasticity = Some(hidden_health(&out.hidden));
                 }
@@ -412,6 +429,58 @@ impl Ppo {
     }
 }
 
+/// A minibatch: the rollout indices of its transitions and, for a recurrent net, the sequences
+/// they make (the indices in the same order).
+type Minibatch = (Vec<usize>, Option<Vec<std::ops::Range<usize>>>);
+
+/// A rollout's minibatches: shuffled transitions cut into `batch_size` (SB3), or for a
+/// recurrent net shuffled sequences, as many to a minibatch as make `batch_size` transitions
+/// (the paper's chunks of 8, eight to SB3's minibatch of 64).
+struct Minibatches {
+    order: Vec<usize>,
+    seqs: Option<Vec<std::ops::Range<usize>>>,
+    batch_size: usize,
+}
+
+impl Minibatches {
+    fn new(memory: Option<crate::Memory>, r: &Rollout<'_>, batch_size: usize) -> Self {
+        let n = r.actions.len();
+        let seqs = memory.map(|m| m.sequences(r.first_step, n, r.dones));
+        let items = seqs.as_ref().map_or(n, Vec::len);
+        Minibatches {
+            order: (0..items).collect(),
+            seqs,
+            batch_size,
+        }
+    }
+
+    /// One epoch's minibatches: each the rollout indices of its transitions and, for a
+    /// recurrent net, the sequences they make (the indices in the same order).
+    fn shuffled(&mut self, rng: &mut Xoshiro256PlusPlus) -> Vec<Minibatch> {
+        shuffle(&mut self.order, rng);
+        let Some(seqs) = &self.seqs else {
+            return self
+                .order
+                .chunks(self.batch_size)
+                .map(|c| (c.to_vec(), None))
+                .collect();
+        };
+        let mut out = Vec::new();
+        let (mut rows, mut group) = (Vec::new(), Vec::new());
+        for &s in &self.order {
+            rows.extend(seqs[s].clone());
+            group.push(seqs[s].clone());
+            if rows.len() >= self.batch_size {
+                out.push((std::mem::take(&mut rows), Some(std::mem::take(&mut group))));
+            }
+        }
+        if !rows.is_empty() {
+            out.push((rows, Some(group)));
+        }
+        out
+    }
+}
+
 /// Adam's step for the first layer under `first_layer_divisor: N`. With inputs divided by N the
 /// first layer computes `W (x / N)`; `W' = W / N` on the raw inputs computes the same. Its
 /// gradient is then N times `W`'s, so Adam's first and second moments are N and N^2 times
@@ -466,6 +535,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 3,
             input_scaling: InputScaling::AsIs,
+            memory: None,
         };
         let config = PpoConfig {
             n_steps: 128,
@@ -481,6 +551,7 @@ mod tests {
         let actions: Vec<u32> = (0..n).map(|_| rng.below(3) as u32).collect();
         let rewards: Vec<f32> = (0..n).map(|i| (i % 7 == 0) as u8 as f32).collect();
         let r = Rollout {
+            first_step: 0,
             obs: &obs,
             actions: &actions,
             rewards: &rewards,
@@ -510,11 +581,13 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 2,
             input_scaling: InputScaling::AsIs,
+            memory: None,
         };
         let mut small = Ppo::new(config, mlp, 7);
         let obs = vec![0.1f32; (n + 1) * 4];
         let actions = vec![1u32; n];
         let r = Rollout {
+            first_step: 0,
             obs: &obs,
             actions: &actions,
             rewards: &rewards,
@@ -534,6 +607,7 @@ mod tests {
             head: Head::ActorCritic,
             n_actions: 3,
             input_scaling,
+            memory: None,
         };
         let config = PpoConfig {
             n_steps: 128,
@@ -558,6 +632,7 @@ mod tests {
             .collect();
         let dones = vec![0u8; n];
         let r = Rollout {
+            first_step: 0,
             obs: &obs,
             actions: &actions,
             rewards: &rewards,
@@ -594,10 +669,10 @@ mod tests {
             &scaled.params.values,
             1e-3
         ));
-        let (v1, l1) = scaled.evaluate(&obs, &actions);
-        let (v2, l2) = reparam.evaluate(&obs, &actions);
+        let (v1, l1) = scaled.evaluate(&r);
+        let (v2, l2) = reparam.evaluate(&r);
         assert!(close(&v2, &v1, 1e-3) && close(&l2, &l1, 1e-3));
-        let (v3, _) = plain.evaluate(&obs, &actions);
+        let (v3, _) = plain.evaluate(&r);
         assert!(
             !close(&v3, &v1, 1e-2),
             "the scaling must change learning for this test to mean anything"

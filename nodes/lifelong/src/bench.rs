@@ -351,7 +351,8 @@ struct AgentCase {
     ours: Vec<String>,
     peer: Option<Vec<String>>,
     target: f64,
-    constant: f64,
+    /// None where no earlier measurement exists (sb3-contrib's RecurrentPPO).
+    constant: Option<f64>,
 }
 
 fn agents(peers: Option<&std::path::Path>) -> Result<()> {
@@ -378,14 +379,27 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ours: strings(&["jbw_stationary", "--algo", "ppo", "--steps", "30720"]),
             peer: None,
             target: 4.0,
-            constant: 840.0,
+            constant: Some(840.0),
         },
         AgentCase {
             name: "PPO, MLP, CartPole",
             ours: strings(&["cartpole_stationary", "--algo", "ppo", "--steps", "61440"]),
             peer: Some(strings(&["ppo", "61440"])),
             target: 3.0,
-            constant: 1_717.0,
+            constant: Some(1_717.0),
+        },
+        AgentCase {
+            name: "PPO-LSTM, MLP, CartPole (sb3-contrib RecurrentPPO)",
+            ours: strings(&[
+                "cartpole_stationary",
+                "--algo",
+                "ppo_lstm",
+                "--steps",
+                "30720",
+            ]),
+            peer: Some(strings(&["ppo_lstm", "30720"])),
+            target: 3.0,
+            constant: None,
         },
         AgentCase {
             name: "DQN, MLP, CartPole",
@@ -396,7 +410,7 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ],
             peer: Some(strings(&["dqn", "60000", "1000"])),
             target: 3.0,
-            constant: 2_061.0,
+            constant: Some(2_061.0),
         },
         AgentCase {
             name: "DQN, CNN, JellyBean (SB3 on the original JBW)",
@@ -407,7 +421,7 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
             ],
             peer: None,
             target: 0.0,
-            constant: 800.0,
+            constant: Some(800.0),
         },
     ];
     match peers {
@@ -457,11 +471,15 @@ fn agents(peers: Option<&std::path::Path>) -> Result<()> {
                 } else {
                     ""
                 };
-                println!(
-                    "  {name:<48} {rate:>7.0} steps/s  {:.1}x the constant {:.0}{goal}{why}",
-                    rate / case.constant,
-                    case.constant
-                );
+                match case.constant {
+                    Some(constant) => println!(
+                        "  {name:<48} {rate:>7.0} steps/s  {:.1}x the constant {constant:.0}{goal}{why}",
+                        rate / constant
+                    ),
+                    None => println!(
+                        "  {name:<48} {rate:>7.0} steps/s  (no earlier figure of the peer: --peers measures it)"
+                    ),
+                }
                 println!(
                     "      peak MiB per node: {} (sum {total:.0})",
                     parts.join(", ")

@@ -132,8 +132,7 @@ pub fn validate(
     for (file, result) in &targets {
         let unsupported = result.as_ref().ok().and_then(|config| {
             // What `run` would refuse, refused here too.
-            lifelong_learner::build::unsupported(config)
-                .or_else(|| check_memory(config).err().map(|e| e.to_string()))
+            check_memory(config).err().map(|e| e.to_string())
         });
         match (result, unsupported) {
             (Ok(_), Some(reason)) => {

@@ -110,6 +110,7 @@ fn ppo_minibatch(net: NetSpec) -> f64 {
     let rewards: Vec<f32> = (0..n).map(|_| rng.below(3) as f32 - 1.0).collect();
     let dones = vec![0u8; n];
     let rollout = Rollout {
+        first_step: 0,
         obs: &obs,
         actions: &actions,
         rewards: &rewards,
@@ -198,12 +199,14 @@ pub fn run(peers: Option<&std::path::Path>) -> Result<()> {
         head: Head::ActorCritic,
         n_actions: 3,
         input_scaling: InputScaling::AsIs,
+        memory: None,
     };
     let mlp = NetSpec {
         body: Body::Mlp { obs_len: 4 },
         head: Head::ActorCritic,
         n_actions: 2,
         input_scaling: InputScaling::AsIs,
+        memory: None,
     };
     let q = |net: NetSpec| NetSpec {
         head: Head::Q,

@@ -82,9 +82,6 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
         .expect("clap requires CONFIG without --resume");
     let mut config = crate::experiments::load_experiment(name, &overrides)?;
     crate::experiments::compress_experiment(&mut config, args.compress)?;
-    if let Some(reason) = lifelong_learner::build::unsupported(&config) {
-        bail!("{reason}");
-    }
     crate::experiments::check_memory(&config)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let total_steps = args.steps.unwrap_or(config.total_steps);

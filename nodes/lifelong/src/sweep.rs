@@ -2,13 +2,14 @@
 //! as its own `lifelong run` process (and so its own process group of five nodes), `--jobs` at a
 //! time, each on its own ROS domain and namespace with its own iceoryx2 prefix. Finished runs are
 //! skipped, interrupted ones resume from their last checkpoint; a failed run is reported and the
-//! others go on.
+//! others go on. With `--store` every run lives in one store of runs named by what makes its
+//! bytes, so figures that share runs (`--all-figures`) make each once and link to it.
 
 use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lifelong_config::Overrides;
 use lifelong_rundir::{CsvTable, files};
-use lifelong_sweep::{Job, Launch, Next, Outcome, Plan, Request, Seeds};
+use lifelong_sweep::{Combined, Job, Launch, Next, Outcome, Request, Seeds, Store};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,7 +22,19 @@ pub struct SweepArgs {
     /// Experiment config file, the name of an experiment preset, or the name of a figure preset
     /// (`fig_...`, see `lifelong presets`): a figure runs each of its experiments with its
     /// algorithms and seeds.
-    pub config: String,
+    #[arg(
+        required_unless_present = "all_figures",
+        conflicts_with = "all_figures"
+    )]
+    pub config: Option<String>,
+    /// Every figure preset of the paper, their shared runs made once (needs --store).
+    #[arg(long, requires = "store")]
+    pub all_figures: bool,
+    /// One store of runs: each run in a directory named by the build, scale, fidelity, steps,
+    /// experiment, algorithm and seed, made once whichever sweep asks for it; each sweep's
+    /// folder (`STORE/<figure>_x10`, ...) links to its runs and is what `lifelong report` reads.
+    #[arg(long)]
+    pub store: Option<PathBuf>,
     /// Seeds: an inclusive range `1..5` or a list `1,2,7` (default: the figure's, else 1..5).
     #[arg(long)]
     pub seeds: Option<String>,
@@ -85,17 +98,32 @@ impl Scale {
 /// stop their nodes and mark the run interrupted) and no new run starts.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-/// The sweep's plan (`lifelong_sweep::plan`), each experiment loaded with its algorithm preset,
-/// compressed by the scale, and checked against the learner and this machine's memory.
-fn plan(args: &SweepArgs) -> Result<Plan> {
+/// The build making this sweep's runs, as a store names it.
+fn build() -> String {
+    let commit = crate::provenance::COMMIT;
+    let short = &commit[..commit.len().min(12)];
+    match crate::provenance::DIRTY {
+        "false" => short.to_string(),
+        _ => format!("{short}-dirty"),
+    }
+}
+
+/// The sweeps' plans (`lifelong_sweep::Combined`: one per config, each run once), each
+/// experiment loaded with its algorithm preset, compressed by the scale, and checked against
+/// this machine's memory.
+fn plan(args: &SweepArgs, configs: &[String]) -> Result<Combined> {
     let request = Request {
-        config: args.config.clone(),
+        config: String::new(),
         algos: args.algos.clone(),
         seeds: args.seeds.as_deref().map(Seeds::parse).transpose()?,
         fidelity: args.fidelity,
         steps: args.steps,
         out: args.out.clone(),
         factor: args.scale.factor(),
+        store: args.store.as_ref().map(|root| Store {
+            root: root.clone(),
+            build: build(),
+        }),
     };
     let prepare = |experiment: &str, algo: &str| -> Result<_, String> {
         let overrides = Overrides {
@@ -106,13 +134,10 @@ fn plan(args: &SweepArgs) -> Result<Plan> {
             .map_err(|e| format!("{e:#}"))?;
         crate::experiments::compress_experiment(&mut config, request.factor)
             .map_err(|e| format!("{e:#}"))?;
-        if let Some(reason) = lifelong_learner::build::unsupported(&config) {
-            return Err(reason);
-        }
         crate::experiments::check_memory(&config).map_err(|e| format!("{e:#}"))?;
         Ok(config)
     };
-    Ok(lifelong_sweep::plan(&request, prepare)?)
+    Ok(Combined::plan(configs, &request, prepare)?)
 }
 
 /// The last `n` lines of a file, for a failure message.
@@ -136,18 +161,20 @@ fn progress(dir: &Path) -> u64 {
 
 /// Runs `job` in job slot `slot`: resumed first when `next` says so (and started afresh if that
 /// fails), else started.
-fn run_job(
-    args: &SweepArgs,
-    job: &Job,
-    next: Next,
-    slot: usize,
-    logs: &Path,
-    bar: &ProgressBar,
-) -> Outcome {
+fn run_job(args: &SweepArgs, job: &Job, next: Next, slot: usize, bar: &ProgressBar) -> Outcome {
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => return Outcome::Failed(format!("cannot find this program: {e}")),
     };
+    // Beside the run: in the sweep's folder, or in the store's folder of its kind.
+    let logs = job
+        .dir
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(files::SWEEP_LOGS);
+    if let Err(e) = std::fs::create_dir_all(&logs) {
+        return Outcome::Failed(format!("cannot create {}: {e}", logs.display()));
+    }
     let log_path = logs.join(files::log(
         &job.dir.file_name().unwrap_or_default().to_string_lossy(),
     ));
@@ -227,35 +254,109 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         bail!("--jobs 0: expected at least 1");
     }
     let sweep_started = Instant::now();
-    let Plan {
-        jobs,
-        out_dir,
-        shape,
-        figure,
-    } = plan(args)?;
+    let configs: Vec<String> = match &args.config {
+        Some(c) => vec![c.clone()],
+        None => lifelong_config::presets::FIGURES
+            .iter()
+            .map(|(name, _)| name.to_string())
+            .collect(),
+    };
+    let combined = plan(args, &configs)?;
+    let jobs = &combined.jobs;
+    let name = args.config.as_deref().unwrap_or("--all-figures");
+    let into = match (&args.store, combined.plans.first()) {
+        (Some(store), _) => store.display().to_string(),
+        (None, Some(p)) => p.out_dir.display().to_string(),
+        (None, None) => ".".into(),
+    };
+    let shape = match combined.plans.as_slice() {
+        [one] => one.shape.clone(),
+        many => format!("{} sweeps, shared runs once", many.len()),
+    };
     println!(
-        "sweep {}: {} run(s) ({shape}), {} at a time, into {}",
-        args.config,
+        "sweep {name}: {} run(s) ({shape}), {} at a time, into {into}",
         jobs.len(),
         args.jobs,
-        out_dir.display()
     );
     if args.dry_run {
-        let mut total = 0;
-        for job in &jobs {
+        dry_run(&combined);
+        return Ok(true);
+    }
+    let results = execute(args, jobs);
+    let mut failed_any = 0;
+    for (config, plan) in configs.iter().zip(&combined.plans) {
+        if args.store.is_some() {
+            Store::link(&plan.out_dir, &plan.jobs).with_context(|| {
+                format!(
+                    "cannot link the runs of {config} into {}",
+                    plan.out_dir.display()
+                )
+            })?;
+        }
+        let outcomes: Vec<Option<Outcome>> = plan
+            .jobs
+            .iter()
+            .map(|j| {
+                jobs.iter()
+                    .position(|k| k.dir == j.dir)
+                    .and_then(|i| results[i].clone())
+            })
+            .collect();
+        std::fs::create_dir_all(&plan.out_dir)
+            .with_context(|| format!("cannot create {}", plan.out_dir.display()))?;
+        let failed = lifelong_sweep::write_status(&plan.out_dir, &plan.jobs, &outcomes)?;
+        failed_any += failed;
+        write_summary(args, config, plan, failed, sweep_started)?;
+        println!(
+            "{config}: {} run(s), {failed} failed; status per run: {}",
+            plan.jobs.len(),
+            plan.out_dir.join(files::SWEEP_CSV).display()
+        );
+        if failed == 0 {
+            println!("next: lifelong report {}", plan.out_dir.display());
+        }
+    }
+    Ok(failed_any == 0)
+}
+
+/// What `--dry-run` prints: every run of a single sweep, or per sweep of several its runs and
+/// how many an earlier one shares; and how many runs and steps are still to make.
+fn dry_run(combined: &Combined) {
+    let jobs = &combined.jobs;
+    if let [one] = combined.plans.as_slice() {
+        for job in &one.jobs {
             println!(
                 "  {}: {} steps -> {}",
                 job.label(),
                 job.steps,
                 job.dir.display()
             );
-            total += job.steps;
         }
-        println!("{total} environment steps in all; nothing started (--dry-run)");
-        return Ok(true);
+    } else {
+        for (plan, (runs, shared)) in combined.plans.iter().zip(combined.shared()) {
+            let name = plan.figure.as_ref().map_or("sweep", |f| f.name.as_str());
+            println!(
+                "  {name}: {runs} run(s), {shared} of them shared with a sweep above -> {}",
+                plan.out_dir.display()
+            );
+        }
     }
-    let logs = out_dir.join(files::SWEEP_LOGS);
-    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    let fresh: Vec<&Job> = jobs
+        .iter()
+        .filter(|j| lifelong_sweep::next(&j.dir) != Next::Skip)
+        .collect();
+    let total: u64 = jobs.iter().map(|j| j.steps).sum();
+    let new_steps: u64 = fresh.iter().map(|j| j.steps).sum();
+    println!(
+        "{} distinct run(s), {total} environment steps in all; {} run(s) ({new_steps} steps) not finished yet; nothing started (--dry-run)",
+        jobs.len(),
+        fresh.len()
+    );
+}
+
+/// Runs `jobs` (`--jobs` at a time) and returns each one's outcome (`None`: not run, the sweep
+/// was stopped).
+fn execute(args: &SweepArgs, jobs: &[Job]) -> Vec<Option<Outcome>> {
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(jobs.len() as u64));
     overall.set_style(
@@ -271,8 +372,8 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     let results: Arc<Mutex<Vec<Option<Outcome>>>> = Arc::new(Mutex::new(vec![None; jobs.len()]));
     std::thread::scope(|scope| {
         for slot in 0..args.jobs.min(jobs.len()) {
-            let (queue, results, multi, overall, logs) =
-                (queue.clone(), results.clone(), &multi, &overall, &logs);
+            let (queue, results, multi, overall) =
+                (queue.clone(), results.clone(), &multi, &overall);
             scope.spawn(move || {
                 let bar = multi.add(ProgressBar::new(0));
                 bar.set_style(
@@ -293,7 +394,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
                         next => {
                             bar.set_length(job.steps);
                             bar.set_position(0);
-                            run_job(args, &job, next, slot, logs, &bar)
+                            run_job(args, &job, next, slot, &bar)
                         }
                     };
                     let line = outcome.line(&job);
@@ -310,37 +411,38 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         }
     });
     overall.finish_and_clear();
-    let results = results.lock().expect("not poisoned").clone();
-    let failed = lifelong_sweep::write_status(&out_dir, &jobs, &results)?;
-    let path = out_dir.join(files::SWEEP_CSV);
-    // What `lifelong report` puts at the top: which figure this is and what it cost, summed
-    // over every invocation (a re-run adds the time it spent finishing the missing runs).
-    let json_path = out_dir.join(files::SWEEP_JSON);
+    results.lock().expect("not poisoned").clone()
+}
+
+/// What `lifelong report` puts at the top of a sweep's report: which figure it is and what it
+/// cost, summed over every invocation (a re-run adds the time it spent finishing the missing
+/// runs; a sweep of several figures adds its whole time to each).
+fn write_summary(
+    args: &SweepArgs,
+    config: &str,
+    plan: &lifelong_sweep::Plan,
+    failed: usize,
+    started: Instant,
+) -> Result<()> {
+    let json_path = plan.out_dir.join(files::SWEEP_JSON);
     let before: f64 = std::fs::read_to_string(&json_path)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v["wall_seconds"].as_f64())
         .unwrap_or(0.0);
     let summary = serde_json::json!({
-        "config": args.config,
-        "figure": figure.as_ref().map(|f| serde_json::json!({
+        "config": config,
+        "figure": plan.figure.as_ref().map(|f| serde_json::json!({
             "name": f.name, "paper": f.paper, "description": f.description,
         })),
         "scale": format!("{:?}", args.scale).to_lowercase(),
-        "runs": jobs.len(),
+        "runs": plan.jobs.len(),
         "failed": failed,
         "jobs": args.jobs,
-        "wall_seconds": before + sweep_started.elapsed().as_secs_f64(),
+        "store": args.store.as_ref().map(|s| s.display().to_string()),
+        "wall_seconds": before + started.elapsed().as_secs_f64(),
         "host_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     });
     lifelong_rundir::write_atomic(&json_path, format!("{summary:#}\n").as_bytes())?;
-    println!(
-        "{} run(s), {failed} failed; status per run: {}",
-        jobs.len(),
-        path.display()
-    );
-    if failed == 0 {
-        println!("next: lifelong report {}", out_dir.display());
-    }
-    Ok(failed == 0)
+    Ok(())
 }

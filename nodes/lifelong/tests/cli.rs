@@ -97,27 +97,7 @@ fn bad_arguments_are_refused_with_reasons() {
         stderr.contains("--compress 1000000 leaves shift \"colour_swap\" without a schedule"),
         "{stderr}"
     );
-    // What is not built yet is refused by name, before any node starts or any file is written.
     let dir = temp_dir("refused");
-    let out = lifelong()
-        .args([
-            "run",
-            "jbw_colour_swap",
-            "--algo",
-            "ppo_lstm",
-            "--no-ros",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("algorithm ppo_lstm: PPO-LSTM is not implemented yet"),
-        "{stderr}"
-    );
-    assert!(!dir.join("jbw_colour_swap-ppo_lstm-seed1").exists());
     // --resume of a directory that is not a run.
     let out = lifelong()
         .args(["run", "--resume"])
@@ -423,6 +403,89 @@ fn a_figure_preset_sweeps_each_of_its_experiments_and_heads_its_report() {
 }
 
 #[test]
+fn sweeps_into_one_store_make_a_shared_run_once_and_each_links_its_runs() {
+    let dir = temp_dir("store");
+    let config = dir.join("s.yaml");
+    std::fs::write(
+        &config,
+        "name: st\nworld: {kind: cartpole}\nalgorithm: random\n",
+    )
+    .unwrap();
+    let store = dir.join("store");
+    let sweep = |seeds: &str, extra: &[&str]| {
+        let o = lifelong()
+            .arg("sweep")
+            .arg(&config)
+            .args(["--seeds", seeds, "--algos", "random", "--steps", "3000"])
+            .args(["--in-process", "--no-ros", "--store"])
+            .arg(&store)
+            .args(extra)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(
+            o.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        stdout
+    };
+    let first = sweep("1..2", &[]);
+    assert!(first.contains("2 run(s), 0 failed"), "{first}");
+    // Seeds 2 and 3: seed 2 is in the store already, so only seed 3 is made.
+    let dry = sweep("2..3", &["--dry-run"]);
+    assert!(
+        dry.contains("2 distinct run(s), 6000 environment steps in all; 1 run(s) (3000 steps) not finished yet"),
+        "{dry}"
+    );
+    let second = sweep("2..3", &[]);
+    assert!(
+        second.contains("random seed 2: finished before, skipped"),
+        "{second}"
+    );
+    assert!(second.contains("random seed 3: finished in"), "{second}");
+    // The runs live once, under the build, scale, fidelity and steps that made them; the
+    // sweep's folder links to all three, and report reads it.
+    let made: Vec<_> = walk_runs(&store.join("runs"));
+    assert_eq!(made.len(), 3, "{made:?}");
+    assert!(
+        made.iter().all(|p| p
+            .to_string_lossy()
+            .contains("/x1/as_configured/3000_steps/st-random-seed")),
+        "{made:?}"
+    );
+    let view = store.join("st");
+    for seed in 1..=3 {
+        let link = view.join(format!("st-random-seed{seed}"));
+        assert!(std::fs::read_link(&link).is_ok(), "{}", link.display());
+        assert!(link.join("metrics.csv").is_file());
+    }
+    let o = lifelong().arg("report").arg(&view).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = read(&view, "report.md");
+    assert!(report.contains("random"), "{report}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The run directories (those with a run.json) at any depth below `root`.
+fn walk_runs(root: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join("run.json").is_file() {
+            out.push(d);
+            continue;
+        }
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            if e.file_type().is_ok_and(|t| t.is_dir()) && e.file_name() != "sweep-logs" {
+                stack.push(e.path());
+            }
+        }
+    }
+    out
+}
+
+#[test]
 fn a_sweep_rerun_after_an_interruption_finishes_only_the_missing_runs() {
     let dir = temp_dir("sweep");
     let config = dir.join("s.yaml");
@@ -527,17 +590,6 @@ fn validate_refuses_what_run_would_refuse() {
         );
     }
     assert!(!dir.join("runs").exists(), "nothing written");
-    // PPO-LSTM, which run refuses, is refused by validate too.
-    let out = lifelong()
-        .args(["validate", "--algo", "ppo_lstm"])
-        .arg(&huge)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        !out.status.success() && stdout.contains("PPO-LSTM is not implemented yet"),
-        "{stdout}"
-    );
     // --steps 0 is refused, not "finished" with an empty metrics.csv.
     let out = lifelong()
         .args(["run", "jbw_stationary", "--steps", "0", "--no-ros"])

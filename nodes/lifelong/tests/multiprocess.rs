@@ -513,3 +513,67 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ppo_lstm_multi_process_killed_and_resumed_equals_an_uninterrupted_in_process_run() {
+    // PPO-LSTM on CartPole: the actor carries the LSTM's state from step to step and both sides
+    // reset it where the sequences start, so the multi-process run acts as the in-process one
+    // does; killed after its checkpoint at 4096 and resumed, it replays its logged actions, and
+    // the first policy after the checkpoint starts from a zero state as the original did.
+    let _one = serial();
+    let dir = temp_dir("lstm");
+    let config = dir.join("lstm.yaml");
+    std::fs::write(
+        &config,
+        "name: lstm\nworld: {kind: cartpole}\nalgorithm: {preset: ppo_lstm, lstm: {hidden_size: 32}}\ncheckpoint_interval: 4000\n",
+    )
+    .unwrap();
+    let common = ["--steps", "10240", "--no-ros"];
+    let whole = dir.join("whole");
+    let o = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(common)
+        .args(["--in-process", "--out"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let whole = only_run_dir(&whole);
+
+    let out = dir.join("killed");
+    let launcher = lifelong()
+        .arg("run")
+        .arg(&config)
+        .args(common)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    track(&launcher);
+    let run = out.join("lstm-ppo_lstm-seed1");
+    let deadline = Instant::now() + Duration::from_secs(180);
+    while !run.join("checkpoints/learner-4096.ckpt").exists() {
+        assert!(Instant::now() < deadline, "no checkpoint at 4096");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let env = pid_of(&format!("node env --run-dir {}", run.display())).expect("the env process");
+    // SAFETY: kill(2) on the env process of the run this test started.
+    assert_eq!(unsafe { libc::kill(env, libc::SIGKILL) }, 0);
+    let o = launcher.wait_with_output().unwrap();
+    assert!(!o.status.success(), "the killed run must fail");
+    let o = lifelong()
+        .args(["run", "--resume"])
+        .arg(&run)
+        .arg("--no-ros")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_same_files(&[run, whole.clone()], &["metrics.csv", "train.csv"]);
+    // Five rollouts of 2048, the last not learned from.
+    let train = std::fs::read_to_string(whole.join("train.csv")).unwrap();
+    assert_eq!(train.lines().count(), 1 + 4);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -106,6 +106,94 @@ pub struct Request {
     pub out: Option<PathBuf>,
     /// Every schedule and budget divided by this (`--compress`; 1 runs as configured).
     pub factor: u64,
+    /// One store of runs for every sweep: the runs go where [`Store::run_dir`] says, and the
+    /// sweep's folder ([`Store::view`]) links to them.
+    pub store: Option<Store>,
+}
+
+/// One store of runs shared by every figure: a run's directory is named by what makes its
+/// bytes (the build, the scale, the fidelity asked for, the steps, then the experiment,
+/// algorithm and seed of its usual name), so a run two figures share is made once. Each sweep
+/// gets a folder of links to its runs, which `lifelong report` reads as it reads any folder.
+/// The machine's matrix kernel, which also makes bytes, is recorded in each run.json rather
+/// than in the name (runs of one store are made on one machine).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Store {
+    /// The store's folder.
+    pub root: PathBuf,
+    /// The build making the runs: its commit, `-dirty` behind it for uncommitted changes.
+    pub build: String,
+}
+
+impl Store {
+    /// Where the run named `name` (an experiment config's [`ExperimentConfig::run_dir_name`])
+    /// lives, made by this build at `factor` with `fidelity` (`None`: each config's own) over
+    /// `steps` steps: `<root>/runs/<build>/x<factor>/<fidelity>/<steps>_steps/<name>`.
+    pub fn run_dir(
+        &self,
+        factor: u64,
+        fidelity: Option<&Fidelity>,
+        steps: u64,
+        name: &str,
+    ) -> PathBuf {
+        let fidelity = match fidelity {
+            None => "as_configured".to_string(),
+            Some(f) => f
+                .flag_value()
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '_' {
+                        c
+                    } else {
+                        '+'
+                    }
+                })
+                .collect(),
+        };
+        self.root
+            .join("runs")
+            .join(&self.build)
+            .join(format!("x{}", factor.max(1)))
+            .join(fidelity)
+            .join(format!("{steps}_steps"))
+            .join(name)
+    }
+
+    /// The folder of a sweep of `name` (a figure or an experiment) at `factor`:
+    /// `<root>/<name>` (`_x<factor>` behind it when compressed), as the folder a sweep
+    /// without a store gets under its output directory.
+    pub fn view(&self, name: &str, factor: u64) -> PathBuf {
+        match factor {
+            0 | 1 => self.root.join(name),
+            f => self.root.join(format!("{name}_x{f}")),
+        }
+    }
+
+    /// Links each job's run into `view` under its usual name (an existing link to the same run
+    /// is kept; a link to another one is replaced).
+    pub fn link(view: &Path, jobs: &[Job]) -> std::io::Result<()> {
+        std::fs::create_dir_all(view)?;
+        for job in jobs {
+            let Some(name) = job.dir.file_name() else {
+                continue;
+            };
+            let link = view.join(name);
+            let target = std::path::absolute(&job.dir)?;
+            match std::fs::read_link(&link) {
+                Ok(existing) if existing == target => continue,
+                Ok(_) => std::fs::remove_file(&link)?,
+                Err(_) if link.exists() => {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::AlreadyExists,
+                        format!("{} exists and is not a link into the store", link.display()),
+                    ));
+                }
+                Err(_) => {}
+            }
+            std::os::unix::fs::symlink(&target, &link)?;
+        }
+        Ok(())
+    }
 }
 
 /// One run of a sweep.
@@ -286,10 +374,14 @@ pub fn plan(
                 algo: algo.clone(),
                 reason,
             })?;
-            let out = out_dir.get_or_insert_with(|| match &figure {
-                Some(f) if factor > 1 => config.output_dir.join(format!("{}_x{factor}", f.name)),
-                Some(f) => config.output_dir.join(&f.name),
-                None => config.output_dir.clone(),
+            let out = out_dir.get_or_insert_with(|| match (&request.store, &figure) {
+                (Some(store), Some(f)) => store.view(&f.name, factor),
+                (Some(store), None) => store.view(&config.name, factor),
+                (None, Some(f)) if factor > 1 => {
+                    config.output_dir.join(format!("{}_x{factor}", f.name))
+                }
+                (None, Some(f)) => config.output_dir.join(&f.name),
+                (None, None) => config.output_dir.clone(),
             });
             // A figure's own budget is the paper's; it shrinks with the scale like the
             // experiment's.
@@ -299,12 +391,17 @@ pub fn plan(
                 (None, None) => config.total_steps,
             };
             for &seed in &seeds {
+                let name = config.run_dir_name(seed);
+                let dir = match &request.store {
+                    Some(store) => store.run_dir(factor, request.fidelity.as_ref(), steps, &name),
+                    None => out.join(name),
+                };
                 jobs.push(Job {
                     config: experiment.clone(),
                     algo: algo.clone(),
                     seed,
                     steps,
-                    dir: out.join(config.run_dir_name(seed)),
+                    dir,
                 });
             }
         }
@@ -320,6 +417,59 @@ pub fn plan(
         ),
         figure,
     })
+}
+
+/// The plans of several sweeps run together (`--all-figures`): each sweep's plan, and their
+/// jobs with each run once (a run two figures share, by its directory in the store, once).
+#[derive(Debug)]
+pub struct Combined {
+    /// Each sweep's own plan (its jobs included, shared ones too).
+    pub plans: Vec<Plan>,
+    /// Every distinct job, in the order the plans first name them.
+    pub jobs: Vec<Job>,
+}
+
+impl Combined {
+    /// Plans each of `configs` (figure presets or experiments) as `request` says for one.
+    pub fn plan(
+        configs: &[String],
+        request: &Request,
+        mut prepare: impl FnMut(&str, &str) -> Result<ExperimentConfig, String>,
+    ) -> Result<Combined, SweepError> {
+        let mut plans = Vec::new();
+        let mut jobs: Vec<Job> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for config in configs {
+            let one = Request {
+                config: config.clone(),
+                ..request.clone()
+            };
+            let p = plan(&one, &mut prepare)?;
+            for job in &p.jobs {
+                if seen.insert(job.dir.clone()) {
+                    jobs.push(job.clone());
+                }
+            }
+            plans.push(p);
+        }
+        Ok(Combined { plans, jobs })
+    }
+
+    /// For each plan: its runs, and how many of them an earlier plan already names.
+    pub fn shared(&self) -> Vec<(usize, usize)> {
+        let mut seen = std::collections::HashSet::new();
+        self.plans
+            .iter()
+            .map(|p| {
+                let shared = p
+                    .jobs
+                    .iter()
+                    .filter(|j| !seen.insert(j.dir.clone()))
+                    .count();
+                (p.jobs.len(), shared)
+            })
+            .collect()
+    }
 }
 
 /// How a job of a sweep ended.
@@ -499,6 +649,68 @@ mod tests {
         };
         let e = plan(&refused, |_, _| Err("too big".into())).unwrap_err();
         assert_eq!(e.to_string(), "jbw_rotation with --algos ppo: too big");
+    }
+
+    #[test]
+    fn figures_sharing_runs_make_each_once_in_the_store_and_link_them_from_their_folders() {
+        let store = Store {
+            root: std::env::temp_dir().join(format!("lifelong-store-{}", std::process::id())),
+            build: "abc123".into(),
+        };
+        let request = Request {
+            factor: 10,
+            store: Some(store.clone()),
+            ..request("unused")
+        };
+        // Figure 13 is Figure 3's PPO and DQN runs plus PPO-LSTM's.
+        let figures = [
+            "fig_reward_inversions".to_string(),
+            "fig_lstm_ablation".to_string(),
+        ];
+        let c = Combined::plan(&figures, &request, preset).unwrap();
+        assert_eq!(c.shared(), [(40, 0), (60, 40)]);
+        assert_eq!(c.jobs.len(), 60);
+        let job = &c.plans[1].jobs[0];
+        assert_eq!(
+            job.dir,
+            store
+                .root
+                // The test's configs are not compressed: their own 2e6 steps.
+                .join("runs/abc123/x10/as_configured/2000000_steps")
+                .join("jbw_reward_inversion_abrupt_1e6-ppo-seed1")
+        );
+        assert_eq!(c.plans[1].out_dir, store.root.join("fig_lstm_ablation_x10"));
+        // Another fidelity, scale or build is another run.
+        let f = Fidelity::parse_flag("reference").unwrap();
+        let other = store.run_dir(10, Some(&f), 200_000, "x-ppo-seed1");
+        assert!(
+            other
+                .to_string_lossy()
+                .contains("/x10/reference/200000_steps/")
+        );
+        assert_ne!(
+            store.run_dir(1, None, 200_000, "x-ppo-seed1"),
+            store.run_dir(10, None, 200_000, "x-ppo-seed1")
+        );
+        // The folder links to the store's run; linking again keeps it, a foreign file refuses.
+        std::fs::create_dir_all(&job.dir).unwrap();
+        std::fs::write(job.dir.join("metrics.csv"), "step\n").unwrap();
+        let view = &c.plans[1].out_dir;
+        Store::link(view, &c.plans[1].jobs[..1]).unwrap();
+        Store::link(view, &c.plans[1].jobs[..1]).unwrap();
+        let linked = view.join("jbw_reward_inversion_abrupt_1e6-ppo-seed1");
+        assert_eq!(
+            std::fs::read_to_string(linked.join("metrics.csv")).unwrap(),
+            "step\n"
+        );
+        let foreign = view.join(c.plans[1].jobs[1].dir.file_name().unwrap());
+        std::fs::create_dir_all(&foreign).unwrap();
+        let e = Store::link(view, &c.plans[1].jobs[1..2]).unwrap_err();
+        assert!(
+            e.to_string().contains("is not a link into the store"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&store.root);
     }
 
     #[test]

@@ -36,15 +36,12 @@ pub struct LearnerPorts {
 /// Serves the policy and learns from each rollout: the uniform-random baseline (`random`), PPO
 /// (one update per rollout, on mixed rewards with curiosity) or DQN (rollouts of `train_freq`
 /// steps into the replay buffer), each an agent behind the learner's one loop
-/// ([`lifelong_learner::learning`]). Writes `train.csv`. What is not built yet (LSTM) is
-/// refused by name, never silently replaced.
+/// ([`lifelong_learner::learning`]); PPO's network is recurrent under `lstm`. Writes
+/// `train.csv`.
 pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeError> {
     let ros = ctx.ros_node(NodeName::Learner)?;
     let progress =
         MaybePublisher::<msgs::Progress>::new(&ros, topics::PROGRESS, qos::signal_writer())?;
-    if let Some(reason) = lifelong_learner::build::unsupported(&ctx.spec.config) {
-        return Err(NodeError::Unsupported(reason));
-    }
     let knobs = LiveKnobs::new(ctx, NodeName::Learner, ros.clone())?;
     // Adam's moments decay into subnormal floats, which x86 computes many times slower.
     lifelong_nn::cpu::flush_subnormals();
