@@ -74,6 +74,10 @@ settings! {
         /// global-norm clip (the algebra of `W (x / N) = (W / N) x`, docs/fidelity.md). 1: off.
         /// JellyBean's CNN only.
         first_layer_divisor: u64 = 1, Whole(1, MAX_FIRST_LAYER_DIVISOR), omit_if "is_one";
+        /// How SB3's MLP actor-critic (CartPole) gets its gradients: `by_hand`, its forward
+        /// pass and PPO loss differentiated in plain loops (tested against burn's autodiff to
+        /// 1e-5), or `autodiff`, burn's graph. The CNN and the LSTM always use autodiff.
+        gradients: Gradients = Gradients::ByHand, OneOf, omit_if "Gradients::is_default";
         /// An LSTM after the feature extractor (PPO-LSTM), if set.
         lstm: Option<LstmConfig> = None, Section, omit_if "Option::is_none";
         /// Intrinsic rewards (Reactive Exploration), if set.
@@ -117,6 +121,29 @@ impl Choice for CuriosityMethod {
         ("ride", Self::Ride),
         ("noveld", Self::Noveld),
     ];
+}
+
+/// How PPO's MLP actor-critic is differentiated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gradients {
+    /// The loss and its gradient written out for the two 64-64 tanh towers and their heads:
+    /// no per-operation framework cost.
+    #[default]
+    ByHand,
+    /// burn's autodiff graph: the reference the hand-written path is checked against.
+    Autodiff,
+}
+
+impl Choice for Gradients {
+    const CHOICES: &'static [(&'static str, Self)] =
+        &[("by_hand", Self::ByHand), ("autodiff", Self::Autodiff)];
+}
+
+impl Gradients {
+    fn is_default(&self) -> bool {
+        *self == Gradients::ByHand
+    }
 }
 
 /// How the curiosity models' minibatches are drawn from a rollout.

@@ -791,7 +791,9 @@ fn the_configuration_reference_is_the_codes() {
 /// config loads back.
 #[test]
 fn choice_names_are_the_written_names() {
-    use lifelong_config::algorithm::{ActionSelection, CuriosityMethod, Exploration, Minibatches};
+    use lifelong_config::algorithm::{
+        ActionSelection, CuriosityMethod, Exploration, Gradients, Minibatches,
+    };
     use lifelong_config::settings::Choice;
     fn check<T: Choice + serde::Serialize>() {
         for (name, value) in T::CHOICES {
@@ -803,6 +805,7 @@ fn choice_names_are_the_written_names() {
     }
     check::<CuriosityMethod>();
     check::<Minibatches>();
+    check::<Gradients>();
     check::<Exploration>();
     check::<ActionSelection>();
     check::<lifelong_config::DetectorKind>();

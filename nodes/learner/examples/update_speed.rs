@@ -1,5 +1,7 @@
 //! Times one PPO update (10 epochs x 32 minibatches of 64) on random rollouts, CNN and MLP,
-//! and DQN gradient steps: `cargo run --release -p lifelong-learner --example update_speed`.
+//! the MLP's by burn's autodiff and by hand, and DQN gradient steps:
+//! `cargo build --release --workspace --examples` (the workspace's features), then
+//! `target/release/examples/update_speed`.
 //! `PARTS=1` splits one CNN minibatch into parameter upload, forward, backward, gradient
 //! gathering and Adam.
 
@@ -19,9 +21,21 @@ fn main() {
 
 fn run() {
     lifelong_nn::cpu::flush_subnormals();
-    for (name, body, n_actions) in [
-        ("cnn", Body::Cnn { side: 11 }, 3),
-        ("mlp", Body::Mlp { obs_len: 4 }, 2),
+    use lifelong_config::algorithm::Gradients;
+    for (name, body, n_actions, gradients) in [
+        ("cnn", Body::Cnn { side: 11 }, 3, Gradients::Autodiff),
+        (
+            "mlp (autodiff)",
+            Body::Mlp { obs_len: 4 },
+            2,
+            Gradients::Autodiff,
+        ),
+        (
+            "mlp (by hand)",
+            Body::Mlp { obs_len: 4 },
+            2,
+            Gradients::ByHand,
+        ),
     ] {
         let net = NetSpec {
             body,
@@ -37,7 +51,11 @@ fn run() {
         let actions: Vec<u32> = (0..n).map(|_| rng.below(n_actions as u64) as u32).collect();
         let rewards: Vec<f32> = (0..n).map(|_| rng.below(3) as f32 - 1.0).collect();
         let dones = vec![0u8; n];
-        let mut ppo = Ppo::new(PpoConfig::default(), net, 1);
+        let config = PpoConfig {
+            gradients,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(config, net, 1);
         let r = Rollout {
             first_step: 0,
             obs: &obs,
@@ -53,6 +71,43 @@ fn run() {
                 "ppo {name} update {round}: {dt:.3} s ({:.3} ms per minibatch), value loss {:.3}",
                 dt * 1e3 / s.gradient_steps as f64,
                 s.value_loss
+            );
+        }
+        if ppo.by_hand() {
+            // The minibatch's arithmetic alone: loss and gradient by hand, then the clip and
+            // Adam over the flat vector.
+            let rows = 64;
+            let acts: Vec<i64> = actions[..rows].iter().map(|&a| a as i64).collect();
+            let zeros = vec![0.0f32; rows];
+            let m = lifelong_learner::mlp_by_hand::Minibatch {
+                obs: &obs[..rows * len],
+                actions: &acts,
+                old_log_prob: &zeros,
+                advantages: &rewards[..rows],
+                returns: &rewards[..rows],
+            };
+            let t = Instant::now();
+            let mut g = Vec::new();
+            for _ in 0..2000 {
+                g = lifelong_learner::mlp_by_hand::loss_and_gradient(
+                    &net,
+                    &ppo.params,
+                    &m,
+                    0.2,
+                    0.0,
+                    0.5,
+                )
+                .grad;
+            }
+            let grad_us = t.elapsed().as_secs_f64() * 1e6 / 2000.0;
+            let t = Instant::now();
+            for _ in 0..2000 {
+                lifelong_nn::adam::clip_global_norm(&mut g, 0.5);
+                ppo.adam.step(&mut ppo.params.values, &g);
+            }
+            let adam_us = t.elapsed().as_secs_f64() * 1e6 / 2000.0;
+            println!(
+                "ppo {name}: loss and gradient {grad_us:.1} us, clip and Adam {adam_us:.1} us per minibatch"
             );
         }
         let qnet = NetSpec {

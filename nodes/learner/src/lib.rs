@@ -11,6 +11,8 @@
 //! - [`nets`]: the JellyBean CNN, SB3's MlpPolicy, the Q-nets, with SB3's initialisation, on the
 //!   shared layers, parameters, Adam and initialisation of [`lifelong_nn`].
 //! - [`recurrent`]: PPO-LSTM's layer and where its state starts from zero.
+//! - [`mlp_by_hand`]: SB3's MLP actor-critic and PPO's loss on it with the gradient written out
+//!   (burn's autodiff checks it).
 //! - [`ppo`]: GAE with the soft horizon, the clipped loss, the update loop; [`plasticity`]: the
 //!   dormant units, feature rank and norms its updates report.
 //! - [`dqn`] and [`replay`]: the replay ring (each observation stored once), epsilon schedules,
@@ -29,6 +31,7 @@ pub mod dqn;
 pub mod learning;
 pub mod messages;
 pub mod mix;
+pub mod mlp_by_hand;
 pub mod nets;
 pub mod plasticity;
 pub mod policy;

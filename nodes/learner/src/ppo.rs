@@ -6,7 +6,7 @@
 use crate::nets::NetSpec;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use lifelong_config::algorithm::PpoConfig;
+use lifelong_config::algorithm::{Gradients, PpoConfig};
 use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::adam::{Adam, PrefixScale, clip_global_norm, clip_global_norm_rescaled};
 use lifelong_nn::math::{explained_variance, log_softmax_at, shuffle};
@@ -264,6 +264,17 @@ impl Ppo {
     /// them in the sequences its actor acted in. The rewards are not read.
     pub fn evaluate(&self, r: &Rollout<'_>) -> (Vec<f32>, Vec<f32>) {
         let (obs, actions) = (r.obs, r.actions);
+        let a = self.net.n_actions;
+        if self.by_hand() {
+            let (logits, values) =
+                crate::mlp_by_hand::forward(&self.params, obs, obs.len() / self.net.obs_len());
+            let log_probs = actions
+                .iter()
+                .enumerate()
+                .map(|(i, &act)| log_softmax_at(&logits[i * a..(i + 1) * a], act as usize))
+                .collect();
+            return (values, log_probs);
+        }
         let p = self.params.to_tensors(&self.infer, false);
         let out = match self.net.memory {
             None => self.net.forward(&p, obs, &self.infer),
@@ -274,7 +285,6 @@ impl Ppo {
         };
         let values = to_vec(out.value.expect("actor-critic"));
         let logits = to_vec(out.actions);
-        let a = self.net.n_actions;
         let log_probs = actions
             .iter()
             .enumerate()
@@ -315,7 +325,8 @@ impl Ppo {
             ..Default::default()
         };
         let batch_size = (self.config.batch_size as usize).max(1);
-        let (mut kl_sum, mut kl_n, mut clipped, mut counted) = (0.0, 0usize, 0usize, 0usize);
+        let mut kl = LastEpoch::default();
+        let by_hand = self.by_hand();
         let cnn = self.diagnoses();
         let first_layer = self.params.layout.first().map_or(0, |p| p.len());
         let (mut plasticity, mut first_grad) = (None, 0.0);
@@ -334,6 +345,38 @@ impl Ppo {
                 let pick = |v: &[f32]| chunk.iter().map(|&i| v[i]).collect::<Vec<f32>>();
                 let old: Vec<f32> = pick(&old_log_prob);
                 let acts: Vec<i64> = chunk.iter().map(|&i| r.actions[i] as i64).collect();
+                let returns_b = pick(&returns);
+                if by_hand {
+                    let mut x = Vec::with_capacity(b * obs_len);
+                    for &i in chunk {
+                        x.extend_from_slice(&r.obs[i * obs_len..(i + 1) * obs_len]);
+                    }
+                    let h = crate::mlp_by_hand::loss_and_gradient(
+                        &self.net,
+                        &self.params,
+                        &crate::mlp_by_hand::Minibatch {
+                            obs: &x,
+                            actions: &acts,
+                            old_log_prob: &old,
+                            advantages: &adv,
+                            returns: &returns_b,
+                        },
+                        self.config.clip_range,
+                        self.config.ent_coef,
+                        self.config.vf_coef,
+                    );
+                    let mut g = h.grad;
+                    stats.grad_norm += clip_global_norm(&mut g, self.config.max_grad_norm);
+                    self.adam.step(&mut self.params.values, &g);
+                    stats.gradient_steps += 1;
+                    stats.policy_loss += h.policy;
+                    stats.value_loss += h.value;
+                    stats.entropy_loss -= h.entropy;
+                    if last_epoch {
+                        kl.add(&h.log_prob, &old, self.config.clip_range);
+                    }
+                    continue;
+                }
                 let d = &self.train;
                 let p = self.params.to_tensors(d, true);
                 let out = match &seqs {
@@ -355,7 +398,7 @@ impl Ppo {
                     Tensor::from_data(TensorData::new(acts, [b]), d),
                     Tensor::from_data(TensorData::new(old.clone(), [b]), d),
                     Tensor::from_data(TensorData::new(adv, [b]), d),
-                    Tensor::from_data(TensorData::new(pick(&returns), [b]), d),
+                    Tensor::from_data(TensorData::new(returns_b, [b]), d),
                     self.config.clip_range,
                     self.config.ent_coef,
                     self.config.vf_coef,
@@ -378,15 +421,7 @@ impl Ppo {
                 stats.value_loss += scalar(l.value);
                 stats.entropy_loss -= scalar(l.entropy);
                 if last_epoch {
-                    let lp = to_vec(l.log_prob.detach());
-                    for (new, old) in lp.iter().zip(&old) {
-                        let log_ratio = (new - old) as f64;
-                        kl_sum += log_ratio.exp() - 1.0 - log_ratio;
-                        kl_n += 1;
-                        clipped +=
-                            ((log_ratio.exp() - 1.0).abs() > self.config.clip_range) as usize;
-                        counted += 1;
-                    }
+                    kl.add(&to_vec(l.log_prob.detach()), &old, self.config.clip_range);
                 }
             }
         }
@@ -395,8 +430,8 @@ impl Ppo {
         stats.value_loss /= k;
         stats.entropy_loss /= k;
         stats.grad_norm /= k;
-        stats.approx_kl = kl_sum / kl_n.max(1) as f64;
-        stats.clip_fraction = clipped as f64 / counted.max(1) as f64;
+        stats.approx_kl = kl.sum / kl.n.max(1) as f64;
+        stats.clip_fraction = kl.clipped as f64 / kl.n.max(1) as f64;
         stats.plasticity = plasticity.map(|mut h: Plasticity| {
             h.weight_norms = self
                 .params
@@ -413,6 +448,14 @@ impl Ppo {
         stats
     }
 
+    /// Whether its gradients are the hand-written ones of [`crate::mlp_by_hand`]: SB3's MLP
+    /// actor-critic under `gradients: by_hand`.
+    pub fn by_hand(&self) -> bool {
+        self.config.gradients == Gradients::ByHand
+            && crate::mlp_by_hand::applies(&self.net)
+            && self.adam.prefix.is_none()
+    }
+
     /// Whether its updates report [`Plasticity`]: the CNN's do.
     pub fn diagnoses(&self) -> bool {
         matches!(self.net.body, crate::nets::Body::Cnn { .. })
@@ -426,6 +469,25 @@ impl Ppo {
             .filter(|s| s.name.ends_with(".weight"))
             .map(|s| s.name.clone())
             .collect()
+    }
+}
+
+/// The last epoch's approximate KL and clip fraction (SB3's), summed over its transitions.
+#[derive(Default)]
+struct LastEpoch {
+    sum: f64,
+    n: usize,
+    clipped: usize,
+}
+
+impl LastEpoch {
+    fn add(&mut self, new: &[f32], old: &[f32], clip_range: f64) {
+        for (new, old) in new.iter().zip(old) {
+            let log_ratio = (new - old) as f64;
+            self.sum += log_ratio.exp() - 1.0 - log_ratio;
+            self.n += 1;
+            self.clipped += ((log_ratio.exp() - 1.0).abs() > clip_range) as usize;
+        }
     }
 }
 
