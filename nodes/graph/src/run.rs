@@ -110,6 +110,20 @@ pub enum NodeError {
     /// The config asks for something this version cannot do.
     #[error("{0}")]
     Unsupported(String),
+    /// Nothing came from another node for longer than the patience.
+    #[error(
+        "link {}: nothing arrived from the {} node for {seconds} s: it has stopped, or its host cannot be reached",
+        link.name(),
+        peer.as_str()
+    )]
+    Silent {
+        /// The link waited on.
+        link: Link,
+        /// The node that writes it.
+        peer: NodeName,
+        /// How long it was waited for.
+        seconds: u64,
+    },
     /// A message from another node does not fit this run ([`crate::fit`]).
     #[error(
         "link {}: a message from the {} node does not fit this run: {reason}",

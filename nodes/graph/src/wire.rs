@@ -233,6 +233,7 @@ mod tests {
             result: Err("no".into()),
         });
         round_trip(ControlMsg::Finished);
+        round_trip(ControlMsg::Alive { step: 123_456 });
     }
 
     /// Bytes as they are: puts any bytes on a link.

@@ -46,6 +46,43 @@ fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
     }
 }
 
+/// Runs `config` multi-process into `out` (its run directory `run`), kills `node` with SIGKILL
+/// once the learner's checkpoint at `step` exists, and checks that the run failed.
+fn kill_after_checkpoint(
+    config: &Path,
+    args: &[&str],
+    out: &Path,
+    run: &Path,
+    step: u64,
+    node: &str,
+) {
+    let launcher = lifelong()
+        .arg("run")
+        .arg(config)
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    track(&launcher);
+    let deadline = Instant::now() + Duration::from_secs(180);
+    while !run
+        .join(format!("checkpoints/learner-{step}.ckpt"))
+        .exists()
+    {
+        assert!(Instant::now() < deadline, "no checkpoint at {step}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = pid_of(&format!("node {node} --run-dir {}", run.display()))
+        .unwrap_or_else(|| panic!("the {node} process"));
+    // SAFETY: kill(2) on a node process of the run this test started.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    let o = launcher.wait_with_output().unwrap();
+    assert!(!o.status.success(), "the killed run must fail");
+}
+
 #[test]
 fn multi_process_files_equal_in_process_files() {
     let _one = serial();
@@ -416,28 +453,8 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
     let out = dir.join("killed");
-    let launcher = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(common)
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let run = out.join("resume-ppo-seed1");
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while !run.join("checkpoints/learner-8192.ckpt").exists() {
-        assert!(Instant::now() < deadline, "no checkpoint at 8192");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let learner =
-        pid_of(&format!("node learner --run-dir {}", run.display())).expect("the learner process");
-    // SAFETY: kill(2) on the learner we just found.
-    assert_eq!(unsafe { libc::kill(learner, libc::SIGKILL) }, 0);
-    let o = launcher.wait_with_output().unwrap();
-    assert!(!o.status.success(), "the killed run must fail");
+    kill_after_checkpoint(&config, &common, &out, &run, 8192, "learner");
 
     // Both checkpoints damaged: the resume refuses before anything of the run is touched, and
     // sets the damaged files aside.
@@ -542,28 +559,8 @@ fn ppo_lstm_multi_process_killed_and_resumed_equals_an_uninterrupted_in_process_
     let whole = only_run_dir(&whole);
 
     let out = dir.join("killed");
-    let launcher = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(common)
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    track(&launcher);
     let run = out.join("lstm-ppo_lstm-seed1");
-    let deadline = Instant::now() + Duration::from_secs(180);
-    while !run.join("checkpoints/learner-4096.ckpt").exists() {
-        assert!(Instant::now() < deadline, "no checkpoint at 4096");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let env = pid_of(&format!("node env --run-dir {}", run.display())).expect("the env process");
-    // SAFETY: kill(2) on the env process of the run this test started.
-    assert_eq!(unsafe { libc::kill(env, libc::SIGKILL) }, 0);
-    let o = launcher.wait_with_output().unwrap();
-    assert!(!o.status.success(), "the killed run must fail");
+    kill_after_checkpoint(&config, &common, &out, &run, 4096, "env");
     let o = lifelong()
         .args(["run", "--resume"])
         .arg(&run)

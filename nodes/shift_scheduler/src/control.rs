@@ -19,6 +19,12 @@ pub enum ControlMsg {
     },
     /// Environment to scheduler: the run is over.
     Finished,
+    /// Environment to scheduler: still stepping, at this step. Sent about once a second, so a
+    /// scheduler on another host can tell an environment that died from a quiet run.
+    Alive {
+        /// The step the environment is at.
+        step: u64,
+    },
 }
 
 impl ControlMsg {
@@ -40,6 +46,7 @@ impl Wire for ControlMsg {
                     }
             }
             ControlMsg::Finished => 0,
+            ControlMsg::Alive { .. } => 8,
         }
     }
     fn encode(&self, out: &mut Encoder<'_>) {
@@ -63,6 +70,10 @@ impl Wire for ControlMsg {
                 }
             }
             ControlMsg::Finished => out.u32(2),
+            ControlMsg::Alive { step } => {
+                out.u32(3);
+                out.u64(*step);
+            }
         }
     }
     fn decode(d: &mut Decoder<'_>) -> Result<Self, WireError> {
@@ -81,6 +92,7 @@ impl Wire for ControlMsg {
                 Ok(ControlMsg::InjectReply { request_id, result })
             }
             2 => Ok(ControlMsg::Finished),
+            3 => Ok(ControlMsg::Alive { step: d.u64()? }),
             k => Err(WireError(format!("control kind {k}"))),
         }
     }

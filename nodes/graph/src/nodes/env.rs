@@ -17,6 +17,9 @@ use lifelong_rundir::files;
 use lifelong_shift::{EnvCore, ShiftPlan};
 use std::sync::atomic::Ordering;
 
+/// How often the environment tells the scheduler it is still stepping.
+pub const ALIVE_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// The environment node's links. In every ports struct the receivers come first: fields drop
 /// in order, and a DDS sender waits for its readers to leave when dropped.
 pub struct EnvPorts {
@@ -129,7 +132,14 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     let mut obs = vec![0.0f32; core.world().env().obs_len()];
     core.observe(&mut obs);
     let (mut reward, mut horizon_end) = (0.0f32, false);
+    let mut alive_sent: Option<std::time::Instant> = None;
     for t in 0..spec.total_steps {
+        // A sign of life for the scheduler about once a second (the clock read every 256
+        // steps); it changes nothing the run computes or writes.
+        if t % 256 == 0 && alive_sent.is_none_or(|at| at.elapsed() >= ALIVE_EVERY) {
+            ports.control_out.send(&ControlMsg::Alive { step: t })?;
+            alive_sent = Some(std::time::Instant::now());
+        }
         while let Some(msg) = ports.control_in.try_recv()? {
             if let ControlMsg::Inject(command) = msg {
                 let result = core.inject(&command).map_err(|e| e.to_string());

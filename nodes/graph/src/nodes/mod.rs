@@ -42,11 +42,11 @@ fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: Link) -> Result<T,
             deadline += overshoot;
         }
         if std::time::Instant::now() > deadline {
-            return Err(lifelong_bus::link::LinkError::Timeout {
-                link: link.name().into(),
+            return Err(NodeError::Silent {
+                link,
+                peer: link.writer(),
                 seconds: ctx.spec.patience.as_secs(),
-            }
-            .into());
+            });
         }
     }
 }

@@ -78,9 +78,25 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         results_out.publish(a.result);
         Ok(())
     };
+    // The environment says it is alive every second while it steps, and waits at most the
+    // patience for any one message itself; silence for twice that means it is gone (on another
+    // host, nothing else would tell this node). Time this process did not run does not count.
+    let silence_limit = 2 * spec.patience;
+    let mut heard = std::time::Instant::now();
+    let mut polled = std::time::Instant::now();
     loop {
         if ctx.live.stopped() {
             return Err(NodeError::Stopped);
+        }
+        let paused = polled.elapsed().saturating_sub(Duration::from_secs(1));
+        heard += paused;
+        polled = std::time::Instant::now();
+        if heard.elapsed() > silence_limit {
+            return Err(NodeError::Silent {
+                link: crate::links::Link::ControlToScheduler,
+                peer: NodeName::Env,
+                seconds: silence_limit.as_secs(),
+            });
         }
         let mut incoming = Vec::new();
         if let Some(sub) = &commands_in {
@@ -107,7 +123,11 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         while let Some(command) = core.next_to_send() {
             ports.control_out.send(&ControlMsg::Inject(command))?;
         }
-        match ports.control_in.recv_timeout(Duration::from_millis(5))? {
+        let message = ports.control_in.recv_timeout(Duration::from_millis(5))?;
+        if message.is_some() {
+            heard = std::time::Instant::now();
+        }
+        match message {
             Some(ControlMsg::InjectReply { request_id, result }) => {
                 if let Some(a) = core.reply(&request_id, result) {
                     answer(a)?;
@@ -121,7 +141,94 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
                 let_readers_catch_up(&[&schedule_out, &results_out]);
                 return Ok(core.answered());
             }
-            Some(ControlMsg::Inject(_)) | None => {}
+            Some(ControlMsg::Inject(_) | ControlMsg::Alive { .. }) | None => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::{Live, RunSpec};
+    use lifelong_bus::link::mem_link;
+    use std::sync::Arc;
+    use std::time::Instant;
+
+    fn context(name: &str) -> NodeContext {
+        let config = lifelong_config::load_str(
+            "world: {kind: cartpole}\nalgorithm: random\n",
+            "t.yaml",
+            name,
+            &lifelong_config::Overrides::default(),
+        )
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("lifelong-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let spec = RunSpec {
+            namespace: RunSpec::default_namespace(&config.name, 1),
+            seed: 1,
+            total_steps: 100,
+            run_dir: dir,
+            patience: Duration::from_secs(1),
+            resume_step: None,
+            config,
+        };
+        NodeContext::for_process(spec, None, Arc::new(Live::default()))
+    }
+
+    #[test]
+    fn a_silent_environment_ends_the_scheduler_naming_it_and_a_live_one_does_not() {
+        // Nothing from the environment: after twice the patience (2 s) the scheduler stops and
+        // names the node it waited for.
+        let ctx = context("silent-env");
+        let (_env_side, mut from_env) = mem_link::<ControlMsg>("control_to_scheduler", 1);
+        let (to_env, _env_reads) = mem_link::<ControlMsg>("control_to_env", 1);
+        let ports = SchedulerPorts {
+            control_in: Box::new(from_env.remove(0)),
+            control_out: Box::new(to_env),
+            local_commands: None,
+        };
+        let started = Instant::now();
+        let e = run_scheduler(&ctx, ports).unwrap_err();
+        let waited = started.elapsed();
+        assert!(
+            matches!(
+                e,
+                NodeError::Silent {
+                    peer: NodeName::Env,
+                    seconds: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(
+            e.to_string()
+                .contains("nothing arrived from the env node for 2 s: it has stopped"),
+            "{e}"
+        );
+        assert!(waited >= Duration::from_secs(2) && waited < Duration::from_secs(10));
+        // An environment that says it is alive every half second for 3 s, then finishes: the
+        // scheduler waits it out and ends cleanly.
+        let ctx = context("live-env");
+        let (mut env_side, mut from_env) = mem_link::<ControlMsg>("control_to_scheduler", 1);
+        let (to_env, _env_reads) = mem_link::<ControlMsg>("control_to_env", 1);
+        let env = std::thread::spawn(move || {
+            for step in 0..6 {
+                env_side.send(&ControlMsg::Alive { step }).unwrap();
+                std::thread::sleep(Duration::from_millis(500));
+            }
+            env_side.send(&ControlMsg::Finished).unwrap();
+        });
+        let ports = SchedulerPorts {
+            control_in: Box::new(from_env.remove(0)),
+            control_out: Box::new(to_env),
+            local_commands: None,
+        };
+        assert_eq!(run_scheduler(&ctx, ports).unwrap(), 0);
+        env.join().unwrap();
+        for c in [context("silent-env"), ctx] {
+            let _ = std::fs::remove_dir_all(&c.spec.run_dir);
         }
     }
 }
