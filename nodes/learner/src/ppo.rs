@@ -346,11 +346,16 @@ impl Ppo {
                 let old: Vec<f32> = pick(&old_log_prob);
                 let acts: Vec<i64> = chunk.iter().map(|&i| r.actions[i] as i64).collect();
                 let returns_b = pick(&returns);
-                if by_hand {
+                // The minibatch's observations, one after the other.
+                let gather = || -> Vec<f32> {
                     let mut x = Vec::with_capacity(b * obs_len);
                     for &i in chunk {
                         x.extend_from_slice(&r.obs[i * obs_len..(i + 1) * obs_len]);
                     }
+                    x
+                };
+                if by_hand {
+                    let x = gather();
                     let h = crate::mlp_by_hand::loss_and_gradient(
                         &self.net,
                         &self.params,
@@ -380,13 +385,7 @@ impl Ppo {
                 let d = &self.train;
                 let p = self.params.to_tensors(d, true);
                 let out = match &seqs {
-                    None => {
-                        let mut x = Vec::with_capacity(b * obs_len);
-                        for &i in chunk {
-                            x.extend_from_slice(&r.obs[i * obs_len..(i + 1) * obs_len]);
-                        }
-                        self.net.forward(&p, &x, d)
-                    }
+                    None => self.net.forward(&p, &gather(), d),
                     Some(seqs) => self.net.forward_sequences(&p, r.obs, seqs, d),
                 };
                 if cnn && last_epoch && k + 1 == chunks {
