@@ -230,6 +230,7 @@ mod tests {
                 net,
                 selection: Selection::Sample,
                 params: vec![0.0; n],
+                by_hand: false,
             }),
         };
         assert_eq!(shape.policy(&policy(shape.net, want)), Ok(()));

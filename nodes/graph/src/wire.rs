@@ -177,6 +177,7 @@ mod tests {
                     net,
                     selection,
                     params: (0..n).map(|i| i as f32).collect(),
+                    by_hand: false,
                 }),
             });
         }
@@ -204,6 +205,7 @@ mod tests {
                     },
                     selection: Selection::Sample,
                     params: vec![0.5; n_cnn],
+                    by_hand: false,
                 }),
             });
         }
@@ -221,6 +223,24 @@ mod tests {
                 net: lstm,
                 selection: Selection::Sample,
                 params: vec![0.25; lstm.layout().iter().map(|p| p.len()).sum()],
+                by_hand: false,
+            }),
+        });
+        // A policy the actor computes by hand keeps its flag.
+        let mlp = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::ActorCritic,
+            n_actions: 2,
+            input_scaling: InputScaling::AsIs,
+            memory: None,
+        };
+        round_trip(PolicyMsg {
+            version: 8,
+            policy: Some(AgentPolicy::Net {
+                net: mlp,
+                selection: Selection::Sample,
+                params: vec![0.125; mlp.layout().iter().map(|p| p.len()).sum()],
+                by_hand: true,
             }),
         });
         round_trip(an_injection());
@@ -335,6 +355,7 @@ mod tests {
                         net,
                         selection: Selection::Sample,
                         params: (0..n).map(|i| i as f32).collect(),
+                        by_hand: false,
                     }),
                 },
             );

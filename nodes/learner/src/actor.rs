@@ -77,14 +77,17 @@ impl Acting {
                 net,
                 selection,
                 params,
-            }) => Acting::Net(Box::new(Policy::new(
-                net,
-                &Params {
+                by_hand,
+            }) => {
+                let params = Params {
                     layout: net.layout(),
                     values: params,
-                },
-                selection,
-            ))),
+                };
+                Acting::Net(Box::new(match by_hand {
+                    true => Policy::by_hand(net, params, selection),
+                    false => Policy::new(net, &params, selection),
+                }))
+            }
         }
     }
 }

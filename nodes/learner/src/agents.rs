@@ -138,6 +138,7 @@ impl Agent for PpoAgent {
             net: self.ppo.net,
             selection: Selection::Sample,
             params: self.ppo.params.values.clone(),
+            by_hand: self.ppo.by_hand(),
         }
     }
 
@@ -378,6 +379,7 @@ impl Agent for DqnAgent {
             net: self.dqn.net,
             selection: self.selection,
             params: self.dqn.params.values.clone(),
+            by_hand: false,
         }
     }
 

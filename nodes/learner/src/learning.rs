@@ -80,6 +80,9 @@ pub enum AgentPolicy {
         selection: Selection,
         /// The parameters, flat, in the network's layout.
         params: Vec<f32>,
+        /// The actor computes SB3's MLP actor-critic with [`crate::mlp_by_hand::forward`]
+        /// rather than burn (what the learner's `gradients: by_hand` evaluates with).
+        by_hand: bool,
     },
 }
 

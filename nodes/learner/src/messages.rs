@@ -252,6 +252,7 @@ impl Wire for PolicyMsg {
                     net,
                     selection,
                     params,
+                    ..
                 }) => net_len(net) + selection_len(selection) + seq_len(params.len(), 4),
             }
     }
@@ -267,8 +268,11 @@ impl Wire for PolicyMsg {
                 net,
                 selection,
                 params,
+                by_hand,
             }) => {
-                out.u32(1);
+                // A net the actor computes by hand is a kind of its own, so that the other
+                // policies' bytes stay what they were.
+                out.u32(if *by_hand { 3 } else { 1 });
                 encode_net(net, out);
                 encode_selection(selection, out);
                 out.f32s(params);
@@ -279,7 +283,7 @@ impl Wire for PolicyMsg {
         let version = d.u64()?;
         let policy = match d.u32()? {
             0 => Some(AgentPolicy::Random { seed: d.u64()? }),
-            1 => {
+            kind @ (1 | 3) => {
                 let net = decode_net(d)?;
                 let selection = decode_selection(d)?;
                 let params = d.f32s()?;
@@ -294,6 +298,7 @@ impl Wire for PolicyMsg {
                     net,
                     selection,
                     params,
+                    by_hand: kind == 3,
                 })
             }
             2 => None,
@@ -512,6 +517,7 @@ mod tests {
                 net,
                 selection: Selection::Sample,
                 params: vec![0.0; 10],
+                by_hand: false,
             }),
         };
         let e = PolicyMsg::from_bytes(&m.to_bytes())
@@ -538,6 +544,7 @@ mod tests {
                 net,
                 selection: Selection::Sample,
                 params: vec![0.0; net.layout().iter().map(|p| p.len()).sum()],
+                by_hand: false,
             }),
         };
         assert_eq!(PolicyMsg::from_bytes(&m(net).to_bytes()).unwrap(), m(net));

@@ -40,6 +40,8 @@ pub struct Policy {
     selection: Selection,
     logits: Vec<f32>,
     state: Option<State>,
+    /// The parameters, for a net computed by hand instead of through burn.
+    by_hand: Option<Params>,
 }
 
 impl Policy {
@@ -53,12 +55,27 @@ impl Policy {
             selection,
             logits: Vec::new(),
             state: None,
+            by_hand: None,
         }
+    }
+
+    /// A policy of SB3's MLP actor-critic computed by [`crate::mlp_by_hand::forward`] (the
+    /// arithmetic of the learner's `gradients: by_hand`); any other net through burn.
+    pub fn by_hand(net: NetSpec, params: Params, selection: Selection) -> Self {
+        let mut policy = Policy::new(net, &params, selection);
+        if crate::mlp_by_hand::applies(&net) {
+            policy.by_hand = Some(params);
+        }
+        policy
     }
 
     /// The network's outputs (logits or Q-values) for one observation; a recurrent net reads
     /// it after the observations since its last reset and keeps the new state.
     pub fn outputs(&mut self, obs: &[f32]) -> &[f32] {
+        if let Some(params) = &self.by_hand {
+            self.logits = crate::mlp_by_hand::forward(params, obs, 1).0;
+            return &self.logits;
+        }
         let out = if self.net.memory.is_some() {
             let (out, state) =
                 self.net
@@ -147,6 +164,34 @@ pub fn sample_softmax(v: &[f32], temperature: f64, rng: &mut Xoshiro256PlusPlus)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_policy_by_hand_outputs_what_burn_computes() {
+        use crate::nets::{Body, Head, InputScaling};
+        let net = NetSpec {
+            body: Body::Mlp { obs_len: 4 },
+            head: Head::ActorCritic,
+            n_actions: 2,
+            input_scaling: InputScaling::AsIs,
+            memory: None,
+        };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+        let mut params = net.init(&mut rng);
+        for v in params.values.iter_mut() {
+            *v += rng.uniform(-0.3, 0.3) as f32;
+        }
+        let mut burn = Policy::new(net, &params, Selection::Sample);
+        let mut hand = Policy::by_hand(net, params, Selection::Sample);
+        for _ in 0..50 {
+            let obs: Vec<f32> = (0..4).map(|_| rng.uniform(-2.0, 2.0) as f32).collect();
+            let a = burn.outputs(&obs).to_vec();
+            let b = hand.outputs(&obs).to_vec();
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5),
+                "{a:?} {b:?}"
+            );
+        }
+    }
 
     #[test]
     fn softmax_sampling_follows_the_probabilities() {

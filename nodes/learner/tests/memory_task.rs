@@ -34,6 +34,7 @@ fn policy(version: u64, ppo: &Ppo) -> PolicyMsg {
             net: ppo.net,
             selection: Selection::Sample,
             params: ppo.params.values.clone(),
+            by_hand: false,
         }),
     }
 }
