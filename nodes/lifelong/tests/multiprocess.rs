@@ -46,6 +46,19 @@ fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
     }
 }
 
+/// Runs `config` in-process with `args` into `out`, and checks that it finished.
+fn run_in_process(config: &Path, args: &[&str], out: &Path) {
+    let o = lifelong()
+        .arg("run")
+        .arg(config)
+        .args(args)
+        .args(["--in-process", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// Runs `config` multi-process into `out` (its run directory `run`), kills `node` with SIGKILL
 /// once the learner's checkpoint at `step` exists, and checks that the run failed.
 fn kill_after_checkpoint(
@@ -442,15 +455,7 @@ fn a_run_killed_mid_way_resumes_to_the_same_files_as_an_uninterrupted_run() {
     .unwrap();
     let common = ["--steps", "16384", "--no-ros"];
     let whole = dir.join("whole");
-    let o = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(common)
-        .args(["--in-process", "--out"])
-        .arg(&whole)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_in_process(&config, &common, &whole);
 
     let out = dir.join("killed");
     let run = out.join("resume-ppo-seed1");
@@ -547,15 +552,7 @@ fn ppo_lstm_multi_process_killed_and_resumed_equals_an_uninterrupted_in_process_
     .unwrap();
     let common = ["--steps", "10240", "--no-ros"];
     let whole = dir.join("whole");
-    let o = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(common)
-        .args(["--in-process", "--out"])
-        .arg(&whole)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_in_process(&config, &common, &whole);
     let whole = only_run_dir(&whole);
 
     let out = dir.join("killed");
