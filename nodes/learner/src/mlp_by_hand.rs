@@ -8,6 +8,7 @@
 //! `vf1`, `vf2`, `action`, `value`, each weight `[in, out]` row-major and its bias.
 
 use crate::nets::{Body, Head, NetSpec};
+use crate::ppo::LossGradient;
 use lifelong_nn::params::Params;
 
 /// Whether `net` is the MLP actor-critic this module computes.
@@ -119,32 +120,41 @@ fn tower(p: &Params, at: usize, x: &[f32], rows: usize, head: usize) -> Tower {
     Tower { h1, h2, out }
 }
 
-/// Action logits (`[rows, n_actions]`) and state values (`[rows]`) of `rows` observations.
-pub fn forward(p: &Params, obs: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has the features the function is compiled for.
-            return unsafe { forward_avx512(p, obs, rows) };
+/// `pub fn $name(args) -> T` calling `$body(args)` compiled for AVX-512, for AVX2 or for the
+/// baseline, whichever this CPU has: every loop of this module is element by element
+/// (multiplies and adds kept apart, sums in order), so the vector width changes the speed and
+/// not one bit of the result.
+macro_rules! per_isa {
+    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $body:ident) => {
+        $(#[$doc])*
+        pub fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx2")]
+                unsafe fn avx512($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU has the features the function is compiled for.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: as above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: as above.
-            return unsafe { forward_avx2(p, obs, rows) };
-        }
-    }
-    forward_any(p, obs, rows)
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-unsafe fn forward_avx512(p: &Params, obs: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) {
-    forward_any(p, obs, rows)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn forward_avx2(p: &Params, obs: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) {
-    forward_any(p, obs, rows)
+per_isa! {
+    /// Action logits (`[rows, n_actions]`) and state values (`[rows]`) of `rows` observations.
+    pub fn forward(p: &Params, obs: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) = forward_any
 }
 
 #[inline(always)]
@@ -258,69 +268,17 @@ pub struct Minibatch<'a> {
     pub returns: &'a [f32],
 }
 
-/// The loss's parts, its gradient in the layout's order, and the new log-probabilities.
-pub struct Gradient {
-    /// Flat gradient of `policy - ent_coef * entropy + vf_coef * value`.
-    pub grad: Vec<f32>,
-    /// Clipped surrogate (to minimise).
-    pub policy: f64,
-    /// MSE of the values against the returns.
-    pub value: f64,
-    /// Mean entropy.
-    pub entropy: f64,
-    /// Log-probabilities of the taken actions under the current parameters.
-    pub log_prob: Vec<f32>,
-}
-
-/// SB3's PPO loss (as [`crate::ppo::loss`] writes it) and its gradient with respect to every
-/// parameter.
-///
-/// Compiled three times, for AVX-512, AVX2 and the baseline, and chosen by the CPU: every loop
-/// is element by element (multiplies and adds kept apart, sums in order), so the vector width
-/// changes the speed and not one bit of the result.
-pub fn loss_and_gradient(
-    net: &NetSpec,
-    p: &Params,
-    m: &Minibatch<'_>,
-    clip_range: f64,
-    ent_coef: f64,
-    vf_coef: f64,
-) -> Gradient {
-    let c = (clip_range, ent_coef, vf_coef);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has the features the function is compiled for.
-            return unsafe { gradient_avx512(net, p, m, c) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: as above.
-            return unsafe { gradient_avx2(net, p, m, c) };
-        }
-    }
-    gradient_any(net, p, m, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2")]
-unsafe fn gradient_avx512(
-    net: &NetSpec,
-    p: &Params,
-    m: &Minibatch<'_>,
-    c: (f64, f64, f64),
-) -> Gradient {
-    gradient_any(net, p, m, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gradient_avx2(
-    net: &NetSpec,
-    p: &Params,
-    m: &Minibatch<'_>,
-    c: (f64, f64, f64),
-) -> Gradient {
-    gradient_any(net, p, m, c)
+per_isa! {
+    /// SB3's PPO loss (as [`crate::ppo::loss`] writes it) and its gradient with respect to
+    /// every parameter.
+    pub fn loss_and_gradient(
+        net: &NetSpec,
+        p: &Params,
+        m: &Minibatch<'_>,
+        clip_range: f64,
+        ent_coef: f64,
+        vf_coef: f64,
+    ) -> LossGradient = gradient_any
 }
 
 #[inline(always)]
@@ -328,8 +286,10 @@ fn gradient_any(
     net: &NetSpec,
     p: &Params,
     m: &Minibatch<'_>,
-    (clip_range, ent_coef, vf_coef): (f64, f64, f64),
-) -> Gradient {
+    clip_range: f64,
+    ent_coef: f64,
+    vf_coef: f64,
+) -> LossGradient {
     let rows = m.actions.len();
     let a = net.n_actions;
     let pi = tower(p, 0, m.obs, rows, 8);
@@ -387,7 +347,7 @@ fn gradient_any(
     let mut grad = vec![0.0f32; total];
     backward(p, &offsets, 0, 8, m.obs, &pi, &d_logits, rows, &mut grad);
     backward(p, &offsets, 4, 10, m.obs, &vf, &d_values, rows, &mut grad);
-    Gradient {
+    LossGradient {
         grad,
         policy: policy / rows as f64,
         value: value / rows as f64,

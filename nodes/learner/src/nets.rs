@@ -89,45 +89,33 @@ impl NetSpec {
     pub fn layout(&self) -> Vec<ParamSpec> {
         let mut l = Vec::new();
         let a = self.n_actions;
-        if let (Some(m), Head::ActorCritic) = (self.memory, self.head) {
-            // PPO-LSTM: the CNN's features, or the MLP's raw vector, through the LSTM; the heads
-            // (and the MLP's 64-64 bodies) read its hidden output.
-            match self.body {
-                Body::Cnn { side } => {
-                    let flat = conv_layout(&mut l, side);
-                    linear(&mut l, "fc", flat, FEATURES);
-                    recurrent::layout(&mut l, FEATURES, m.hidden);
-                    linear(&mut l, "action", m.hidden, a);
-                    linear(&mut l, "value", m.hidden, 1);
-                }
-                Body::Mlp { obs_len } => {
-                    recurrent::layout(&mut l, obs_len, m.hidden);
-                    linear(&mut l, "pi1", m.hidden, HIDDEN);
-                    linear(&mut l, "pi2", HIDDEN, HIDDEN);
-                    linear(&mut l, "vf1", m.hidden, HIDDEN);
-                    linear(&mut l, "vf2", HIDDEN, HIDDEN);
-                    linear(&mut l, "action", HIDDEN, a);
-                    linear(&mut l, "value", HIDDEN, 1);
-                }
+        // PPO-LSTM: an LSTM on the CNN's features, or on the MLP's raw vector; what follows it
+        // (the heads, the MLP's 64-64 towers) reads its hidden output.
+        let lstm = |l: &mut Vec<ParamSpec>, inputs: usize| match self.memory {
+            Some(m) if self.head == Head::ActorCritic => {
+                recurrent::layout(l, inputs, m.hidden);
+                m.hidden
             }
-            return l;
-        }
+            _ => inputs,
+        };
         match (self.body, self.head) {
             (Body::Cnn { side }, head) => {
                 let flat = conv_layout(&mut l, side);
                 linear(&mut l, "fc", flat, FEATURES);
+                let width = lstm(&mut l, FEATURES);
                 match head {
                     Head::ActorCritic => {
-                        linear(&mut l, "action", FEATURES, a);
-                        linear(&mut l, "value", FEATURES, 1);
+                        linear(&mut l, "action", width, a);
+                        linear(&mut l, "value", width, 1);
                     }
                     Head::Q => linear(&mut l, "q", FEATURES, a),
                 }
             }
             (Body::Mlp { obs_len }, Head::ActorCritic) => {
-                linear(&mut l, "pi1", obs_len, HIDDEN);
+                let width = lstm(&mut l, obs_len);
+                linear(&mut l, "pi1", width, HIDDEN);
                 linear(&mut l, "pi2", HIDDEN, HIDDEN);
-                linear(&mut l, "vf1", obs_len, HIDDEN);
+                linear(&mut l, "vf1", width, HIDDEN);
                 linear(&mut l, "vf2", HIDDEN, HIDDEN);
                 linear(&mut l, "action", HIDDEN, a);
                 linear(&mut l, "value", HIDDEN, 1);
@@ -149,22 +137,11 @@ impl NetSpec {
         for i in (0..p.layout.len()).step_by(2) {
             let [inputs, outputs] = p.layout[i].shape;
             let name = p.layout[i].name.clone();
-            if name.starts_with("lstm.") {
-                // PyTorch's nn.LSTM: every weight and bias uniform within 1/sqrt(hidden);
-                // sb3-contrib's orthogonal initialisation does not reach it.
-                let hidden = outputs / 4;
-                let w = fan_in_uniform(outputs * inputs, hidden, rng);
-                let dst = p.slice_mut(i);
-                for o in 0..outputs {
-                    for k in 0..inputs {
-                        dst[k * outputs + o] = w[o * inputs + k];
-                    }
-                }
-                let b = fan_in_uniform(outputs, hidden, rng);
-                p.slice_mut(i + 1).copy_from_slice(&b);
-                continue;
-            }
+            // PyTorch's nn.LSTM draws every weight and bias within 1/sqrt(hidden);
+            // sb3-contrib's orthogonal initialisation does not reach it.
+            let lstm = name.starts_with("lstm.");
             let w = match self.head {
+                _ if lstm => fan_in_uniform(outputs * inputs, outputs / 4, rng),
                 Head::ActorCritic => {
                     let gain = match name.as_str() {
                         "action.weight" => 0.01,
@@ -182,8 +159,13 @@ impl NetSpec {
                     dst[k * outputs + o] = w[o * inputs + k];
                 }
             }
-            if self.head == Head::Q {
-                let b = fan_in_uniform(outputs, inputs, rng);
+            let bias_fan_in = match self.head {
+                _ if lstm => Some(outputs / 4),
+                Head::Q => Some(inputs),
+                Head::ActorCritic => None,
+            };
+            if let Some(fan_in) = bias_fan_in {
+                let b = fan_in_uniform(outputs, fan_in, rng);
                 p.slice_mut(i + 1).copy_from_slice(&b);
             }
         }
@@ -242,11 +224,10 @@ impl NetSpec {
                 let x = batch(obs.to_vec(), obs_len, device);
                 match self.head {
                     Head::ActorCritic => {
-                        let pi = tanh(dense(tanh(dense(x.clone(), p, 0)), p, 2));
-                        let vf = tanh(dense(tanh(dense(x, p, 4)), p, 6));
+                        let (actions, value) = mlp_towers(p, x, 0);
                         Output {
-                            actions: dense(pi, p, 8),
-                            value: Some(dense(vf, p, 10)),
+                            actions,
+                            value: Some(value),
                             hidden: Vec::new(),
                         }
                     }
@@ -326,7 +307,7 @@ impl NetSpec {
                     .copy_from_slice(&obs[i * obs_len..(i + 1) * obs_len]);
             }
         }
-        let (features, mut hidden, lstm_at) = match self.body {
+        let (features, hidden, lstm_at) = match self.body {
             Body::Cnn { side } => {
                 let (h1, h) = conv_stack_layers(p, &x, side, device);
                 let features = relu(dense(h.clone(), p, 4));
@@ -354,24 +335,25 @@ impl NetSpec {
             )
         };
         let heads = lstm_at + 4;
-        let out = match self.body {
-            Body::Cnn { .. } => Output {
-                actions: dense(z.clone(), p, heads),
-                value: Some(dense(z, p, heads + 2)),
-                hidden: std::mem::take(&mut hidden),
-            },
-            Body::Mlp { .. } => {
-                let pi = tanh(dense(tanh(dense(z.clone(), p, heads)), p, heads + 2));
-                let vf = tanh(dense(tanh(dense(z, p, heads + 4)), p, heads + 6));
-                Output {
-                    actions: dense(pi, p, heads + 8),
-                    value: Some(dense(vf, p, heads + 10)),
-                    hidden,
-                }
-            }
+        let (actions, value) = match self.body {
+            Body::Cnn { .. } => (dense(z.clone(), p, heads), dense(z, p, heads + 2)),
+            Body::Mlp { .. } => mlp_towers(p, z, heads),
+        };
+        let out = Output {
+            actions,
+            value: Some(value),
+            hidden,
         };
         (out, state)
     }
+}
+
+/// SB3's MLP actor-critic after its input `x`: two 64-64 tanh towers and their heads, the
+/// parameters from `p[at..at + 12]`. Returns (action logits, state values).
+fn mlp_towers(p: &[Tensor<2>], x: Tensor<2>, at: usize) -> (Tensor<2>, Tensor<2>) {
+    let pi = tanh(dense(tanh(dense(x.clone(), p, at)), p, at + 2));
+    let vf = tanh(dense(tanh(dense(x, p, at + 4)), p, at + 6));
+    (dense(pi, p, at + 8), dense(vf, p, at + 10))
 }
 
 #[cfg(test)]

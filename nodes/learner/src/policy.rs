@@ -62,11 +62,19 @@ impl Policy {
     /// A policy of SB3's MLP actor-critic computed by [`crate::mlp_by_hand::forward`] (the
     /// arithmetic of the learner's `gradients: by_hand`); any other net through burn.
     pub fn by_hand(net: NetSpec, params: Params, selection: Selection) -> Self {
-        let mut policy = Policy::new(net, &params, selection);
-        if crate::mlp_by_hand::applies(&net) {
-            policy.by_hand = Some(params);
+        if !crate::mlp_by_hand::applies(&net) {
+            return Policy::new(net, &params, selection);
         }
-        policy
+        // burn's tensors are never read: none are made.
+        Policy {
+            tensors: Vec::new(),
+            net,
+            device: Device::flex(),
+            selection,
+            logits: Vec::new(),
+            state: None,
+            by_hand: Some(params),
+        }
     }
 
     /// The network's outputs (logits or Q-values) for one observation; a recurrent net reads

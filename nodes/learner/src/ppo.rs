@@ -354,13 +354,12 @@ impl Ppo {
                     }
                     x
                 };
-                if by_hand {
-                    let x = gather();
-                    let h = crate::mlp_by_hand::loss_and_gradient(
+                let step = if by_hand {
+                    crate::mlp_by_hand::loss_and_gradient(
                         &self.net,
                         &self.params,
                         &crate::mlp_by_hand::Minibatch {
-                            obs: &x,
+                            obs: &gather(),
                             actions: &acts,
                             old_log_prob: &old,
                             advantages: &adv,
@@ -369,42 +368,41 @@ impl Ppo {
                         self.config.clip_range,
                         self.config.ent_coef,
                         self.config.vf_coef,
-                    );
-                    let mut g = h.grad;
-                    stats.grad_norm += clip_global_norm(&mut g, self.config.max_grad_norm);
-                    self.adam.step(&mut self.params.values, &g);
-                    stats.gradient_steps += 1;
-                    stats.policy_loss += h.policy;
-                    stats.value_loss += h.value;
-                    stats.entropy_loss -= h.entropy;
-                    if last_epoch {
-                        kl.add(&h.log_prob, &old, self.config.clip_range);
+                    )
+                } else {
+                    let d = &self.train;
+                    let p = self.params.to_tensors(d, true);
+                    let out = match &seqs {
+                        None => self.net.forward(&p, &gather(), d),
+                        Some(seqs) => self.net.forward_sequences(&p, r.obs, seqs, d),
+                    };
+                    if cnn && last_epoch && k + 1 == chunks {
+                        plasticity = Some(hidden_health(&out.hidden));
                     }
-                    continue;
-                }
-                let d = &self.train;
-                let p = self.params.to_tensors(d, true);
-                let out = match &seqs {
-                    None => self.net.forward(&p, &gather(), d),
-                    Some(seqs) => self.net.forward_sequences(&p, r.obs, seqs, d),
+                    let l = loss(
+                        out.actions,
+                        out.value.expect("actor-critic"),
+                        Tensor::from_data(TensorData::new(acts, [b]), d),
+                        Tensor::from_data(TensorData::new(old.clone(), [b]), d),
+                        Tensor::from_data(TensorData::new(adv, [b]), d),
+                        Tensor::from_data(TensorData::new(returns_b, [b]), d),
+                        self.config.clip_range,
+                        self.config.ent_coef,
+                        self.config.vf_coef,
+                    );
+                    let grads = l.total.backward();
+                    LossGradient {
+                        grad: flat_grads(&p, &self.params.layout, &grads),
+                        policy: scalar(l.policy),
+                        value: scalar(l.value),
+                        entropy: scalar(l.entropy),
+                        log_prob: to_vec(l.log_prob.detach()),
+                    }
                 };
-                if cnn && last_epoch && k + 1 == chunks {
-                    plasticity = Some(hidden_health(&out.hidden));
+                let mut g = step.grad;
+                if cnn {
+                    first_grad += crate::plasticity::norm(&g[..first_layer]);
                 }
-                let l = loss(
-                    out.actions,
-                    out.value.expect("actor-critic"),
-                    Tensor::from_data(TensorData::new(acts, [b]), d),
-                    Tensor::from_data(TensorData::new(old.clone(), [b]), d),
-                    Tensor::from_data(TensorData::new(adv, [b]), d),
-                    Tensor::from_data(TensorData::new(returns_b, [b]), d),
-                    self.config.clip_range,
-                    self.config.ent_coef,
-                    self.config.vf_coef,
-                );
-                let grads = l.total.backward();
-                let mut g = flat_grads(&p, &self.params.layout, &grads);
-                first_grad += crate::plasticity::norm(&g[..first_layer]);
                 stats.grad_norm += match self.adam.prefix {
                     None => clip_global_norm(&mut g, self.config.max_grad_norm),
                     Some(p) => clip_global_norm_rescaled(
@@ -416,11 +414,11 @@ impl Ppo {
                 };
                 self.adam.step(&mut self.params.values, &g);
                 stats.gradient_steps += 1;
-                stats.policy_loss += scalar(l.policy);
-                stats.value_loss += scalar(l.value);
-                stats.entropy_loss -= scalar(l.entropy);
+                stats.policy_loss += step.policy;
+                stats.value_loss += step.value;
+                stats.entropy_loss -= step.entropy;
                 if last_epoch {
-                    kl.add(&to_vec(l.log_prob.detach()), &old, self.config.clip_range);
+                    kl.add(&step.log_prob, &old, self.config.clip_range);
                 }
             }
         }
@@ -469,6 +467,21 @@ impl Ppo {
             .map(|s| s.name.clone())
             .collect()
     }
+}
+
+/// One minibatch's loss, in parts, and its gradient: what either way of differentiating
+/// ([`crate::mlp_by_hand`] or burn's autodiff) hands the update.
+pub struct LossGradient {
+    /// Flat gradient of `policy - ent_coef * entropy + vf_coef * value`, in the layout's order.
+    pub grad: Vec<f32>,
+    /// Clipped surrogate (to minimise).
+    pub policy: f64,
+    /// MSE of the values against the returns.
+    pub value: f64,
+    /// Mean entropy.
+    pub entropy: f64,
+    /// Log-probabilities of the taken actions under the parameters before the step.
+    pub log_prob: Vec<f32>,
 }
 
 /// The last epoch's approximate KL and clip fraction (SB3's), summed over its transitions.

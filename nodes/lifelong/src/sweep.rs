@@ -283,6 +283,8 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         return Ok(true);
     }
     let results = execute(args, jobs);
+    let outcome_of: std::collections::HashMap<&Path, &Option<Outcome>> =
+        jobs.iter().map(|j| j.dir.as_path()).zip(&results).collect();
     let mut failed_any = 0;
     for (config, plan) in configs.iter().zip(&combined.plans) {
         if args.store.is_some() {
@@ -296,11 +298,7 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
         let outcomes: Vec<Option<Outcome>> = plan
             .jobs
             .iter()
-            .map(|j| {
-                jobs.iter()
-                    .position(|k| k.dir == j.dir)
-                    .and_then(|i| results[i].clone())
-            })
+            .map(|j| outcome_of.get(j.dir.as_path()).and_then(|o| (*o).clone()))
             .collect();
         std::fs::create_dir_all(&plan.out_dir)
             .with_context(|| format!("cannot create {}", plan.out_dir.display()))?;

@@ -46,19 +46,6 @@ fn assert_same_files(runs: &[PathBuf; 2], files: &[&str]) {
     }
 }
 
-/// Runs `config` in-process with `args` into `out`, and checks that it finished.
-fn run_in_process(config: &Path, args: &[&str], out: &Path) {
-    let o = lifelong()
-        .arg("run")
-        .arg(config)
-        .args(args)
-        .args(["--in-process", "--out"])
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
 /// Runs `config` multi-process into `out` (its run directory `run`), kills `node` with SIGKILL
 /// once the learner's checkpoint at `step` exists, and checks that the run failed.
 fn kill_after_checkpoint(

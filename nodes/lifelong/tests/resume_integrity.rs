@@ -75,15 +75,7 @@ fn cartpole_and_its_uninterrupted_run(dir: &Path, steps: [&str; 3]) -> (PathBuf,
     )
     .unwrap();
     let whole = dir.join("whole");
-    let o = lifelong()
-        .arg("run")
-        .arg(&config)
-        .args(steps)
-        .args(["--in-process", "--out"])
-        .arg(&whole)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    run_in_process(&config, &steps, &whole);
     (config, whole.join("cp-ppo-seed1"))
 }
 

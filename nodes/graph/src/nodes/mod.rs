@@ -24,24 +24,55 @@ use std::time::Duration;
 /// How often a waiting node checks the stop flag.
 const POLL: Duration = Duration::from_millis(50);
 
-/// Waits for a message, checking the stop flag, up to the run's patience. Time the process did
-/// not run (suspended with SIGSTOP, a laptop asleep: a poll that came back far later than asked)
-/// does not count, so a graph stopped and continued as a whole goes on where it was.
+/// How long a peer has been silent, in time this process ran: a check that comes far later
+/// than the caller's poll asked for (the process suspended with SIGSTOP, a laptop asleep) moves
+/// the last time heard forward by the gap, so a graph stopped and continued as a whole goes on
+/// where it was.
+struct Silence {
+    limit: Duration,
+    heard: std::time::Instant,
+    checked: std::time::Instant,
+}
+
+impl Silence {
+    fn new(limit: Duration) -> Self {
+        let now = std::time::Instant::now();
+        Silence {
+            limit,
+            heard: now,
+            checked: now,
+        }
+    }
+
+    /// A message came.
+    fn heard(&mut self) {
+        self.heard = std::time::Instant::now();
+    }
+
+    /// Whether the silence has lasted past the limit, `poll` being how long the caller waited
+    /// since the last check.
+    fn exceeded(&mut self, poll: Duration) -> bool {
+        let overshoot = self.checked.elapsed().saturating_sub(poll);
+        if overshoot > Duration::from_secs(1) {
+            self.heard += overshoot;
+        }
+        self.checked = std::time::Instant::now();
+        self.heard.elapsed() > self.limit
+    }
+}
+
+/// Waits for a message, checking the stop flag, up to the run's patience (in time the process
+/// ran: [`Silence`]).
 fn wait<T>(rx: &mut dyn Receiver<T>, ctx: &NodeContext, link: Link) -> Result<T, NodeError> {
-    let mut deadline = std::time::Instant::now() + ctx.spec.patience;
+    let mut silence = Silence::new(ctx.spec.patience);
     loop {
         if ctx.live.stopped() {
             return Err(NodeError::Stopped);
         }
-        let asked = std::time::Instant::now();
         if let Some(m) = rx.recv_timeout(POLL)? {
             return Ok(m);
         }
-        let overshoot = asked.elapsed().saturating_sub(POLL);
-        if overshoot > Duration::from_secs(1) {
-            deadline += overshoot;
-        }
-        if std::time::Instant::now() > deadline {
+        if silence.exceeded(POLL) {
             return Err(NodeError::Silent {
                 link,
                 peer: link.writer(),

@@ -11,6 +11,9 @@ use lifelong_rundir::files;
 use lifelong_shift::{Answer, SchedulerCore, ShiftPlan};
 use std::time::Duration;
 
+/// How long each turn of the scheduler's loop waits for the environment.
+const POLL: Duration = Duration::from_millis(5);
+
 /// The shift scheduler's links.
 pub struct SchedulerPorts {
     /// Replies in from the environment.
@@ -80,18 +83,14 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
     };
     // The environment says it is alive every second while it steps, and waits at most the
     // patience for any one message itself; silence for twice that means it is gone (on another
-    // host, nothing else would tell this node). Time this process did not run does not count.
+    // host, nothing else would tell this node).
     let silence_limit = 2 * spec.patience;
-    let mut heard = std::time::Instant::now();
-    let mut polled = std::time::Instant::now();
+    let mut silence = super::Silence::new(silence_limit);
     loop {
         if ctx.live.stopped() {
             return Err(NodeError::Stopped);
         }
-        let paused = polled.elapsed().saturating_sub(Duration::from_secs(1));
-        heard += paused;
-        polled = std::time::Instant::now();
-        if heard.elapsed() > silence_limit {
+        if silence.exceeded(POLL) {
             return Err(NodeError::Silent {
                 link: crate::links::Link::ControlToScheduler,
                 peer: NodeName::Env,
@@ -123,9 +122,9 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
         while let Some(command) = core.next_to_send() {
             ports.control_out.send(&ControlMsg::Inject(command))?;
         }
-        let message = ports.control_in.recv_timeout(Duration::from_millis(5))?;
+        let message = ports.control_in.recv_timeout(POLL)?;
         if message.is_some() {
-            heard = std::time::Instant::now();
+            silence.heard();
         }
         match message {
             Some(ControlMsg::InjectReply { request_id, result }) => {

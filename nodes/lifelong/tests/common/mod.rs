@@ -74,6 +74,24 @@ pub fn write_config(dir: &Path, extra: &str) -> PathBuf {
     path
 }
 
+/// Runs `config` in-process with `args` into `out`, and checks that it finished.
+pub fn run_in_process(config: &Path, args: &[&str], out: &Path) {
+    let o = lifelong()
+        .arg("run")
+        .arg(config)
+        .args(args)
+        .args(["--in-process", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 pub fn only_run_dir(out: &Path) -> PathBuf {
     let dirs: Vec<PathBuf> = std::fs::read_dir(out)
         .unwrap()
