@@ -22,7 +22,7 @@
 
 pub mod dds_link;
 pub mod link;
-mod params;
+mod param_client;
 pub mod qos;
 pub mod record;
 mod ros;
@@ -33,7 +33,7 @@ pub mod trust;
 /// its own types a link encoding without depending on the transport.
 pub use lifelong_msgs::wire;
 
-pub use params::{ParameterClient, ParameterDescription, split_node_name};
+pub use param_client::{ParameterClient, ParameterDescription, split_node_name};
 pub use ros::{
     BusError, DeclaredParameter, LiveParameters, PARTICIPANT_LINE, ParticipantId, RosContext,
     RosNode, RosPublisher, RosSubscription, Sample, WriterId, domain_id, domain_id_from,

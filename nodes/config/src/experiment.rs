@@ -227,6 +227,24 @@ impl DetectorKind {
 }
 
 settings! {
+    /// How long a run is and how often it writes: top-level keys of an experiment config.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+    pub struct StepSettings {
+        /// Environment steps per run. Default (and the paper's): 2,000,000.
+        total_steps: u64 = 2_000_000, AtLeast(1);
+        /// Steps per learning episode (GAE bootstraps and DQN targets stop there); the world
+        /// never resets. Default (and the paper's): 10,000.
+        soft_horizon: u64 = lifelong_shift::SOFT_HORIZON, AtLeast(1);
+        /// Steps per row of `metrics.csv` (the paper averages rewards every 1,000 steps).
+        /// Default: 1,000.
+        metrics_interval: u64 = 1000, AtLeast(1);
+        /// Environment steps between learner checkpoints (`lifelong run --resume` continues
+        /// from the last one). Default: 100,000.
+        checkpoint_interval: u64 = 100_000, AtLeast(1);
+    }
+}
+
+settings! {
     /// Changepoint detection settings.
     #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
     pub struct ChangepointConfig {
@@ -363,15 +381,9 @@ pub struct ExperimentConfig {
     pub algorithm: Algorithm,
     /// One run per seed. Paper: 1 to 5.
     pub seeds: Vec<u64>,
-    /// Environment steps per run. Paper: 2e6.
-    pub total_steps: u64,
-    /// Steps per learning episode; the world never resets. Paper: 10,000.
-    pub soft_horizon: u64,
-    /// Steps per row of metrics.csv (the paper averages rewards every 1000 steps).
-    pub metrics_interval: u64,
-    /// Environment steps between learner checkpoints (`lifelong run --resume` continues from the
-    /// last one). Default: 100,000.
-    pub checkpoint_interval: u64,
+    /// How long a run is and how often it writes (`total_steps`, `soft_horizon`,
+    /// `metrics_interval`, `checkpoint_interval`: top-level keys of the config).
+    pub steps: StepSettings,
     /// Where run directories go.
     pub output_dir: PathBuf,
     /// How nodes talk.
@@ -409,10 +421,7 @@ impl Default for ExperimentConfig {
                 config: AlgorithmConfig::Ppo(PpoConfig::default()),
             },
             seeds: vec![1],
-            total_steps: 2_000_000,
-            soft_horizon: lifelong_shift::SOFT_HORIZON,
-            metrics_interval: 1000,
-            checkpoint_interval: 100_000,
+            steps: StepSettings::default(),
             output_dir: "runs".into(),
             transport: TransportMode::Shm,
             links: LinkMedia::for_mode(TransportMode::Shm),
@@ -497,23 +506,27 @@ impl ExperimentConfig {
         let mut algorithm =
             serde_json::to_value(&self.algorithm.config).expect("configs serialise");
         algorithm["label"] = json!(self.algorithm.label);
-        json!({
+        let mut resolved = json!({
             "name": self.name,
             "description": self.description,
             "world": world,
             "shifts": self.shifts.iter().map(shift_to_json).collect::<Vec<_>>(),
             "algorithm": algorithm,
             "seeds": self.seeds,
-            "total_steps": self.total_steps,
-            "soft_horizon": self.soft_horizon,
-            "metrics_interval": self.metrics_interval,
-            "checkpoint_interval": self.checkpoint_interval,
             "output_dir": self.output_dir.display().to_string(),
             "transport": transport_to_json(self.transport, &self.links, self.compose_env_actor),
             "ros": serde_json::to_value(&self.ros).expect("configs serialise"),
             "changepoint": serde_json::to_value(self.changepoint).expect("configs serialise"),
             "fidelity": self.fidelity.to_json(),
-        })
+        });
+        // The step settings are top-level keys, written from their settings! block.
+        if let (Value::Object(top), Value::Object(steps)) = (
+            &mut resolved,
+            serde_json::to_value(self.steps).expect("configs serialise"),
+        ) {
+            top.extend(steps);
+        }
+        resolved
     }
 }
 
@@ -754,14 +767,8 @@ fn read_experiment(
     if let Some(n) = m.take("seeds") {
         seeds = read_seeds(&n, ctx).unwrap_or(seeds);
     }
-    let mut total_steps = defaults.total_steps;
-    m.u64_into(ctx, "total_steps", &mut total_steps, 1);
-    let mut soft_horizon = defaults.soft_horizon;
-    m.u64_into(ctx, "soft_horizon", &mut soft_horizon, 1);
-    let mut metrics_interval = defaults.metrics_interval;
-    m.u64_into(ctx, "metrics_interval", &mut metrics_interval, 1);
-    let mut checkpoint_interval = defaults.checkpoint_interval;
-    m.u64_into(ctx, "checkpoint_interval", &mut checkpoint_interval, 1);
+    let mut steps = defaults.steps;
+    steps.apply(&mut m, ctx);
     let output_dir = m
         .take("output_dir")
         .and_then(|n| n.str(ctx))
@@ -880,10 +887,7 @@ fn read_experiment(
         shifts,
         algorithm,
         seeds,
-        total_steps,
-        soft_horizon,
-        metrics_interval,
-        checkpoint_interval,
+        steps,
         output_dir,
         transport,
         links,

@@ -18,7 +18,7 @@
 //! let messages: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
 //! assert_eq!(messages, [
 //!     "x.yaml:5:14: shifts[0].degrees: rotation of 45 degrees: expected a multiple of 90 (..., -90, 0, 90, 180, 270, ...)",
-//!     "x.yaml:6:38: shifts[0].schedule.period: found the integer -5: expected a whole number >= 0",
+//!     "x.yaml:6:38: shifts[0].schedule.period: found the integer -5: expected a whole number >= 1",
 //!     "x.yaml:7:12: algorithm: curiosity.alpha + curiosity.beta is 0.9 + 0.2 = 1.1: expected at most 1 (the extrinsic weight is 1 - alpha - beta)",
 //! ]);
 //! ```
@@ -36,7 +36,8 @@ pub mod yaml;
 pub use algorithm::AlgorithmConfig;
 pub use experiment::{
     Algorithm, ChangepointConfig, ConfigError, DetectorKind, ExperimentConfig, LinkMedia,
-    LinkMedium, LinkSetting, Overrides, RosConfig, TransportMode, load_file, load_str,
+    LinkMedium, LinkSetting, Overrides, RosConfig, StepSettings, TransportMode, load_file,
+    load_str,
 };
 pub use fidelity::Fidelity;
 pub use yaml::Problem;

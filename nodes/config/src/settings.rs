@@ -1,6 +1,6 @@
 //! Config sections whose fields are each written once.
 //!
-//! A [`settings!`](crate::settings) block states, per field, its name, type, default, check and
+//! A [`settings!`](macro@crate::settings) block states, per field, its name, type, default, check and
 //! documentation. From it come the struct, its `Default`, its reader ([`Settings::apply`]) and
 //! its rows in the configuration reference ([`Settings::reference`], rendered into
 //! `docs/configuration.md` and checked against it by a test); the resolved-config writer is
@@ -22,7 +22,7 @@ pub trait Check<T> {
     fn expected(&self) -> String;
 }
 
-/// A section of a config whose fields come from a [`settings!`](crate::settings) block.
+/// A section of a config whose fields come from a [`settings!`](macro@crate::settings) block.
 pub trait Settings: Default + Serialize {
     /// Reads the keys of `m` that name fields over `self`, in declaration order. Keys that are
     /// not fields are left for the caller (whose `finish` reports them as unknown).
@@ -130,7 +130,7 @@ impl Check<f64> for Range {
 
 impl Check<u64> for AtLeast {
     fn read(&self, node: &Node<'_>, ctx: &mut Ctx, target: &mut u64) {
-        if let Some(v) = node.u64(ctx) {
+        if let Some(v) = node.u64_expecting(ctx, &self.expected()) {
             if v >= self.0 {
                 *target = v;
             } else {
@@ -146,7 +146,7 @@ impl Check<u64> for AtLeast {
 
 impl Check<u64> for Whole {
     fn read(&self, node: &Node<'_>, ctx: &mut Ctx, target: &mut u64) {
-        if let Some(v) = node.u64(ctx) {
+        if let Some(v) = node.u64_expecting(ctx, &self.expected()) {
             if (self.0..=self.1).contains(&v) {
                 *target = v;
             } else {
@@ -308,15 +308,20 @@ pub fn read_section<T: Settings>(node: &Node<'_>, ctx: &mut Ctx, section: &mut T
     }
 }
 
-/// The configuration reference: every section declared with [`settings!`](crate::settings),
+/// The configuration reference: every section declared with [`settings!`](macro@crate::settings),
 /// each field with what it takes, its default and its documentation, as Markdown
 /// (`docs/configuration.md` is this text; a test keeps the two equal).
 pub fn reference_markdown() -> String {
     use crate::algorithm::{
         CuriosityConfig, DqnConfig, LstmConfig, PpoConfig, PrioritizedReplayConfig, SoftQConfig,
     };
-    use crate::{ChangepointConfig, RosConfig};
-    let sections: [(&str, &str, Vec<FieldDoc>); 8] = [
+    use crate::{ChangepointConfig, RosConfig, StepSettings};
+    let sections: [(&str, &str, Vec<FieldDoc>); 9] = [
+        (
+            "(top level): steps",
+            "How long a run is and how often it writes: keys at the top of an experiment config.",
+            StepSettings::reference(),
+        ),
         (
             "algorithm (kind: ppo)",
             "PPO with Stable-Baselines3 0.10's defaults.",
@@ -368,12 +373,16 @@ pub fn reference_markdown() -> String {
          defaults, and a config's `algorithm:` mapping sets fields over its preset. A section \
          (`lstm`, `curiosity`, `prioritized_replay`, `soft_q`) takes a mapping, `true` (on, with \
          its defaults) or `false` (off); `absent` means the key is left out. Every \
-         problem in a config is reported at once with its file, line, column and field path. The other keys (`name`, `description`, `world`, `shifts`, `seeds`, \
-         `total_steps`, `soft_horizon`, `metrics_interval`, `checkpoint_interval`, \
-         `output_dir`, `transport`, `fidelity`) have checks that reach across sections and are \
-         read by hand in `experiment.rs` and `fidelity.rs`; `lifelong validate --print CONFIG` \
-         prints every key of a config resolved, and `launch_configs/experiments/` shows them \
-         in use.\n",
+         problem in a config is reported at once with its file, line, column and field path. The \
+         other top-level keys are read by hand in `experiment.rs` and `fidelity.rs`, each for a \
+         reason: `world`'s fields are the structs of `lifelong-env` (JellyBean-Base's \
+         `vision_range`, `banana_probability`, `onion_probability`; CartPole's physical \
+         parameters), a crate that knows no YAML; `shifts` is a list of kinds whose checks need \
+         the world; `transport`'s `links` default from its `mode`; `fidelity` is a preset name \
+         or quirks over one; `seeds` is a list or a range (`1..5`); `name` becomes a directory \
+         name; `description` and `output_dir` are free text and a path. `lifelong validate \
+         --print CONFIG` prints every key of a config resolved, and `launch_configs/experiments/` \
+         shows them in use.\n",
     );
     for (name, about, rows) in sections {
         out.push_str(&format!("\n## `{name}`\n\n{about}\n\n| key | takes | default | what it is |\n|---|---|---|---|\n"));

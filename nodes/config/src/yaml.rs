@@ -178,6 +178,12 @@ impl<'a> Node<'a> {
     /// A whole number >= 0. Floats with an exact integer value (`1e6`, `5.0e5`) count, since
     /// step counts are usually written that way.
     pub fn u64(&self, ctx: &mut Ctx) -> Option<u64> {
+        self.u64_expecting(ctx, "a whole number >= 0")
+    }
+
+    /// A whole number >= 0, or a problem saying `expected` (a check's own range, so a negative
+    /// number is told what the field takes).
+    pub fn u64_expecting(&self, ctx: &mut Ctx, expected: &str) -> Option<u64> {
         match self.scalar() {
             Some(Scalar::Integer(i)) if *i >= 0 => Some(*i as u64),
             Some(Scalar::FloatingPoint(f)) => {
@@ -185,12 +191,12 @@ impl<'a> Node<'a> {
                 if f >= 0.0 && f.fract() == 0.0 && f < 1.8e19 {
                     Some(f as u64)
                 } else {
-                    self.wrong(ctx, "a whole number >= 0");
+                    self.wrong(ctx, expected);
                     None
                 }
             }
             _ => {
-                self.wrong(ctx, "a whole number >= 0");
+                self.wrong(ctx, expected);
                 None
             }
         }
@@ -451,7 +457,7 @@ impl Range {
 }
 
 /// Typed fields for the sections read by hand: each reads `key` if present with the check of
-/// [`crate::settings`] and stores it in `target`; a bad value is recorded and `target` keeps its
+/// [`crate::settings!`] and stores it in `target`; a bad value is recorded and `target` keeps its
 /// default.
 impl Map<'_> {
     /// A whole number >= `min`.

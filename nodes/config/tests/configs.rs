@@ -71,7 +71,7 @@ fn every_experiment_loads_with_every_algorithm_preset() {
             load_file(&path, &Overrides::default()).unwrap_or_else(|e| panic!("{experiment}: {e}"));
         assert_eq!(&config.name, experiment);
         assert_eq!(config.seeds, [1, 2, 3, 4, 5]);
-        assert_eq!(config.total_steps, 2_000_000);
+        assert_eq!(config.steps.total_steps, 2_000_000);
         assert!(
             !config.description.is_empty(),
             "{experiment} has no description"
@@ -394,7 +394,7 @@ fn each_kind_of_broken_config_has_its_own_message() {
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle, period: -100000}\n",
-            "shifts[0].schedule.period: found the integer -100000: expected a whole number >= 0",
+            "shifts[0].schedule.period: found the integer -100000: expected a whole number >= 1",
         ),
         (
             "world: {kind: jellybean}\nalgorithm: ppo\nshifts:\n  - kind: reward_inversion\n    schedule: {kind: toggle}\n",
@@ -533,7 +533,7 @@ seeds: []
         "t.yaml:1:26: world.vision_rnage: unknown key \"vision_rnage\" (did you mean \"vision_range\"?)",
         "t.yaml:4:14: shifts[0].degrees: rotation of 45 degrees",
         "t.yaml:7:22: shifts[1].schedule.kind: found \"sometimes\": expected one of toggle, once, window, gradual, sawtooth",
-        "t.yaml:8:33: algorithm.n_steps: found the number 1.5: expected a whole number >= 0",
+        "t.yaml:8:33: algorithm.n_steps: found the number 1.5: expected a whole number >= 2",
         "t.yaml:8:50: algorithm.clip_range: found -0.2: expected a number in [1e-6, 10]",
         "t.yaml:9:8: seeds: found an empty list: expected at least one seed",
     ];
@@ -758,7 +758,10 @@ fn what_a_config_leaves_out_is_the_default() {
         ..Default::default()
     };
     assert_eq!(c, want);
-    assert_eq!((c.total_steps, c.soft_horizon), (2_000_000, 10_000));
+    assert_eq!(
+        (c.steps.total_steps, c.steps.soft_horizon),
+        (2_000_000, 10_000)
+    );
 }
 
 /// docs/configuration.md is generated from the `settings!` declarations; it must say what the

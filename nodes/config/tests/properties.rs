@@ -5,7 +5,7 @@
 //! next with it (its memory estimate, its JSON, and loading that JSON back).
 
 use lifelong_config::{Overrides, load_str, presets};
-use lifelong_env::rng::SplitMix64;
+use lifelong_numerics::rng::SplitMix64;
 
 const HOSTILE: &[&str] = &[
     "-1",

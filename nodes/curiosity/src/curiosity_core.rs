@@ -10,9 +10,9 @@
 //!
 //! It opens no link and no file: the node shell sends, writes and publishes what it returns.
 
-use crate::detector::{Detection, Detector};
 use crate::reactive::{Losses, Reactive, Scores, Transitions};
-use crate::stats::{RolloutView, WorldStats};
+use crate::world_stats::{RolloutView, WorldStats};
+use lifelong_changepoint::{Detection, Detector};
 use lifelong_config::ChangepointConfig;
 use lifelong_nn::math::mean_of;
 use lifelong_rundir::{CsvWriter, RunDirError};
@@ -367,7 +367,7 @@ impl CuriosityCore {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stats::CartPoleStats;
+    use crate::world_stats::CartPoleStats;
     use lifelong_env::cartpole::CartPoleParams;
 
     /// CartPole rollouts of `n` steps at rest: every observation zero, reward `reward`.

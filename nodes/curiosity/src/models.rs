@@ -20,11 +20,11 @@
 use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor, TensorData};
 use lifelong_env::WorldConfig;
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::adam::Adam;
 use lifelong_nn::init::fan_in_uniform;
 use lifelong_nn::layers::{conv_layout, conv_stack, dense, linear};
 use lifelong_nn::params::{ParamSpec, Params, flat_grads, to_vec};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// Width of the encoder's output and of every hidden layer.
 pub const WIDTH: usize = 128;

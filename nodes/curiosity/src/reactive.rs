@@ -23,9 +23,9 @@ use crate::models::{Icm, Input, RewardModel, Rnd, squared_distances};
 use burn::tensor::{Device, Tensor, TensorData};
 use lifelong_config::algorithm::Minibatches;
 use lifelong_config::algorithm::{CuriosityConfig, CuriosityMethod};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::math::shuffle;
 use lifelong_nn::params::to_vec;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use std::borrow::Cow;
 use std::collections::HashMap;
 
@@ -119,7 +119,7 @@ impl Reactive {
             config.world.n_actions(),
             c.epochs.unwrap_or(p.n_epochs),
             p.batch_size as usize,
-            lifelong_env::rng::mix64(seed ^ 0xC021_0517),
+            lifelong_numerics::rng::mix64(seed ^ 0xC021_0517),
         ))
     }
 

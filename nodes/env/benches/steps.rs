@@ -5,8 +5,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use lifelong_env::cartpole::{CartPole, CartPoleParams, Push};
 use lifelong_env::jellybean::{Action, JellyBean, JellyBeanConfig};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::shift::{ShiftKind, ShiftState};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use std::hint::black_box;
 
 const STEPS: u64 = 10_000;

@@ -3,7 +3,7 @@
 //! upright again when it falls through the bottom, and the reward is the paper's smooth
 //! `r = 1 - x^2 / 11.52 - theta_deg^2 / 288`, which is 0 at gym's old thresholds (2.4 m, 12 deg).
 
-use crate::rng::Xoshiro256PlusPlus;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use std::f64::consts::{PI, TAU};
 
 /// Physical parameters; `Default` is gym's CartPole-v1.

@@ -7,7 +7,7 @@
 //! depends only on the world seed and the patch's coordinates, so the world is the same whatever
 //! order it is explored in. Items never regenerate; the agent collects what it walks onto.
 
-use crate::rng::{Xoshiro256PlusPlus, mix64};
+use lifelong_numerics::rng::{Xoshiro256PlusPlus, mix64};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 

@@ -31,10 +31,8 @@
 
 pub mod cartpole;
 pub mod jellybean;
-pub mod rng;
 pub mod scripted;
 pub mod shift;
-pub mod special;
 
 use cartpole::{CartPole, CartPoleParamError, CartPoleParams, Push};
 use jellybean::{Action, JellyBean, JellyBeanConfig, JellyBeanConfigError};

@@ -1,7 +1,7 @@
 //! Hand-written policies that need no learning: baselines, demos and test drivers. They act on
 //! what the agent sees (the shifted observation), so a shift fools them as it fools a network.
 
-use crate::rng::Xoshiro256PlusPlus;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// Uniformly random actions.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! `detection.csv`: how each detector and signal of a run did against the true shifts, from the
 //! run directory alone (`shifts.csv`, `changepoints.csv`, `detector_signals.csv`).
 
-use lifelong_curiosity::evaluation::{DetectionScore, score};
+use lifelong_changepoint::scoring::{DetectionScore, score};
 use lifelong_rundir::{CsvTable, CsvWriter, files};
 use std::collections::BTreeMap;
 use std::path::Path;

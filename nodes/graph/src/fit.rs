@@ -4,8 +4,8 @@
 //! have, a network of another shape) would otherwise panic deep in a slice or a tensor. A misfit
 //! is a [`crate::NodeError::Misfit`] naming the link, the peer and what did not fit.
 
-use crate::run::RunSpec;
-use crate::wire::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
+use crate::link_messages::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
+use crate::node_context::RunSpec;
 use lifelong_learner::AgentPolicy;
 use lifelong_learner::NetSpec;
 

@@ -1,8 +1,8 @@
 //! In-process mode: the five nodes as threads of one process, wired with in-memory links. The
 //! node loops are the same ones the multi-process graph runs.
 
+use crate::node_context::{Live, NodeContext, NodeError, RunSpec};
 use crate::nodes::*;
-use crate::run::{Live, NodeContext, NodeError, RunSpec};
 use crate::wiring::{self, MemoryLinks};
 use lifelong_bus::RosContext;
 use lifelong_bus::link::Receiver;

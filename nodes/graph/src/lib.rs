@@ -12,7 +12,7 @@
 //! Each node loop ([`nodes`]) sees its links only as [`lifelong_bus::link::Sender`] and
 //! [`lifelong_bus::link::Receiver`] traits, so one loop serves every mode; [`inprocess`] wires
 //! them with in-memory channels. The link messages live with the crates that own them, gathered
-//! in [`wire`]. Every message a node takes from a link is checked against the run first
+//! in [`link_messages`]. Every message a node takes from a link is checked against the run first
 //! ([`fit`]). The actor node is [`lifelong_learner::actor::ActorCore`] behind its links, the
 //! environment's and the scheduler's are `lifelong_shift::EnvCore` and `SchedulerCore`, the
 //! learner node is the learner crate's one loop ([`lifelong_learner::learning`]) behind the
@@ -23,19 +23,19 @@ pub mod detection;
 pub mod fault;
 pub mod fit;
 pub mod inprocess;
+pub mod link_messages;
 pub mod links;
-pub mod live;
+pub mod live_settings;
 pub mod multiprocess;
+pub mod node_context;
 pub mod nodes;
-pub mod run;
-pub mod wire;
 mod wiring;
 
 pub use inprocess::{GraphReport, run_in_process};
 pub use lifelong_bus::link;
 pub use links::{Link, LinkTransport, NodeName};
 pub use multiprocess::{parse_process, process_name, processes, run_node, run_process};
-pub use run::{
+pub use node_context::{
     Launch, Live, NodeContext, NodeError, RunSpec, SharedRosNode, Wiring, read_resolved, topics,
     write_resolved,
 };

@@ -1,10 +1,10 @@
 //! Multi-process mode: each node a process of its own, each link over iceoryx2 shared memory or
 //! DDS (`transport.links`). The loops are the ones in-process mode runs and the ports come from
-//! the same table ([`crate::wiring`]); only the links' medium differs.
+//! the same table (the crate's `wiring` module); only the links' medium differs.
 
 use crate::links::{Link, LinkTransport, NodeName};
+use crate::node_context::{NodeContext, NodeError};
 use crate::nodes::*;
-use crate::run::{NodeContext, NodeError};
 use crate::wiring::{LinkMessage, MemoryLinks, NodePorts, PortSource};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::shm::{ShmNode, Waiting};
@@ -15,7 +15,7 @@ use std::time::Duration;
 struct Maker {
     media: LinkMedia,
     shm: Option<ShmNode>,
-    dds: Option<crate::run::SharedRosNode>,
+    dds: Option<crate::node_context::SharedRosNode>,
     /// How long a sender waits for its readers.
     patience: Duration,
 }

@@ -5,10 +5,10 @@
 //! is the link table's ([`Link::writer`], [`Link::readers`]); how each reader waits is decided
 //! here, once.
 
+use crate::link_messages::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use crate::links::{Link, NodeName};
+use crate::node_context::{NodeContext, NodeError};
 use crate::nodes::{ActorPorts, CuriosityPorts, EnvPorts, LearnerPorts, SchedulerPorts};
-use crate::run::{NodeContext, NodeError};
-use crate::wire::{ActionMsg, ControlMsg, IntrinsicMsg, PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_bus::link::{MemReceiver, MemSender, Receiver, Sender, mem_link};
 use lifelong_bus::shm::Waiting;
 use lifelong_bus::wire::Wire;

@@ -4,8 +4,8 @@
 
 use lifelong_config::{Overrides, load_str};
 use lifelong_graph::link::{Receiver, Sender, mem_link};
+use lifelong_graph::link_messages::{PolicyMsg, RolloutMsg};
 use lifelong_graph::nodes::{LearnerPorts, run_learner};
-use lifelong_graph::wire::{PolicyMsg, RolloutMsg};
 use lifelong_graph::{Link, Live, NodeContext, NodeError, NodeName, RunSpec};
 use std::sync::Arc;
 use std::time::Duration;

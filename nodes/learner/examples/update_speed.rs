@@ -46,7 +46,7 @@ fn run() {
         };
         let n = 2048;
         let len = net.obs_len();
-        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(1);
         let obs: Vec<f32> = (0..(n + 1) * len).map(|_| rng.below(2) as f32).collect();
         let actions: Vec<u32> = (0..n).map(|_| rng.below(n_actions as u64) as u32).collect();
         let rewards: Vec<f32> = (0..n).map(|_| rng.below(3) as f32 - 1.0).collect();
@@ -152,7 +152,7 @@ pub fn parts() {
         input_scaling: lifelong_learner::InputScaling::AsIs,
         memory: None,
     };
-    let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(1);
+    let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(1);
     let mut params = net.init(&mut rng);
     let d = Device::flex().autodiff();
     let x: Vec<f32> = (0..64 * 363).map(|_| rng.below(2) as f32).collect();

@@ -6,8 +6,8 @@
 
 use crate::messages::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
 use crate::{AgentPolicy, Params, Policy};
-use lifelong_env::rng::{Xoshiro256PlusPlus, mix64};
 use lifelong_env::scripted::RandomPolicy;
+use lifelong_numerics::rng::{Xoshiro256PlusPlus, mix64};
 
 /// A step or a policy that breaks the actor's protocol with the environment or the learner.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -10,8 +10,8 @@ use crate::nets::NetSpec;
 use crate::policy::Selection;
 use crate::ppo::Plasticity;
 use crate::ppo::{Ppo, Rollout};
-use lifelong_env::rng::mix64;
 use lifelong_nn::math::mean_of;
+use lifelong_numerics::rng::mix64;
 
 /// Uniformly random actions, a fresh seed per version: the paper's floor. It learns nothing; its
 /// train.csv row is the rollout's reward and horizon ends.

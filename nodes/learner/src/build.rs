@@ -122,7 +122,7 @@ mod tests {
         let AlgorithmConfig::Dqn(d) = &config.algorithm.config else {
             panic!("a DQN config")
         };
-        dqn_selection(d, &config, config.total_steps)
+        dqn_selection(d, &config, config.steps.total_steps)
     }
 
     #[test]

@@ -8,9 +8,9 @@
 use crate::dqn::Dqn;
 use crate::nets::NetSpec;
 use crate::ppo::Ppo;
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::adam::Adam;
 use lifelong_nn::params::Params;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 const MAGIC: &[u8; 8] = b"LLCKPT01";
 

@@ -6,9 +6,9 @@ use crate::nets::NetSpec;
 use crate::replay::{ObsStorage, Prioritized, Replay};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::DqnConfig;
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::adam::{Adam, clip_global_norm};
 use lifelong_nn::params::{Params, flat_grads, to_vec};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// How epsilon evolves with the environment step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,7 +126,7 @@ impl Dqn {
                 .prioritized_replay
                 .as_ref()
                 .map(|p| Prioritized::new(config.buffer_size as usize, p.alpha, p.beta)),
-            rng: Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(seed ^ 0xD0)),
+            rng: Xoshiro256PlusPlus::seed_from_u64(lifelong_numerics::rng::mix64(seed ^ 0xD0)),
             params,
             config,
             net,

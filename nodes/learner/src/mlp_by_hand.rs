@@ -362,8 +362,8 @@ mod tests {
     use crate::nets::InputScaling;
     use crate::ppo::loss;
     use burn::tensor::{Device, Int, Tensor, TensorData};
-    use lifelong_env::rng::Xoshiro256PlusPlus;
     use lifelong_nn::params::{flat_grads, to_vec};
+    use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
     fn mlp(n_actions: usize) -> NetSpec {
         NetSpec {

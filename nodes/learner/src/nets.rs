@@ -13,10 +13,10 @@
 use crate::recurrent::{self, Memory, State};
 use burn::tensor::activation::{relu, tanh};
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::init::{fan_in_uniform, orthogonal};
 use lifelong_nn::layers::{CONV2, batch, conv_layout, conv_out, conv_stack_layers, dense, linear};
 use lifelong_nn::params::{ParamSpec, Params};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use std::borrow::Cow;
 use std::ops::Range;
 

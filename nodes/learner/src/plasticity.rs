@@ -203,7 +203,7 @@ mod tests {
     fn a_random_matrix_has_the_singular_values_of_its_gram_matrix() {
         // Sum of squares of the singular values = Frobenius norm squared; 64 x 128 as the
         // features of a minibatch.
-        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(3);
         let m: Vec<f32> = (0..64 * 128).map(|_| rng.next_f64() as f32 - 0.5).collect();
         let s = singular_values(&m, 64, 128);
         let frob: f64 = m.iter().map(|&v| v as f64 * v as f64).sum();

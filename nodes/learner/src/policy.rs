@@ -6,8 +6,8 @@ use crate::dqn::Epsilon;
 use crate::nets::NetSpec;
 use crate::recurrent::State;
 use burn::tensor::{Device, Tensor};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::params::{Params, to_vec};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// How an action is chosen from the network's outputs.
 #[derive(Debug, Clone, Copy, PartialEq)]

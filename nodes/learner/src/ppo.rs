@@ -7,10 +7,10 @@ use crate::nets::NetSpec;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use lifelong_config::algorithm::{Gradients, PpoConfig};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_nn::adam::{Adam, PrefixScale, clip_global_norm, clip_global_norm_rescaled};
 use lifelong_nn::math::{explained_variance, log_softmax_at, shuffle};
 use lifelong_nn::params::{Params, flat_grads, to_vec};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// Generalised advantage estimation. `values` has one more entry than `rewards` (the value of
 /// the observation after the last step); `dones[t] = 1` when step `t` ended a soft horizon, which
@@ -229,7 +229,7 @@ impl Ppo {
             net,
             params,
             adam,
-            Xoshiro256PlusPlus::seed_from_u64(lifelong_env::rng::mix64(seed ^ 0x5EED)),
+            Xoshiro256PlusPlus::seed_from_u64(lifelong_numerics::rng::mix64(seed ^ 0x5EED)),
             0,
         )
     }

@@ -192,8 +192,8 @@ mod tests {
     #[test]
     fn the_unrolled_layer_computes_pytorchs_lstm_equations() {
         use burn::tensor::TensorData;
-        use lifelong_env::rng::Xoshiro256PlusPlus;
         use lifelong_nn::params::to_vec;
+        use lifelong_numerics::rng::Xoshiro256PlusPlus;
         let (inputs, hidden, steps, batch) = (3, 2, 4, 2);
         let mut specs = Vec::new();
         layout(&mut specs, inputs, hidden);

@@ -178,7 +178,11 @@ impl Replay {
     }
 
     /// `batch` transitions drawn uniformly with replacement (SB3's `randint`).
-    pub fn sample(&self, batch: usize, rng: &mut lifelong_env::rng::Xoshiro256PlusPlus) -> Sample {
+    pub fn sample(
+        &self,
+        batch: usize,
+        rng: &mut lifelong_numerics::rng::Xoshiro256PlusPlus,
+    ) -> Sample {
         assert!(!self.is_empty(), "sampling an empty buffer");
         let idx: Vec<u64> = (0..batch)
             .map(|_| self.index_of(rng.below(self.len() as u64) as usize))
@@ -325,7 +329,7 @@ impl Prioritized {
         &self,
         replay: &Replay,
         batch: usize,
-        rng: &mut lifelong_env::rng::Xoshiro256PlusPlus,
+        rng: &mut lifelong_numerics::rng::Xoshiro256PlusPlus,
     ) -> (Vec<u64>, Vec<f32>) {
         let total = self.tree.total();
         let cap = replay.capacity() as u64;
@@ -361,7 +365,7 @@ impl Prioritized {
 #[cfg(test)]
 mod per_tests {
     use super::*;
-    use lifelong_env::rng::Xoshiro256PlusPlus;
+    use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
     #[test]
     fn sum_tree_finds_by_mass() {

@@ -7,12 +7,12 @@
 //! and each ends a soft horizon, so the state also resets at the horizon ends the actor sees.
 
 use lifelong_config::algorithm::PpoConfig;
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_learner::actor::{ActorCore, Observed};
 use lifelong_learner::messages::{PolicyMsg, RolloutMsg, StepMsg};
 use lifelong_learner::{
     AgentPolicy, Body, Head, InputScaling, Memory, NetSpec, Ppo, Rollout, Selection,
 };
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 const EPISODE: u64 = 4;
 

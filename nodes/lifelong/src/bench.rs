@@ -4,9 +4,9 @@
 use anyhow::{Context, Result};
 use lifelong_env::cartpole::{CartPole, CartPoleParams, Push};
 use lifelong_env::jellybean::{Action, JellyBean, JellyBeanConfig};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_env::shift::ShiftKind;
 use lifelong_env::{Env, WorldConfig, WorldKind};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use lifelong_shift::{Schedule, ScheduledShift, ShiftPlan, ShiftedEnv};
 use std::hint::black_box;
 use std::time::Instant;

@@ -13,7 +13,7 @@ pub fn compress_experiment(config: &mut ExperimentConfig, factor: u64) -> Result
         return Ok(());
     }
     compress_shifts(config, factor)?;
-    config.total_steps = (config.total_steps / factor).max(1);
+    config.steps.total_steps = (config.steps.total_steps / factor).max(1);
     config.name = format!("{}_x{factor}", config.name);
     Ok(())
 }
@@ -147,7 +147,7 @@ pub fn validate(
                     config.shifts.len(),
                     config.algorithm.label,
                     config.seeds.len(),
-                    config.total_steps
+                    config.steps.total_steps
                 );
                 if print {
                     println!("{}", serde_json::to_string_pretty(&config.to_json())?);

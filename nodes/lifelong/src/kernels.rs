@@ -14,10 +14,10 @@ use anyhow::{Context, Result};
 use lifelong_config::algorithm::{CuriosityConfig, DqnConfig, PpoConfig};
 use lifelong_curiosity::models::Input;
 use lifelong_curiosity::{Reactive, Transitions};
-use lifelong_env::rng::Xoshiro256PlusPlus;
 use lifelong_learner::burn::tensor::{Device, Tensor, TensorData};
 use lifelong_learner::replay::ObsStorage;
 use lifelong_learner::{Body, Dqn, Head, InputScaling, NetSpec, Ppo, Rollout};
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 use std::time::Instant;
 
 /// Forward operations per 11 x 11 x 3 image of the paper's CNN body: Conv(3->32, k3, s2) at

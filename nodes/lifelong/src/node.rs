@@ -1,7 +1,6 @@
 //! `lifelong node NAME --run-dir DIR`: one node (or the composed env and actor) of a
 //! multi-process run as a process of its own, and what it used (`resources.csv`).
 
-use crate::supervise;
 use anyhow::{Context, Result, bail};
 use lifelong_rundir::files;
 use std::path::Path;
@@ -57,7 +56,7 @@ pub fn node(name: &str, run_dir: &Path) -> Result<ExitCode> {
         }
         Err(lifelong_graph::NodeError::Stopped) => {
             tracing::info!("node {name} stopped");
-            Ok(ExitCode::from(supervise::EXIT_STOPPED as u8))
+            Ok(ExitCode::from(lifelong_launch::EXIT_STOPPED as u8))
         }
         Err(e) => {
             tracing::error!("node {name} failed: {e}");

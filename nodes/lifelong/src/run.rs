@@ -84,7 +84,7 @@ pub fn run(args: &RunArgs) -> Result<PathBuf> {
     crate::experiments::compress_experiment(&mut config, args.compress)?;
     crate::experiments::check_memory(&config)?;
     let seed = args.seed.unwrap_or(config.seeds[0]);
-    let total_steps = args.steps.unwrap_or(config.total_steps);
+    let total_steps = args.steps.unwrap_or(config.steps.total_steps);
     let namespace = match &args.ns {
         Some(ns) => {
             lifelong_msgs::check_namespace(ns).map_err(|e| anyhow::anyhow!("--ns: {e}"))?;
@@ -220,7 +220,8 @@ fn claim_namespace(
     let started = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap_or_default();
-    let nonce = lifelong_env::rng::mix64(started.as_nanos() as u64 ^ u64::from(std::process::id()));
+    let nonce =
+        lifelong_numerics::rng::mix64(started.as_nanos() as u64 ^ u64::from(std::process::id()));
     let mine = lifelong_msgs::Progress {
         stamp: lifelong_msgs::Time {
             sec: started.as_secs() as i32,
@@ -304,7 +305,7 @@ fn resume(args: &RunArgs, dir: &std::path::Path) -> Result<PathBuf> {
     verify_seal(dir, &spec, step, point.seal)?;
     // The live changes the resumed nodes replay, read whole before any node starts: a damaged
     // params.csv refuses the resume with its line.
-    lifelong_graph::live::read_log(dir)?;
+    lifelong_graph::live_settings::read_log(dir)?;
     spec.resume_step = Some(step);
     spec.patience = Duration::from_secs(args.patience);
     let links = match launch.wiring {
@@ -577,7 +578,10 @@ fn fresh_shm_prefix() -> String {
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
     let pid = std::process::id();
-    lifelong_bus::shm::run_prefix(pid, lifelong_env::rng::mix64(nanos ^ pid as u64) as u32)
+    lifelong_bus::shm::run_prefix(
+        pid,
+        lifelong_numerics::rng::mix64(nanos ^ pid as u64) as u32,
+    )
 }
 
 /// The run's first line: what runs, how, and where on ROS.

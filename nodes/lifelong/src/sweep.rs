@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lifelong_config::Overrides;
 use lifelong_rundir::{CsvTable, files};
+use lifelong_sweep::pace::{self, Pace};
 use lifelong_sweep::{Combined, Job, Launch, Next, Outcome, Request, Seeds, Store};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -184,7 +185,7 @@ fn run_job(args: &SweepArgs, job: &Job, next: Next, slot: usize, bar: &ProgressB
         let mut c = Command::new(&exe);
         // A sweep killed (even with kill -9) stops its runs: they end interrupted, and the next
         // sweep resumes them instead of finding them running orphaned.
-        crate::supervise::stop_with_this_process(&mut c);
+        lifelong_launch::stop_with_this_process(&mut c);
         // Each run its own namespace; each job slot its own DDS domain.
         let launch = Launch {
             fidelity: args.fidelity,
@@ -350,6 +351,29 @@ fn dry_run(combined: &Combined) {
         jobs.len(),
         fresh.len()
     );
+    if fresh.is_empty() {
+        return;
+    }
+    let estimate = Pace::measured(jobs).estimate(fresh.iter().copied());
+    if estimate.timed > 0 {
+        println!(
+            "time: about {} for {} of them, one at a time, at the pace of {} finished run(s) beside them",
+            pace::duration(estimate.seconds),
+            estimate.timed,
+            estimate.from_runs
+        );
+    }
+    if estimate.untimed > 0 {
+        let kinds: Vec<&str> = estimate.untimed_kinds.iter().map(String::as_str).collect();
+        let named = match kinds.len() {
+            n if n > 5 => format!("{} and {} more kinds", kinds[..4].join(", "), n - 4),
+            _ => kinds.join(", "),
+        };
+        println!(
+            "time: {} run(s) untimed, no finished run of {named} beside them",
+            estimate.untimed
+        );
+    }
 }
 
 /// Runs `jobs` (`--jobs` at a time) and returns each one's outcome (`None`: not run, the sweep

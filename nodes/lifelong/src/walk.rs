@@ -3,11 +3,10 @@
 
 use anyhow::{Context, Result, bail};
 use lifelong_config::Overrides;
-use lifelong_env::scripted::{GreenSeeker, PoleBalancer, RandomPolicy};
 use lifelong_env::{Env, WorldConfig};
 use lifelong_rundir::{CsvWriter, files};
-use lifelong_shift::{EnvCore, ShiftEvent, ShiftPlan};
-use std::fmt::Write as _;
+use lifelong_shift::walk::{WalkRecord, Walker, walk};
+use lifelong_shift::{EnvCore, ShiftPlan};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -45,33 +44,6 @@ pub struct WalkArgs {
     pub quiet: bool,
 }
 
-enum Policy {
-    Seeker(GreenSeeker),
-    Balancer(PoleBalancer),
-    Random(RandomPolicy),
-}
-
-impl Policy {
-    fn act(&mut self, obs: &[f32]) -> usize {
-        match self {
-            Policy::Seeker(p) => p.act(obs),
-            Policy::Balancer(p) => p.act(obs),
-            Policy::Random(p) => p.act(),
-        }
-    }
-}
-
-/// Rewards and items between two shift events.
-#[derive(Default)]
-struct Phase {
-    from: u64,
-    label: String,
-    steps: u64,
-    reward: f64,
-    bananas: u64,
-    onions: u64,
-}
-
 /// Walks and returns the run directory.
 pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     let mut config = crate::experiments::load_experiment(&args.config, &Overrides::default())?;
@@ -79,27 +51,23 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     let seed = args.seed.unwrap_or(config.seeds[0]);
     let steps = args
         .steps
-        .unwrap_or(config.total_steps / args.compress)
+        .unwrap_or(config.steps.total_steps / args.compress)
         .max(1);
     let plan = ShiftPlan::new(config.world.kind(), config.shifts.clone())?;
     let env = Env::new(&config.world, seed)?;
     let mut core = EnvCore::new(
         env,
         plan,
-        config.soft_horizon,
+        config.steps.soft_horizon,
         steps,
-        config.metrics_interval,
+        config.steps.metrics_interval,
     )?;
-    let mut policy = match (args.policy, &config.world) {
-        (PolicyChoice::Random, _) => Policy::Random(RandomPolicy::new(
-            core.world().env().n_actions(),
-            seed ^ 0x5EED,
-        )),
-        (PolicyChoice::Scripted, WorldConfig::JellyBean(c)) => {
-            Policy::Seeker(GreenSeeker::new(c.view_side(), seed ^ 0x5EED))
-        }
-        (PolicyChoice::Scripted, WorldConfig::CartPole(_)) => Policy::Balancer(PoleBalancer),
-    };
+    let mut policy = Walker::for_world(
+        &config.world,
+        matches!(args.policy, PolicyChoice::Random),
+        core.world().env().n_actions(),
+        seed ^ 0x5EED,
+    );
 
     let dir = run_dir(&args.out, &config.name, seed)?;
     let mut resolved = config.to_json();
@@ -112,69 +80,21 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     // The run's metrics.csv, written by the core both share.
     let mut metrics = CsvWriter::create(&dir.join(files::METRICS), core.metrics_header())?;
     let mut shifts_csv = CsvWriter::create(&dir.join(files::SHIFTS), &files::SHIFTS_HEADER)?;
-    let mut views = String::new();
-
-    let mut obs = vec![0.0f32; core.world().env().obs_len()];
-    core.observe(&mut obs);
-    let side = match &config.world {
-        WorldConfig::JellyBean(c) => c.view_side(),
-        WorldConfig::CartPole(_) => 0,
-    };
-    let mut phases = vec![Phase {
-        label: "start".into(),
-        ..Default::default()
-    }];
-    log_events(
-        &core.take_events(),
-        &mut shifts_csv,
-        &mut phases,
-        args.quiet,
-    )?;
     let started = Instant::now();
-    for _ in 0..steps {
-        let action = policy.act(&obs);
-        // Keep the view before a step only when that step brings a shift (the world renders the
-        // next step's state): copying every view would cost more than the step.
-        let world = core.world();
-        let before =
-            (jellybean && world.plan().changes_at(world.step_count() + 1)).then(|| obs.clone());
-        let stepped = core.step(action, &mut obs)?;
-        let t = stepped.transition;
-        let phase = phases.last_mut().expect("one phase at least");
-        phase.steps += 1;
-        phase.reward += t.outcome.reward;
-        phase.bananas += t.outcome.bananas as u64;
-        phase.onions += t.outcome.onions as u64;
-        if let Some(row) = stepped.metrics {
-            row.write(&mut metrics)?;
-        }
-        if core.has_events() {
-            let events = core.take_events();
-            if let Some(before) = before
-                && events
-                    .iter()
-                    .any(|e| e.kind.world() == lifelong_env::WorldKind::JellyBean)
-                && views.len() < 8_000
-            {
-                let _ = writeln!(
-                    views,
-                    "step {}: the view before and after {}\n",
-                    t.step + 1,
-                    describe(&events)
-                );
-                views.push_str(&side_by_side(
-                    &render_ascii(&before, side),
-                    &render_ascii(&obs, side),
-                ));
-                views.push('\n');
+    let quiet = args.quiet;
+    let WalkRecord { phases, views } = walk(
+        &mut core,
+        &mut policy,
+        steps,
+        &mut metrics,
+        &mut shifts_csv,
+        |step, what| {
+            if !quiet {
+                println!("step {step:>9}: {what}");
             }
-            log_events(&events, &mut shifts_csv, &mut phases, args.quiet)?;
-            phases.last_mut().expect("pushed").from = t.step + 1;
-        }
-    }
+        },
+    )?;
     let elapsed = started.elapsed().as_secs_f64();
-    metrics.flush()?;
-    shifts_csv.flush()?;
     if !views.is_empty() {
         std::fs::write(dir.join("views.txt"), &views)?;
         if !args.quiet {
@@ -232,50 +152,6 @@ pub fn run(args: &WalkArgs) -> Result<PathBuf> {
     Ok(dir)
 }
 
-fn describe(events: &[ShiftEvent]) -> String {
-    events
-        .iter()
-        .map(|e| {
-            format!(
-                "{} {}",
-                e.name,
-                if e.intensity == 0.0 {
-                    "off".to_string()
-                } else if e.intensity == 1.0 {
-                    "on".to_string()
-                } else {
-                    format!("at {:.2}", e.intensity)
-                }
-            )
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn log_events(
-    events: &[ShiftEvent],
-    out: &mut CsvWriter,
-    phases: &mut Vec<Phase>,
-    quiet: bool,
-) -> Result<()> {
-    if events.is_empty() {
-        return Ok(());
-    }
-    for e in events {
-        out.text_row(&e.csv_fields())?;
-    }
-    let label = describe(events);
-    if !quiet {
-        println!("step {:>9}: {label}", events[0].step);
-    }
-    phases.push(Phase {
-        from: events[0].step,
-        label,
-        ..Default::default()
-    });
-    Ok(())
-}
-
 fn run_dir(out: &Path, name: &str, seed: u64) -> Result<PathBuf> {
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -298,38 +174,4 @@ fn run_dir(out: &Path, name: &str, seed: u64) -> Result<PathBuf> {
         "cannot find a free run directory name under {}",
         out.display()
     )
-}
-
-/// The view as text, front at the top: `A` agent, `g` green, `r` red, `.` empty, and the shifted
-/// colours `w` white, `c` cyan, `y` yellow, `m` magenta.
-fn render_ascii(obs: &[f32], side: usize) -> Vec<String> {
-    (0..side)
-        .rev()
-        .map(|j| {
-            (0..side)
-                .map(|i| {
-                    let k = (i * side + j) * 3;
-                    match [obs[k], obs[k + 1], obs[k + 2]].map(|v| v > 0.5) {
-                        [false, false, false] => '.',
-                        [false, true, false] => 'g',
-                        [true, false, false] => 'r',
-                        [false, false, true] => 'A',
-                        [true, true, true] => 'w',
-                        [false, true, true] => 'c',
-                        [true, true, false] => 'y',
-                        [true, false, true] => 'm',
-                    }
-                })
-                .flat_map(|c| [c, ' '])
-                .collect()
-        })
-        .collect()
-}
-
-fn side_by_side(a: &[String], b: &[String]) -> String {
-    let mut s = String::new();
-    for (l, r) in a.iter().zip(b) {
-        let _ = writeln!(s, "  {l}   ->   {r}");
-    }
-    s
 }

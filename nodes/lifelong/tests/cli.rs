@@ -438,6 +438,11 @@ fn sweeps_into_one_store_make_a_shared_run_once_and_each_links_its_runs() {
         dry.contains("2 distinct run(s), 6000 environment steps in all; 1 run(s) (3000 steps) not finished yet"),
         "{dry}"
     );
+    // Seed 3's time comes from how fast seeds 1 and 2 went, beside it in the store.
+    assert!(
+        dry.contains("for 1 of them, one at a time, at the pace of 2 finished run(s) beside them"),
+        "{dry}"
+    );
     let second = sweep("2..3", &[]);
     assert!(
         second.contains("random seed 2: finished before, skipped"),

@@ -1,7 +1,7 @@
 //! Weight initialisation as PyTorch and Stable-Baselines3 do it, from our own seeded RNG so a
 //! seed names the same network on every machine.
 
-use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// A standard normal sample (Box-Muller; one of the pair is dropped, which keeps the stream simple).
 pub fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {

@@ -97,7 +97,7 @@ fn fingerprint() -> String {
     let mut uniform = move || {
         // SplitMix64 to [-1, 1).
         state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let z = lifelong_env::rng::mix64(state);
+        let z = lifelong_numerics::rng::mix64(state);
         (z >> 40) as f32 / (1u64 << 23) as f32 - 1.0
     };
     let mut bits: Vec<f32> = Vec::new();

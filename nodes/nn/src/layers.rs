@@ -121,7 +121,7 @@ pub fn batch(obs: Vec<f32>, obs_len: usize, device: &Device) -> Tensor<2> {
 mod tests {
     use super::*;
     use crate::params::{Params, to_vec};
-    use lifelong_env::rng::Xoshiro256PlusPlus;
+    use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
     /// A direct convolution, written out, to check the im2col path against.
     fn conv_direct(

@@ -1,7 +1,7 @@
 //! Small pieces the learner's algorithms and the curiosity models share: a stable
 //! log-softmax, the shuffle of minibatch indices, SB3's explained variance, a mean.
 
-use lifelong_env::rng::Xoshiro256PlusPlus;
+use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
 /// `log softmax(logits)[k]`, computed stably.
 pub fn log_softmax_at(logits: &[f32], k: usize) -> f32 {

@@ -197,7 +197,7 @@ pub fn permutation_test(x: &[f64], y: &[f64], seed: u64) -> Option<(f64, Exactne
     if exact {
         each_subset_sum(&pooled, n1, &mut tally);
     } else {
-        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut order: Vec<usize> = (0..n).collect();
         for _ in 0..PERMUTATIONS {
             // A partial Fisher-Yates shuffle: the first n1 places are a uniform subset.
@@ -307,7 +307,7 @@ pub fn bootstrap(groups: &[(&[f64], f64)], seed: u64) -> Option<Interval> {
     if groups.iter().any(|(g, _)| g.is_empty()) {
         return None;
     }
-    let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(seed);
     let contrasts: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
         .map(|_| {
             groups
@@ -430,7 +430,7 @@ fn beta_fraction(a: f64, b: f64, x: f64) -> f64 {
 }
 
 /// `ln Gamma(x)`, as the detectors compute it.
-pub use lifelong_env::special::ln_gamma;
+pub use lifelong_numerics::special::ln_gamma;
 
 #[cfg(test)]
 mod tests {
@@ -538,7 +538,7 @@ mod tests {
     }
 
     /// Standard normal draws (Box-Muller) from a seeded stream.
-    fn normals(rng: &mut lifelong_env::rng::Xoshiro256PlusPlus, n: usize) -> Vec<f64> {
+    fn normals(rng: &mut lifelong_numerics::rng::Xoshiro256PlusPlus, n: usize) -> Vec<f64> {
         (0..n)
             .map(|_| {
                 let u = 1.0 - rng.next_f64();
@@ -554,7 +554,7 @@ mod tests {
         // difference of 0.5 and unequal spreads. A 95% interval misses it in about 20 of
         // 400; binomial 99.9% bounds for 400 draws at 0.95 are about 0.91-0.98. The percentile
         // bootstrap is known to cover less with so few seeds (about 0.92 here).
-        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(11);
         let (mut welch_hits, mut boot_hits) = (0, 0);
         let trials = 400;
         for t in 0..trials {
@@ -591,7 +591,7 @@ mod tests {
         ));
         assert_eq!(effective_sample_size(150, -0.2), 150.0);
         // An AR(1) series with phi 0.7 is estimated near 0.7.
-        let mut rng = lifelong_env::rng::Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut rng = lifelong_numerics::rng::Xoshiro256PlusPlus::seed_from_u64(5);
         let noise = normals(&mut rng, 20_000);
         let mut series = vec![0.0];
         for e in &noise {

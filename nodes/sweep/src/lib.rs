@@ -16,6 +16,7 @@
 //!     algo: "ppo".into(),
 //!     seed: 3,
 //!     steps: 2_000_000,
+//!     kind: "jellybean ppo".into(),
 //!     dir: "runs/jbw_rotation-ppo-seed3".into(),
 //! };
 //! assert_eq!(job.label(), "jbw_rotation ppo seed 3");
@@ -24,6 +25,8 @@
 //! assert!(args.windows(2).any(|w| w == ["--domain", "41"]));
 //! ```
 #![warn(missing_docs)]
+
+pub mod pace;
 
 use lifelong_config::figure::{Figure, figure_preset};
 use lifelong_config::{ExperimentConfig, Fidelity};
@@ -207,6 +210,8 @@ pub struct Job {
     pub seed: u64,
     /// Environment steps.
     pub steps: u64,
+    /// What sets its pace: its world and algorithm label ([`pace::kind_of`]).
+    pub kind: String,
     /// Its run directory.
     pub dir: PathBuf,
 }
@@ -388,7 +393,7 @@ pub fn plan(
             let steps = match (request.steps, figure_steps) {
                 (Some(s), _) => s,
                 (None, Some(s)) => (s / factor).max(1),
-                (None, None) => config.total_steps,
+                (None, None) => config.steps.total_steps,
             };
             for &seed in &seeds {
                 let name = config.run_dir_name(seed);
@@ -401,6 +406,7 @@ pub fn plan(
                     algo: algo.clone(),
                     seed,
                     steps,
+                    kind: pace::kind_of(&config.world.kind().to_string(), &config.algorithm.label),
                     dir,
                 });
             }
@@ -733,6 +739,7 @@ mod tests {
             algo: "dqn".into(),
             seed: 2,
             steps: 1000,
+            kind: "cartpole dqn".into(),
             dir: "out/x-dqn-seed2".into(),
         };
         let launch = Launch {
@@ -783,6 +790,7 @@ mod tests {
             algo: "ppo".into(),
             seed,
             steps: 10,
+            kind: "jellybean ppo".into(),
             dir: dir.join(format!("c-ppo-seed{seed}")),
         };
         let jobs: Vec<Job> = (1..=5).map(job).collect();

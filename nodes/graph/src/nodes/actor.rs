@@ -3,10 +3,10 @@
 
 use super::wait;
 use crate::fit::RunShape;
+use crate::link_messages::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
 use crate::links::Link;
 use crate::links::NodeName;
-use crate::run::{NodeContext, NodeError};
-use crate::wire::{ActionMsg, PolicyMsg, RolloutMsg, StepMsg};
+use crate::node_context::{NodeContext, NodeError};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_learner::actor::{ActorCore, ActorError, Observed, Peer};
 

@@ -4,14 +4,16 @@
 
 use super::wait;
 use crate::fit::RunShape;
+use crate::link_messages::{IntrinsicMsg, RolloutMsg};
 use crate::links::Link;
 use crate::links::NodeName;
-use crate::live::LiveKnobs;
-use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
-use crate::wire::{IntrinsicMsg, RolloutMsg};
+use crate::live_settings::LiveKnobs;
+use crate::node_context::{
+    Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics,
+};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
-use lifelong_curiosity::stats::{self, RolloutView};
+use lifelong_curiosity::world_stats::{self, RolloutView};
 use lifelong_curiosity::{CuriosityCore, Rollout, Signal};
 use lifelong_msgs as msgs;
 use lifelong_rundir::files;
@@ -83,7 +85,7 @@ pub fn run_curiosity(ctx: &NodeContext, mut ports: CuriosityPorts) -> Result<usi
     // third once the second moments turn subnormal (measured in the node: Adam 26% of its time).
     lifelong_nn::cpu::flush_subnormals();
     let mut core = CuriosityCore::new(
-        stats::for_world(&config.world),
+        world_stats::for_world(&config.world),
         &config.changepoint,
         lifelong_curiosity::Reactive::for_run(config, ctx.spec.seed),
     );

@@ -5,10 +5,12 @@
 
 use super::wait;
 use crate::fit::RunShape;
+use crate::link_messages::{ActionMsg, ControlMsg, StepMsg};
 use crate::links::Link;
 use crate::links::NodeName;
-use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
-use crate::wire::{ActionMsg, ControlMsg, StepMsg};
+use crate::node_context::{
+    Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics,
+};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_env::Env;
@@ -69,9 +71,9 @@ pub fn run_env(ctx: &NodeContext, mut ports: EnvPorts) -> Result<EnvReport, Node
     let mut core = EnvCore::new(
         env,
         plan,
-        config.soft_horizon,
+        config.steps.soft_horizon,
         spec.total_steps,
-        config.metrics_interval,
+        config.steps.metrics_interval,
     )
     .expect("plan and world come from one config");
     let mut metrics = ctx.csv(files::METRICS, core.metrics_header())?;

@@ -3,11 +3,13 @@
 
 use super::wait;
 use crate::fit::RunShape;
+use crate::link_messages::{IntrinsicMsg, PolicyMsg, RolloutMsg};
 use crate::links::Link;
 use crate::links::NodeName;
-use crate::live::LiveKnobs;
-use crate::run::{Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
-use crate::wire::{IntrinsicMsg, PolicyMsg, RolloutMsg};
+use crate::live_settings::LiveKnobs;
+use crate::node_context::{
+    Csv, MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics,
+};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_config::AlgorithmConfig;
@@ -54,7 +56,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
     };
     let plan = Plan {
         rollout_steps: spec.rollout_steps() as u64,
-        checkpoint_interval: spec.config.checkpoint_interval,
+        checkpoint_interval: spec.config.steps.checkpoint_interval,
         resume,
     };
     let kept_rows = seal.map(|s| s.train_rows);
@@ -90,7 +92,7 @@ pub fn run_learner(ctx: &NodeContext, ports: LearnerPorts) -> Result<u64, NodeEr
                 WorldConfig::CartPole(_) => ObsStorage::F32,
             };
             let dqn = Dqn::new(d.clone(), net, storage, seed);
-            let agent = DqnAgent::new(dqn, selection, spec.config.metrics_interval);
+            let agent = DqnAgent::new(dqn, selection, spec.config.steps.metrics_interval);
             serve(ctx, ports, (progress, knobs), agent, &plan, kept_rows)
         }
     }
@@ -331,7 +333,7 @@ fn train_csv(
 }
 
 fn learner_seed(ctx: &NodeContext) -> u64 {
-    lifelong_env::rng::mix64(ctx.spec.seed ^ 0xAC70)
+    lifelong_numerics::rng::mix64(ctx.spec.seed ^ 0xAC70)
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ pub use learner::{LearnerPorts, run_learner};
 pub use scheduler::{SchedulerPorts, run_scheduler};
 
 use crate::links::Link;
-use crate::run::{NodeContext, NodeError};
+use crate::node_context::{NodeContext, NodeError};
 use lifelong_bus::link::Receiver;
 use std::time::Duration;
 

@@ -1,9 +1,9 @@
 //! The shift scheduler node's shell: the plan published, commands taken from ROS, forwarded to
 //! the environment and answered; the core is `lifelong_shift::SchedulerCore`.
 
+use crate::link_messages::ControlMsg;
 use crate::links::NodeName;
-use crate::run::{MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
-use crate::wire::ControlMsg;
+use crate::node_context::{MaybePublisher, NodeContext, NodeError, let_readers_catch_up, topics};
 use lifelong_bus::link::{Receiver, Sender};
 use lifelong_bus::qos;
 use lifelong_msgs as msgs;
@@ -148,7 +148,7 @@ pub fn run_scheduler(ctx: &NodeContext, mut ports: SchedulerPorts) -> Result<usi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::{Live, RunSpec};
+    use crate::node_context::{Live, RunSpec};
     use lifelong_bus::link::mem_link;
     use std::sync::Arc;
     use std::time::Instant;

@@ -1,6 +1,6 @@
 //! Special functions shared by the changepoint detectors (BOCPD's Student-t predictive) and the
-//! report's statistics (the regularised incomplete beta of Welch's t). They live here, in the
-//! crate every other one builds on, so that both use one implementation.
+//! report's statistics (the regularised incomplete beta of Welch's t), so that both use one
+//! implementation.
 
 /// `ln Gamma(x)` for x > 0 (and by reflection below 0.5): Lanczos' approximation (g = 7, 9
 /// terms), relative error about 1e-15. The series is summed as `a += G[i] / (x + i)` for i = 1..8

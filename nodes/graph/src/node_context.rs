@@ -58,7 +58,7 @@ impl RunSpec {
         lifelong_learner::learning::checkpoint_boundary(
             end_step,
             self.rollout_steps() as u64,
-            self.config.checkpoint_interval,
+            self.config.steps.checkpoint_interval,
         )
     }
 
@@ -218,7 +218,7 @@ impl NodeContext {
             return Ok(None);
         };
         let make = || -> Result<SharedRosNode, NodeError> {
-            let parameters = crate::live::declaration(&self.spec.config, name);
+            let parameters = crate::live_settings::declaration(&self.spec.config, name);
             let mut node =
                 ros.node_with_parameters(&self.spec.namespace, name.as_str(), parameters)?;
             // The spinner publishes the node on the ROS graph (ros_discovery_info), so

@@ -219,7 +219,7 @@ impl Detector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lifelong_env::rng::Xoshiro256PlusPlus;
+    use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
     /// A standard normal sample (Box-Muller).
     fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {

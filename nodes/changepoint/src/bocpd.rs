@@ -14,7 +14,7 @@
 //! the Student-t's heavy tails. Page-Hinkley, the default, accumulates such spikes.
 
 use crate::detector::Detection;
-use lifelong_env::special::ln_gamma;
+use lifelong_numerics::special::ln_gamma;
 
 /// Settings of a [`Bocpd`] detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,7 +213,7 @@ impl Bocpd {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lifelong_env::rng::Xoshiro256PlusPlus;
+    use lifelong_numerics::rng::Xoshiro256PlusPlus;
 
     #[test]
     fn student_t_with_two_degrees_of_freedom_by_hand() {

@@ -4,7 +4,8 @@
 //! steps a world under a plan and reports a [`ShiftEvent`] for every shift that takes effect;
 //! an [`EnvCore`] is the environment node's core (a run's steps, its events and `metrics.csv`
 //! rows), which the node and `lifelong walk` share; a [`SchedulerCore`] is the scheduler node's
-//! (commands queued, forwarded a few at a time, and answered).
+//! (commands queued, forwarded a few at a time, and answered); a [`walk`] steps a world under
+//! its plan with a scripted policy and sums what it saw per phase.
 //!
 //! ```
 //! use lifelong_env::{Env, WorldConfig, jellybean::JellyBeanConfig, shift::ShiftKind};
@@ -37,6 +38,7 @@ mod plan;
 mod schedule;
 mod scheduler;
 mod spec;
+pub mod walk;
 
 pub use driver::{SOFT_HORIZON, ShiftedEnv, Transition, WorldMismatch};
 pub use env_core::{EnvCore, MetricsRow, Stepped, WorldMetrics};

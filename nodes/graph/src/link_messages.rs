@@ -33,7 +33,7 @@ mod tests {
     /// short, with bits flipped, with a length prefix made huge, with garbage behind it, or
     /// random; 2000 of them, the same for the same encoding length.
     fn mutations(valid: &[u8]) -> impl Iterator<Item = Vec<u8>> + '_ {
-        let mut g = lifelong_env::rng::SplitMix64::new(valid.len() as u64);
+        let mut g = lifelong_numerics::rng::SplitMix64::new(valid.len() as u64);
         (0..2000).map(move |case| {
             let mut below = |n: usize| (g.next_u64() % n.max(1) as u64) as usize;
             let mut b = valid.to_vec();

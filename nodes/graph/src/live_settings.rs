@@ -6,7 +6,7 @@
 //! around it: ROS requests in, rows out.
 
 use crate::links::NodeName;
-use crate::run::{NodeContext, NodeError, SharedRosNode};
+use crate::node_context::{NodeContext, NodeError, SharedRosNode};
 use lifelong_bus::{DeclaredParameter, LiveParameters};
 use lifelong_config::ExperimentConfig;
 use lifelong_config::live::{LiveSettings, Owner};
