@@ -29,6 +29,19 @@ cargo build --workspace --all-targets --quiet
 echo "== cargo test"
 isolated cargo test --workspace --offline --quiet 2>&1 | tee "$CARGO_TARGET_DIR/test.log"
 
+# Slurm: a sweep submitted as a job array to a one-node cluster started by the test itself.
+#   LIFELONG_SKIP_SLURM=1 scripts/test.sh    skips it (no slurm-wlm and munge, and no apt)
+if [ "${LIFELONG_SKIP_SLURM:-0}" = 1 ]; then
+  echo "== Slurm skipped (LIFELONG_SKIP_SLURM=1)"
+else
+  echo "== Slurm: a sweep as a job array on a one-node cluster (slurm-wlm, munge)"
+  if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
+    DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurm-wlm munge >/dev/null \
+      || { echo "test.sh: cannot install slurm-wlm and munge: LIFELONG_SKIP_SLURM=1 skips this part" >&2; exit 1; }
+  fi
+  isolated bash tests/interop/slurm_sweep.sh "$CARGO_TARGET_DIR/debug/lifelong"
+fi
+
 if [ "${LIFELONG_SKIP_ROS:-0}" = 1 ]; then
   echo "== ROS 2 interop skipped (LIFELONG_SKIP_ROS=1)"
   exit 0

@@ -8,6 +8,7 @@ mod node;
 mod provenance;
 mod ros_tools;
 mod run;
+mod slurm;
 mod supervise;
 mod sweep;
 mod walk;
@@ -79,6 +80,15 @@ enum Command {
     /// namespace; finished runs are skipped and interrupted ones resumed when the sweep is run
     /// again. Writes OUT/sweep.csv.
     Sweep(sweep::SweepArgs),
+    /// Run task INDEX of a Slurm array written by `lifelong sweep --on slurm` (its array.sh
+    /// calls this): start the task's run, or resume it from its checkpoint after a requeue.
+    #[command(hide = true)]
+    SlurmTask {
+        /// The array's tasks.jsonl.
+        table: PathBuf,
+        /// The task's index (SLURM_ARRAY_TASK_ID).
+        index: usize,
+    },
     /// Statistics of the run directories under DIR: per experiment and algorithm the reward after
     /// the first shift (median and IQR across seeds), pairwise Wilcoxon rank-sum tests as in the
     /// paper, and how each signal detected the shifts. Writes DIR/report.md and prints it.
@@ -229,6 +239,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bench(args) => bench::run(&args).map(|_| ExitCode::SUCCESS),
         Command::Demo { out } => demo::demo(&out),
         Command::Report { dir, until } => report(&dir, until),
+        Command::SlurmTask { table, index } => slurm::task(&table, index),
         Command::Sweep(args) => sweep::sweep(&args).map(|ok| {
             if ok {
                 ExitCode::SUCCESS

@@ -17,7 +17,7 @@ pub const PROFILE: &str = env!("LIFELONG_PROFILE");
 /// This launch's segment, starting at `from_step`.
 pub fn segment(from_step: u64) -> Value {
     let kernel = lifelong_nn::kernel::kernel();
-    json!({
+    let mut segment = json!({
         "from_step": from_step,
         "commit": COMMIT,
         "dirty": match DIRTY { "true" => json!(true), "false" => json!(false), _ => Value::Null },
@@ -29,7 +29,26 @@ pub fn segment(from_step: u64) -> Value {
             .map(|h| h.trim().to_string())
             .unwrap_or_default(),
         "command": std::env::args().collect::<Vec<_>>(),
-    })
+    });
+    if let Some(job) = slurm_job() {
+        segment["slurm"] = job;
+    }
+    segment
+}
+
+/// The Slurm job this launch runs in, from the variables Slurm sets in a task's environment
+/// (`None` outside Slurm): which array, which task of it, which node, and how often it was
+/// requeued.
+fn slurm_job() -> Option<Value> {
+    let var = |name: &str| std::env::var(name).ok();
+    let job_id = var("SLURM_JOB_ID")?;
+    Some(json!({
+        "job_id": job_id,
+        "array_job_id": var("SLURM_ARRAY_JOB_ID"),
+        "array_task_id": var("SLURM_ARRAY_TASK_ID"),
+        "node": var("SLURMD_NODENAME"),
+        "restart_count": var("SLURM_RESTART_COUNT").unwrap_or_else(|| "0".into()),
+    }))
 }
 
 /// The segments `run.json` lists for a run launched at `resume_step` (`None`: a new run): the

@@ -74,6 +74,9 @@ pub struct SweepArgs {
     /// Prints the runs and their steps, and starts nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Where the runs are made (here, or on a Slurm cluster) and what the cluster is asked for.
+    #[command(flatten)]
+    pub cluster: crate::slurm::ClusterArgs,
 }
 
 /// How long a sweep's experiment runs.
@@ -282,6 +285,14 @@ pub fn sweep(args: &SweepArgs) -> Result<bool> {
     if args.dry_run {
         dry_run(&combined);
         return Ok(true);
+    }
+    match (args.cluster.on, args.cluster.status) {
+        (crate::slurm::Executor::Slurm, false) => return crate::slurm::submit(args, &combined),
+        (crate::slurm::Executor::Slurm, true) => return crate::slurm::status(args, &combined),
+        (crate::slurm::Executor::Local, true) => {
+            bail!("--status reads a cluster's queue: expected --on slurm with it")
+        }
+        (crate::slurm::Executor::Local, false) => {}
     }
     let results = execute(args, jobs);
     let outcome_of: std::collections::HashMap<&Path, &Option<Outcome>> =

@@ -27,6 +27,7 @@
 #![warn(missing_docs)]
 
 pub mod pace;
+pub mod slurm;
 
 use lifelong_config::figure::{Figure, figure_preset};
 use lifelong_config::{ExperimentConfig, Fidelity};
