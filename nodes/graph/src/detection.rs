@@ -108,9 +108,50 @@ pub fn write(
     Ok(rows)
 }
 
+/// The row that found the most shifts, soonest (the smaller median delay among equals), for a
+/// run's one-line summary; `None` when no signal found any.
+pub fn best(rows: &[DetectionRow]) -> Option<&DetectionRow> {
+    rows.iter()
+        .filter(|r| r.score.shifts > 0 && r.score.detected > 0)
+        .max_by(|a, b| {
+            (a.score.detected, -a.score.median_delay())
+                .partial_cmp(&(b.score.detected, -b.score.median_delay()))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn row(component: &str, shifts: usize, delays: &[u64]) -> DetectionRow {
+        DetectionRow {
+            detector: "page_hinkley".into(),
+            component: component.into(),
+            score: DetectionScore {
+                shifts,
+                detected: delays.len(),
+                missed: shifts - delays.len(),
+                delays: delays.to_vec(),
+                false_alarms: 0,
+                false_alarms_per_million: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn the_best_signal_finds_the_most_shifts_and_then_the_soonest() {
+        let rows = [
+            row("icm", 3, &[5000, 7000]),
+            row("colour_histogram", 3, &[2048, 2048]),
+            row("reward_per_item", 3, &[9000]),
+            row("nothing", 3, &[]),
+        ];
+        assert_eq!(best(&rows).unwrap().component, "colour_histogram");
+        assert_eq!(best(&rows[2..]).unwrap().component, "reward_per_item");
+        assert!(best(&rows[3..]).is_none());
+        assert!(best(&[row("no shifts", 0, &[])]).is_none());
+    }
 
     #[test]
     fn a_run_directory_scored_by_hand() {

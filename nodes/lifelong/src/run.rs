@@ -420,18 +420,7 @@ fn execute(
     // Before the nodes start, so it hears their first messages (the signal writers also keep
     // their last ones for a reader that matches late).
     let recorder = match domain {
-        Some(d) if config.ros.record => {
-            let path = run_dir.join(lifelong_bus::record::file_name(spec.resume_step));
-            let networks = &config.ros.networks;
-            let run = participants.clone();
-            match lifelong_bus::record::Recorder::start(&path, &spec.namespace, d, networks, run) {
-                Ok(r) => Some(r),
-                Err(e) => {
-                    eprintln!("warning: {e}; the run goes on unrecorded");
-                    None
-                }
-            }
-        }
+        Some(d) if config.ros.record => start_recorder(&spec, d, &participants),
         _ => None,
     };
 
@@ -493,16 +482,7 @@ fn execute(
             .map(|s| format!(": {s}"))
             .unwrap_or_default()
     );
-    // The signal that found the most shifts soonest, for the one-line summary.
-    if let Some(best) = detection
-        .iter()
-        .filter(|r| r.score.shifts > 0 && r.score.detected > 0)
-        .max_by(|a, b| {
-            (a.score.detected, -a.score.median_delay())
-                .partial_cmp(&(b.score.detected, -b.score.median_delay()))
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
-    {
+    if let Some(best) = lifelong_graph::detection::best(&detection) {
         println!(
             "changepoints: {} ({}) found {} of {} shifts, median delay {} steps, {} false alarm(s) (detection.csv)",
             best.component,
@@ -518,6 +498,27 @@ fn execute(
     }
     println!("results: {}", run_dir.display());
     Ok(run_dir)
+}
+
+/// Starts recording the run's ROS traffic on domain `domain` into the run directory; a
+/// recorder that cannot start loses the recording, never the run.
+fn start_recorder(
+    spec: &RunSpec,
+    domain: u16,
+    participants: &lifelong_bus::trust::RunParticipants,
+) -> Option<lifelong_bus::record::Recorder> {
+    let path = spec
+        .run_dir
+        .join(lifelong_bus::record::file_name(spec.resume_step));
+    let networks = &spec.config.ros.networks;
+    let run = participants.clone();
+    match lifelong_bus::record::Recorder::start(&path, &spec.namespace, domain, networks, run) {
+        Ok(r) => Some(r),
+        Err(e) => {
+            eprintln!("warning: {e}; the run goes on unrecorded");
+            None
+        }
+    }
 }
 
 /// Says where the recording is and what it lacks: messages of the run its recorder never got
