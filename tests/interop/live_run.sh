@@ -30,18 +30,24 @@ YAML
 # The run is far longer than the test (50M steps, about 1.5 h here): the peers below never race its
 # end however fast or loaded the machine is, and the test stops it with SIGTERM once they are done,
 # which is also how a user stops a run (files flushed, status interrupted, exit 130).
+py=(python3 -u)
+# rclpy's graph check starts first, as a ROS user's tool left running would. With
+# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST there is no multicast: Fast DDS probes only the first
+# few participant slots of the domain by unicast, and RustDDS the first 12, so a tool that
+# starts after a dozen participants (the run's seven, the peers below, the tools of the checks)
+# lands on a slot neither probes, and sees only the nodes on the first slots (in 3 of 9 runs
+# with debug binaries, whose nodes start later than the Python peers: docs/ros.md).
+"${py[@]}" "$here/tests/interop/rclpy_graph.py" $ns > "$work/rclpy_graph.log" 2>&1 &
+graph_rclpy=$!
 "$bin" run "$work/interop.yaml" --out "$work/runs" > "$work/run.log" 2>&1 &
 run_pid=$!
 
-py=(python3 -u)
 "${py[@]}" "$here/examples/rclpy/echo_changepoints.py" --ns $ns --detected-only --count 1 --timeout 90 > "$work/rclpy_echo.log" 2>&1 &
 echo_rclpy=$!
 "${py[@]}" "$here/tests/interop/cyclone_peer.py" echo-changepoints --ns $ns --detected-only --count 1 --timeout 90 > "$work/cyclone_echo.log" 2>&1 &
 echo_cyclone=$!
 "${py[@]}" "$here/tests/interop/cyclone_peer.py" echo-shifts --ns $ns --count 1 --timeout 90 > "$work/cyclone_shifts.log" 2>&1 &
 shifts_cyclone=$!
-"${py[@]}" "$here/tests/interop/rclpy_graph.py" $ns > "$work/rclpy_graph.log" 2>&1 &
-graph_rclpy=$!
 # A burst: 1,000 commands in about a second, each through the env and back (a rotation of 45
 # degrees, refused there, so the run keeps its room for the injections below), every one answered.
 "${py[@]}" "$here/tests/interop/cyclone_peer.py" flood --ns $ns --count 1000 --kind rotation --degrees 45 --id flood --timeout 90 > "$work/cyclone_flood.log" 2>&1 &
