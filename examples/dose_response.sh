@@ -10,7 +10,7 @@
 #   PARTS=stationary LIFELONG=... examples/dose_response.sh run OUT 2              # one part only
 #   examples/dose_response.sh collect OUT DEST                                     # copy CSVs
 #
-# As examples/seed_grid.sh: an interrupted campaign is run again and `lifelong sweep` skips the
+# As examples/seed_grid.sh (whose `collect` this one calls): an interrupted campaign is run again and `lifelong sweep` skips the
 # finished runs and resumes the interrupted one; `collect` copies each finished run's small files
 # into DEST/<part>/runs/ for committing.
 set -euo pipefail
@@ -43,17 +43,7 @@ case $cmd in
     ;;
   collect)
     dest=${3:?DEST: the folder for the CSV files, e.g. docs/results/dose_response}
-    for part in stationary colour_swap; do
-      for run in "$out/$part"/*/; do
-        [ -f "$run/run.json" ] && grep -q '"status": "finished"' "$run/run.json" || continue
-        to="$dest/$part/runs/$(basename "$run")"
-        mkdir -p "$to"
-        for f in config.resolved.json run.json metrics.csv train.csv shifts.csv changepoints.csv \
-                 detection.csv commands.csv curiosity.csv params.csv; do
-          [ -f "$run/$f" ] && cp "$run/$f" "$to/"
-        done
-      done
-    done
+    PARTS="stationary colour_swap" exec bash "$(dirname "$0")/seed_grid.sh" collect "$out" "$dest"
     ;;
   *) echo "usage: dose_response.sh run OUT [SEEDS] | collect OUT DEST" >&2; exit 2 ;;
 esac

@@ -47,7 +47,8 @@ case $cmd in
     ;;
   collect)
     dest=${3:?DEST: the folder for the CSV files, e.g. docs/results/grid}
-    for part in colour_swap rotation; do
+    # PARTS names other parts (examples/dose_response.sh collects its own with it).
+    for part in ${PARTS:-colour_swap rotation}; do
       for run in "$out/$part"/*/; do
         [ -f "$run/run.json" ] && grep -q '"status": "finished"' "$run/run.json" || continue
         to="$dest/$part/runs/$(basename "$run")"

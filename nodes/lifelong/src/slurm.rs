@@ -171,8 +171,6 @@ pub fn submit(args: &SweepArgs, combined: &Combined) -> Result<bool> {
             partition: cluster.partition.clone(),
             account: cluster.account.clone(),
             qos: cluster.qos.clone(),
-            cpus_per_task: cluster.cpus_per_task,
-            time_minutes: cluster.time,
             extra: cluster.sbatch_arg.clone(),
         },
     };
@@ -289,7 +287,9 @@ pub fn status(args: &SweepArgs, combined: &Combined) -> Result<bool> {
     let mut counts: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
     for job in &combined.jobs {
         let status = lifelong_rundir::RunStatus::of_run(&job.dir).ok().flatten();
-        let task = canonical(&job.dir).and_then(|d| task_of.get(&d).copied());
+        let task = std::path::absolute(&job.dir)
+            .ok()
+            .and_then(|d| task_of.get(&d).copied());
         let in_queue = task.and_then(|(s, i)| queues[s].iter().find(|q| q.index == i));
         let (state, detail) = match (status, in_queue, task) {
             (Some(lifelong_rundir::RunStatus::Finished), _, _) => ("done", String::new()),
@@ -324,7 +324,7 @@ pub fn status(args: &SweepArgs, combined: &Combined) -> Result<bool> {
             combined
                 .jobs
                 .iter()
-                .any(|j| canonical(&j.dir).as_ref() == Some(&t.dir))
+                .any(|j| std::path::absolute(&j.dir).ok().as_ref() == Some(&t.dir))
         })
     };
     if let Some(s) = submitted.iter().rev().find(ours) {
@@ -347,11 +347,6 @@ pub fn status(args: &SweepArgs, combined: &Combined) -> Result<bool> {
         );
     }
     Ok(counts.get("done").copied().unwrap_or(0) == combined.jobs.len())
-}
-
-/// `dir` made absolute as the task table records it.
-fn canonical(dir: &Path) -> Option<PathBuf> {
-    std::path::absolute(dir).ok()
 }
 
 /// What a run's run.json says went wrong, when it failed or was interrupted.

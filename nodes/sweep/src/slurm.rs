@@ -156,10 +156,6 @@ pub struct ClusterOptions {
     pub account: Option<String>,
     /// `--qos`.
     pub qos: Option<String>,
-    /// CPUs per task (default: one per node process of a run).
-    pub cpus_per_task: Option<u32>,
-    /// Each task's time limit in minutes (default: from the measured pace).
-    pub time_minutes: Option<u64>,
     /// Further `sbatch` options, as given.
     pub extra: Vec<String>,
 }
@@ -217,8 +213,8 @@ impl Submission {
 }
 
 /// Each task's time limit in minutes: the longest run at its measured pace, times 1.5, plus 10
-/// minutes for start-up and the last checkpoint, and [`WARN_SECONDS`]; `None` when some run has
-/// no pace (`untimed` names their kinds).
+/// minutes for start-up and the last checkpoint, and [`WARN_SECONDS`]; [`SlurmError::Untimed`]
+/// naming the kinds of run that have no pace.
 pub fn time_limit(jobs: &[&Job], pace: &crate::pace::Pace) -> Result<u64, SlurmError> {
     let mut longest: f64 = 0.0;
     let mut untimed = std::collections::BTreeSet::new();
